@@ -1,0 +1,125 @@
+"""The ``hil-bench`` command line: argument parsing only; the work is in the library."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+
+from hil_bench import __version__
+from hil_bench.errors import HilBenchError
+
+
+def _cmd_presets(args: argparse.Namespace) -> int:
+    from hil_bench.adrc import load_presets
+
+    library = load_presets(args.file)
+    for name, params in sorted(library.controllers.items()):
+        print(f"{name}: {library.descriptions.get(name, '')}")
+        for axis in ("x", "y"):
+            values = getattr(params, axis).to_dict()
+            text = ", ".join(f"{k}={v}" for k, v in values.items() if v is not None)
+            print(f"  {axis}: {text}")
+    return 0
+
+
+def _cmd_period(args: argparse.Namespace) -> int:
+    from hil_bench.adrc import load_presets
+    from hil_bench.adrc.stability import assess_period, longest_period_s
+
+    params = load_presets(args.file).controller(args.preset)
+    j_true = ((args.j11, args.j12), (args.j21, args.j22))
+    stable = longest_period_s(params, j_true, non_alternating=False)
+    smooth = longest_period_s(params, j_true)
+    print(f"preset {args.preset} on a plant with J = {j_true} px/mm (linearised in the fal bands):")
+    print(f"  stable for h below {stable * 1e3:.1f} ms; "
+          f"non-alternating below {smooth * 1e3:.1f} ms")
+    if args.h is not None:
+        result = assess_period(params, args.h, j_true)
+        verdict = "non-alternating" if result.non_alternating else (
+            "stable but alternating" if result.stable else "UNSTABLE")
+        print(f"  h = {args.h * 1e3:.1f} ms: spectral radius {result.spectral_radius:.4f}, "
+              f"min real part {result.min_real_part:+.4f} -> {verdict}")
+    return 0
+
+
+def _cmd_ideal(args: argparse.Namespace) -> int:
+    from hil_bench.adrc import ImageSpaceADRC, load_presets
+    from hil_bench.ideal_plant import IdealImagePlant
+
+    params = load_presets(args.file).controller(args.preset)
+    controller = ImageSpaceADRC(params, args.period_s)
+    j_true = ((args.j11, args.j12), (args.j21, args.j22))
+    start = (args.start[0], args.start[1])
+    target = (args.target[0], args.target[1])
+    plant = IdealImagePlant(j_true, start, noise_clip_px_s=args.noise_px_s, seed=args.seed)
+    p = start
+    steps = round(args.duration_s / args.period_s)
+    errors = []
+    for _ in range(steps):
+        p = plant.step(controller.step(target, p), args.period_s)
+        errors.append(math.dist(p, target))
+    inside = next((k for k, e in enumerate(errors) if e < args.threshold_px), None)
+    tail = errors[-max(1, round(2.0 / args.period_s)) :]
+    print(f"ideal plant p' = J u + w, J = {j_true}, preset {args.preset}, h = {args.period_s} s")
+    print(f"  hand {start} -> target {target} over {args.duration_s} s ({steps} samples)")
+    print(f"  samples to {args.threshold_px} px: {inside}")
+    print(f"  final error {errors[-1]:.3f} px; "
+          f"mean error over the last 2 s {sum(tail) / len(tail):.3f} px")
+    return 0
+
+
+def _add_plant_jacobian(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--j11", type=float, default=0.47, help="true J11, px/mm")
+    parser.add_argument("--j12", type=float, default=0.1, help="true J12, px/mm")
+    parser.add_argument("--j21", type=float, default=0.1, help="true J21, px/mm")
+    parser.add_argument("--j22", type=float, default=0.47, help="true J22, px/mm")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``hil-bench``."""
+    parser = argparse.ArgumentParser(prog="hil-bench", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"hil-bench {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    presets = sub.add_parser("presets", help="list the ADRC parameter presets")
+    presets.add_argument("--file", help="a user preset file (TOML) to add")
+    presets.set_defaults(func=_cmd_presets)
+
+    period = sub.add_parser("period", help="discrete stability of a preset at sampling periods")
+    period.add_argument("preset", nargs="?", default="table1")
+    period.add_argument("--h", type=float, help="a period to assess, s")
+    period.add_argument("--file", help="a user preset file (TOML) to add")
+    _add_plant_jacobian(period)
+    period.set_defaults(func=_cmd_period)
+
+    ideal = sub.add_parser("ideal", help="run the ADRC on the ideal plant p' = J u + w")
+    ideal.add_argument("preset", nargs="?", default="table1")
+    ideal.add_argument("--period-s", type=float, default=0.02)
+    ideal.add_argument("--duration-s", type=float, default=12.0)
+    ideal.add_argument("--start", type=float, nargs=2, default=(0.0, 0.0), metavar=("X", "Y"))
+    ideal.add_argument("--target", type=float, nargs=2, default=(200.0, -100.0),
+                       metavar=("X", "Y"))
+    ideal.add_argument("--threshold-px", type=float, default=10.0)
+    ideal.add_argument("--noise-px-s", type=float, default=5.0, help="disturbance clip, px/s")
+    ideal.add_argument("--seed", type=int, default=1)
+    ideal.add_argument("--file", help="a user preset file (TOML) to add")
+    _add_plant_jacobian(ideal)
+    ideal.set_defaults(func=_cmd_ideal)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hil-bench`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        code: int = args.func(args)
+    except HilBenchError as exc:
+        print(f"hil-bench: error: {exc}", file=sys.stderr)
+        return 2
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
