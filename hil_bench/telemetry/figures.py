@@ -1,0 +1,302 @@
+"""PNG figures of a run, laid out as the paper's Figs. 2-8.
+
+Matplotlib is used through :class:`matplotlib.figure.Figure` and the Agg
+renderer only -- no ``pyplot``, no display, no process-wide backend switch.
+
+Which figures a scenario gets (``kind`` of :func:`write_figures`):
+
+========== =============================================================
+static     ``fig2_x.png``, ``fig3_y.png`` (Figs. 2, 3), ``fig4_trajectory.png``
+circle     ``fig5_tracking.png`` (Fig. 5)
+experiment ``fig6_input_output.png``, ``fig7_control.png``, ``fig8_trajectory.png``
+========== =============================================================
+
+Every kind also gets ``timing.png`` (loop period and stage durations) when the
+log has them. The horizontal axis is the sample number for ``experiment``
+(Figs. 6-8 are in samples) and run time ``t_s`` otherwise. A column that is
+missing or blank (ground truth on a real robot) only removes its trace.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, Final, Literal
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+from hil_bench.errors import ConfigError
+
+__all__ = ["FIGURE_KINDS", "FigureKind", "write_figures"]
+
+FigureKind = Literal["static", "circle", "experiment"]
+FloatArray = NDArray[np.float64]
+
+#: File names (without ``.png``) each kind writes, besides ``timing``.
+FIGURE_KINDS: Final[dict[str, tuple[str, ...]]] = {
+    "static": ("fig2_x", "fig3_y", "fig4_trajectory"),
+    "circle": ("fig5_tracking",),
+    "experiment": ("fig6_input_output", "fig7_control", "fig8_trajectory"),
+}
+
+_ANNOTATE_MAX_SAMPLES: Final = 40
+
+
+class _Run:
+    """The columns as float arrays, with blank columns treated as absent."""
+
+    def __init__(self, columns: Mapping[str, ArrayLike], by_sample: bool) -> None:
+        self._columns = columns
+        lengths = {np.asarray(v).reshape(-1).shape[0] for v in columns.values()}
+        if len(lengths) > 1:
+            raise ConfigError(f"run log columns: unequal lengths {sorted(lengths)}")
+        self.n: int = lengths.pop() if lengths else 0
+        t_s = self.get("t_s")
+        sample = self.get("sample")
+        if by_sample or t_s is None:
+            self.x = sample if sample is not None else np.arange(self.n, dtype=np.float64)
+            self.x_label = "sample"
+        else:
+            self.x, self.x_label = t_s, "t (s)"
+
+    def get(self, name: str) -> FloatArray | None:
+        if name not in self._columns:
+            return None
+        values = np.asarray(self._columns[name], dtype=np.float64).reshape(-1)
+        return values if np.isfinite(values).any() else None
+
+    def noise(self, axis: str) -> FloatArray | None:
+        """w: measured minus true hand position, px (None if not logged or all zero)."""
+        hand, true = self.get(f"hand_{axis}_px"), self.get(f"true_hand_{axis}_px")
+        if hand is None or true is None:
+            return None
+        w = hand - true
+        return w if np.nanmax(np.abs(w)) > 0 else None
+
+
+def _line(ax: Axes, x: FloatArray, y: FloatArray | None, label: str, **style: Any) -> bool:
+    if y is None:
+        return False
+    ax.plot(x, y, label=label, linewidth=style.pop("linewidth", 1.0), **style)
+    return True
+
+
+def _finish(ax: Axes, drawn: bool, title: str, x_label: str, y_label: str) -> None:
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel(x_label, fontsize=8)
+    ax.set_ylabel(y_label, fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(True, linewidth=0.3)
+    if drawn:
+        ax.legend(fontsize=7, loc="best")
+    else:
+        ax.text(0.5, 0.5, "not logged", transform=ax.transAxes, ha="center", va="center")
+
+
+def _io(ax: Axes, run: _Run, axis: str, title: str) -> None:
+    """Input p*, output p (measured; true dashed) and noise w."""
+    style = {"marker": "o", "markersize": 3} if run.x_label == "sample" else {}
+    drawn = _line(ax, run.x, run.get(f"ref_{axis}_px"), "input p*", color="C0", **style)
+    drawn |= _line(ax, run.x, run.get(f"hand_{axis}_px"), "output p", color="C1", **style)
+    drawn |= _line(
+        ax,
+        run.x,
+        run.get(f"true_hand_{axis}_px"),
+        "p (true)",
+        color="C1",
+        linestyle="--",
+        linewidth=0.8,
+    )
+    drawn |= _line(ax, run.x, run.noise(axis), "disturbance w", color="C2", linewidth=0.6)
+    _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
+
+
+def _control(ax: Axes, run: _Run, axis: str, title: str) -> None:
+    style = {"marker": "o", "markersize": 3} if run.x_label == "sample" else {}
+    drawn = _line(ax, run.x, run.get(f"u_{axis}_mm_s"), f"u{axis}", color="C3", **style)
+    _finish(ax, drawn, title, run.x_label, f"u{axis} (mm/s)")
+
+
+def _td(ax: Axes, run: _Run, axis: str, title: str) -> None:
+    drawn = _line(ax, run.x, run.get(f"ref_{axis}_px"), "input p*", color="C0")
+    drawn |= _line(ax, run.x, run.get(f"td_x1_{axis}_px"), "TD x1", color="C4", linestyle="--")
+    _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
+
+
+def _eso_state(ax: Axes, run: _Run, axis: str, title: str) -> None:
+    drawn = _line(ax, run.x, run.get(f"hand_{axis}_px"), "p", color="C1")
+    drawn |= _line(ax, run.x, run.get(f"eso_z1_{axis}_px"), "ESO z1", color="C5", linestyle="--")
+    _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
+
+
+def _eso_dist(ax: Axes, run: _Run, axis: str, title: str) -> None:
+    drawn = _line(
+        ax,
+        run.x,
+        run.get(f"dist_true_{axis}_px_s"),
+        "true disturbance a",
+        color="C2",
+        linewidth=0.8,
+    )
+    drawn |= _line(ax, run.x, run.get(f"eso_z2_{axis}_px_s"), "ESO z2", color="C5")
+    _finish(ax, drawn, title, run.x_label, f"a{axis} (px/s)")
+
+
+def _trajectory(ax: Axes, run: _Run, title: str) -> None:
+    """Image-plane paths, x right and y up, start (o) and end (s) marked."""
+    few = run.n <= _ANNOTATE_MAX_SAMPLES
+    drawn = False
+    paths = (
+        ("ref", "target p*", "C0", "x"),
+        ("hand", "hand p", "C1", "o"),
+        ("true_hand", "hand (true)", "C1", ""),
+    )
+    for prefix, label, color, marker in paths:
+        x, y = run.get(f"{prefix}_x_px"), run.get(f"{prefix}_y_px")
+        if x is None or y is None:
+            continue
+        dashed = prefix.startswith("true")
+        ax.plot(
+            x,
+            y,
+            color=color,
+            label=label,
+            linewidth=0.6 if dashed else 1.0,
+            linestyle="--" if dashed else "-",
+            marker=marker if few else "",
+            markersize=4,
+            zorder=3 if prefix == "ref" else 2,  # the target stays visible over a noisy hand
+        )
+        ok = np.flatnonzero(np.isfinite(x) & np.isfinite(y))
+        if not dashed:
+            ax.plot(x[ok[0]], y[ok[0]], "o", color=color, markersize=8, fillstyle="none")
+            ax.plot(x[ok[-1]], y[ok[-1]], "s", color=color, markersize=8, fillstyle="none")
+        if few and prefix == "hand":
+            for k in ok:
+                ax.annotate(
+                    str(int(run.x[k])) if run.x_label == "sample" else str(k),
+                    (x[k], y[k]),
+                    fontsize=6,
+                    xytext=(3, 3),
+                    textcoords="offset points",
+                )
+        drawn = True
+    ax.set_aspect("equal", adjustable="datalim")
+    _finish(ax, drawn, title + "  (o start, \u25a1 end)", "x (px)", "y (px)")
+
+
+def _timing(ax: Axes, run: _Run) -> bool:
+    drawn = False
+    for name, label in (
+        ("period_s", "period"),
+        ("t_acquire_s", "acquire"),
+        ("t_detect_s", "detect"),
+        ("t_control_s", "control"),
+        ("t_send_s", "send"),
+    ):
+        values = run.get(name)
+        drawn |= _line(ax, run.x, None if values is None else values * 1e3, label, linewidth=0.6)
+    _finish(ax, drawn, "Loop period and stage durations", run.x_label, "ms")
+    return drawn
+
+
+def _new_figure(width_in: float, height_in: float, dpi: int) -> Figure:
+    return Figure(figsize=(width_in, height_in), dpi=dpi, layout="constrained")
+
+
+def _fig_axis(run: _Run, axis: str, number: int, dpi: int) -> Figure:
+    """Fig. 2 (x) / Fig. 3 (y): (a) io, (b) control, (c) TD, (d) ESO z1 and z2."""
+    fig = _new_figure(10, 7, dpi)
+    grid = fig.add_gridspec(2, 2)
+    _io(fig.add_subplot(grid[0, 0]), run, axis, "(a) input, output, disturbance")
+    _control(fig.add_subplot(grid[0, 1]), run, axis, "(b) control")
+    _td(fig.add_subplot(grid[1, 0]), run, axis, "(c) TD output tracks input")
+    inner = grid[1, 1].subgridspec(2, 1)
+    _eso_state(fig.add_subplot(inner[0]), run, axis, "(d) ESO estimates state")
+    _eso_dist(fig.add_subplot(inner[1]), run, axis, "    and total disturbance")
+    fig.suptitle(f"Fig. {number}: system responses, {axis} direction", fontsize=10)
+    return fig
+
+
+def _fig_tracking(run: _Run, dpi: int) -> Figure:
+    """Fig. 5: (a)/(c) io in x/y, (b)/(d) control in x/y, (e) image trajectory."""
+    fig = _new_figure(10, 11, dpi)
+    grid = fig.add_gridspec(3, 2, height_ratios=(1, 1, 1.6))
+    _io(fig.add_subplot(grid[0, 0]), run, "x", "(a) x: input, output, disturbance")
+    _control(fig.add_subplot(grid[0, 1]), run, "x", "(b) x: control")
+    _io(fig.add_subplot(grid[1, 0]), run, "y", "(c) y: input, output, disturbance")
+    _control(fig.add_subplot(grid[1, 1]), run, "y", "(d) y: control")
+    _trajectory(fig.add_subplot(grid[2, :]), run, "(e) tracking trajectory in the image")
+    fig.suptitle("Fig. 5: tracking a moving target", fontsize=10)
+    return fig
+
+
+def _fig_pair(
+    run: _Run, draw: Callable[[Axes, _Run, str, str], None], title: str, dpi: int
+) -> Figure:
+    fig = _new_figure(10, 4, dpi)
+    draw(fig.add_subplot(1, 2, 1), run, "x", "(a) x direction")
+    draw(fig.add_subplot(1, 2, 2), run, "y", "(b) y direction")
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def _fig_trajectory(run: _Run, title: str, dpi: int) -> Figure:
+    fig = _new_figure(7, 6, dpi)
+    _trajectory(fig.add_subplot(1, 1, 1), run, title)
+    return fig
+
+
+def _build(name: str, run: _Run, dpi: int) -> Figure:
+    builders: dict[str, Callable[[], Figure]] = {
+        "fig2_x": lambda: _fig_axis(run, "x", 2, dpi),
+        "fig3_y": lambda: _fig_axis(run, "y", 3, dpi),
+        "fig4_trajectory": lambda: _fig_trajectory(
+            run, "Fig. 4: approaching trajectory to the static target", dpi
+        ),
+        "fig5_tracking": lambda: _fig_tracking(run, dpi),
+        "fig6_input_output": lambda: _fig_pair(run, _io, "Fig. 6: system input and output", dpi),
+        "fig7_control": lambda: _fig_pair(run, _control, "Fig. 7: control input", dpi),
+        "fig8_trajectory": lambda: _fig_trajectory(
+            run, "Fig. 8: tracking trajectory in the image", dpi
+        ),
+    }
+    return builders[name]()
+
+
+def write_figures(
+    log_columns: Mapping[str, ArrayLike],
+    out_dir: str | os.PathLike[str],
+    kind: FigureKind,
+    *,
+    dpi: int = 100,
+) -> list[Path]:
+    """Write the PNG figures that suit ``kind`` into ``out_dir``; return their paths.
+
+    Parameters
+    ----------
+    log_columns : ``{name: array of shape (n,)}`` as ``read_run_log`` returns.
+    out_dir : folder for the PNGs (created if missing); existing files are replaced.
+    kind : ``"static"``, ``"circle"`` or ``"experiment"`` (see the module docstring).
+    dpi : resolution of the PNGs, dots per inch.
+    """
+    if kind not in FIGURE_KINDS:
+        raise ConfigError(f"figure kind {kind!r}: must be one of {', '.join(FIGURE_KINDS)}")
+    run = _Run(log_columns, by_sample=kind == "experiment")
+    folder = Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for name in FIGURE_KINDS[kind]:
+        path = folder / f"{name}.png"
+        _build(name, run, dpi).savefig(path, format="png")
+        written.append(path)
+    timing = _new_figure(10, 3.5, dpi)
+    if _timing(timing.add_subplot(1, 1, 1), run):
+        path = folder / "timing.png"
+        timing.savefig(path, format="png")
+        written.append(path)
+    return written

@@ -1,0 +1,285 @@
+"""The per-sample run log: a CSV written as the run goes, and its reader.
+
+A run log is one header line (the column names) followed by one line per
+sample. :class:`RunLogWriter` writes the header when it opens and hands every
+row to the operating system at once (``file.flush()``), so a run that is
+interrupted -- Ctrl-C, an exception, even ``SIGKILL`` of the process -- leaves
+every sample it took on disk. Only a power loss can lose the rows that were not
+yet ``fsync``-ed; the writer ``fsync``-s at close and, if asked, every N rows.
+
+Cells are written exactly: floats with ``repr`` (which round-trips), integers
+and booleans as integer literals, ``None`` as an empty cell, strings quoted as
+CSV needs. The same rows therefore give byte-identical files.
+
+:func:`read_run_log` returns one :class:`numpy.ndarray` per column and
+tolerates a last line cut short by a kill.
+
+The column names and units are listed in ``docs/telemetry.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Final, TextIO
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hil_bench.errors import ConfigError, LifecycleError, ProtocolError
+
+__all__ = [
+    "RUN_LOG_COLUMNS",
+    "RUN_LOG_FILENAME",
+    "Cell",
+    "RunLogWriter",
+    "read_run_log",
+]
+
+#: Default file name of the run log inside a run's output folder.
+RUN_LOG_FILENAME: Final = "run.csv"
+
+#: The standard columns, in file order. Units are in the names; see docs/telemetry.md.
+RUN_LOG_COLUMNS: Final[tuple[str, ...]] = (
+    "sample",
+    "t_s",
+    "ref_x_px",
+    "ref_y_px",
+    "hand_x_px",
+    "hand_y_px",
+    "true_hand_x_px",
+    "true_hand_y_px",
+    "true_ref_x_px",
+    "true_ref_y_px",
+    "td_x1_x_px",
+    "td_x1_y_px",
+    "td_x2_x_px_s",
+    "td_x2_y_px_s",
+    "eso_z1_x_px",
+    "eso_z1_y_px",
+    "eso_z2_x_px_s",
+    "eso_z2_y_px_s",
+    "dist_true_x_px_s",
+    "dist_true_y_px_s",
+    "u_x_mm_s",
+    "u_y_mm_s",
+    "cmd_vx_mm_s",
+    "cmd_vy_mm_s",
+    "cmd_vz_mm_s",
+    "error_px",
+    "true_error_px",
+    "t_acquire_s",
+    "t_detect_s",
+    "t_control_s",
+    "t_send_s",
+    "period_s",
+    "period_error_s",
+    "overrun",
+    "latency_s",
+)
+
+#: One cell of a row: a number, a string, or ``None`` for an empty cell.
+Cell = float | int | str | None
+
+_NAME_RE: Final = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_INT_RE: Final = re.compile(r"^[+-]?[0-9]+$")
+_NEEDS_QUOTES: Final = re.compile(r'[",\r\n]')
+
+
+def _format_cell(value: object) -> str:
+    """One cell's text: exact for floats (``repr``), empty for ``None``."""
+    if value is None:
+        return ""
+    if isinstance(value, float):  # also numpy.float64, a float subclass
+        return float.__repr__(value)
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, int):
+        return int.__repr__(value)
+    if isinstance(value, str):
+        if _NEEDS_QUOTES.search(value):
+            return '"' + value.replace('"', '""') + '"'
+        return value
+    if isinstance(value, np.bool_):
+        return "1" if value else "0"
+    if isinstance(value, np.integer):
+        return str(int(value))
+    if isinstance(value, np.floating):
+        return float.__repr__(float(value))
+    raise ConfigError(f"run log cell {value!r}: must be float, int, str or None")
+
+
+def _check_columns(columns: Sequence[str]) -> tuple[str, ...]:
+    names = tuple(columns)
+    if not names:
+        raise ConfigError("run log columns: at least one column is needed")
+    seen: set[str] = set()
+    for name in names:
+        if not isinstance(name, str) or not _NAME_RE.match(name):
+            raise ConfigError(f"run log column {name!r}: must be an identifier ([A-Za-z_]\\w*)")
+        if name in seen:
+            raise ConfigError(f"run log column {name!r}: given twice")
+        seen.add(name)
+    return names
+
+
+class RunLogWriter:
+    """Writes a run log row by row; every row reaches the OS before ``write`` returns.
+
+    Use as a context manager::
+
+        with RunLogWriter(out_dir / RUN_LOG_FILENAME) as log:
+            log.write({"sample": k, "t_s": t_s, "error_px": e_px})
+
+    Parameters
+    ----------
+    path : path of the CSV file; its folder is created; an existing file is replaced.
+    columns : column names in file order (identifiers, unique). Default
+        :data:`RUN_LOG_COLUMNS`.
+    fsync_every_rows : int >= 1 or None. ``fsync`` after every this many rows
+        (survives power loss, costs a disk write each time). ``None`` (default):
+        only at close. Rows are flushed to the OS after every row regardless.
+
+    The header is written (and flushed) when the writer is constructed.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        columns: Sequence[str] = RUN_LOG_COLUMNS,
+        *,
+        fsync_every_rows: int | None = None,
+    ) -> None:
+        self._columns = _check_columns(columns)
+        self._column_set = frozenset(self._columns)
+        if fsync_every_rows is not None and fsync_every_rows < 1:
+            raise ConfigError(f"fsync_every_rows = {fsync_every_rows!r}: must be >= 1 or None")
+        self._fsync_every_rows = fsync_every_rows
+        self._path = Path(path)
+        self._path.parent.mkdir(parents=True, exist_ok=True)
+        self._rows_written = 0
+        self._file: TextIO | None = open(  # noqa: SIM115 - closed in close()
+            self._path, "w", encoding="utf-8", newline=""
+        )
+        self._file.write(",".join(self._columns) + "\n")
+        self._file.flush()
+
+    @property
+    def path(self) -> Path:
+        """The CSV file being written."""
+        return self._path
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Column names in file order."""
+        return self._columns
+
+    @property
+    def rows_written(self) -> int:
+        """Number of rows written so far (the header not counted)."""
+        return self._rows_written
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` has run."""
+        return self._file is None
+
+    def write(self, row: Mapping[str, Cell]) -> None:
+        """Append one sample and flush it to the OS.
+
+        ``row`` maps column names to values; a column it lacks is written as an
+        empty cell. A key that is not a column raises :class:`ConfigError`
+        naming the key; nothing of that row is written. Writing after
+        :meth:`close` raises :class:`LifecycleError`.
+        """
+        file = self._file
+        if file is None:
+            raise LifecycleError(f"run log {self._path}: write after close")
+        if not self._column_set.issuperset(row.keys()):
+            unknown = sorted(str(k) for k in row.keys() - self._column_set)
+            raise ConfigError(
+                f"run log column {unknown[0]!r}: not a column of {self._path.name}"
+                + (f" (also unknown: {', '.join(unknown[1:])})" if len(unknown) > 1 else "")
+            )
+        get = row.get
+        file.write(",".join([_format_cell(get(name)) for name in self._columns]) + "\n")
+        file.flush()
+        self._rows_written += 1
+        if self._fsync_every_rows is not None and self._rows_written % self._fsync_every_rows == 0:
+            os.fsync(file.fileno())
+
+    def write_many(self, rows: Iterable[Mapping[str, Cell]]) -> None:
+        """Write several rows, each as :meth:`write` does."""
+        for row in rows:
+            self.write(row)
+
+    def close(self) -> None:
+        """Flush, ``fsync`` and close the file. Safe to call more than once."""
+        file, self._file = self._file, None
+        if file is None:
+            return
+        try:
+            file.flush()
+            os.fsync(file.fileno())
+        finally:
+            file.close()
+
+    def __enter__(self) -> RunLogWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def _column_array(cells: list[str]) -> NDArray[np.generic]:
+    """Typed array of one column: int64 if every cell is an integer literal,
+    float64 (empty cell -> NaN) if every cell parses as a float, else str."""
+    if cells and all(_INT_RE.match(c) for c in cells):
+        return np.array([int(c) for c in cells], dtype=np.int64)
+    try:
+        return np.array([float(c) if c else np.nan for c in cells], dtype=np.float64)
+    except ValueError:
+        return np.array(cells, dtype=np.str_)
+
+
+def read_run_log(path: str | os.PathLike[str]) -> dict[str, NDArray[np.generic]]:
+    """Read a run log into one array per column, in file order.
+
+    Returns ``{column: array of shape (n_rows,)}``. A column is ``int64`` when
+    every cell is an integer literal (``sample``, ``overrun``), ``float64`` when
+    every cell is a number or empty (empty -> NaN; a column with no rows is
+    float64), else ``str``.
+
+    A last line without its newline (the run was killed while writing it) is
+    dropped. Any other line whose cell count differs from the header raises
+    :class:`ProtocolError` naming the line; so does a file with no header.
+    """
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    if not text.endswith("\n"):
+        cut = text.rfind("\n")
+        text = text[: cut + 1] if cut >= 0 else ""
+    rows = list(csv.reader(io.StringIO(text, newline="")))
+    if not rows:
+        raise ProtocolError(f"run log {path}: no complete header line")
+    header = rows[0]
+    width = len(header)
+    for index, row in enumerate(rows[1:], start=2):
+        if not row and width == 1:
+            row.append("")  # a one-column row with an empty cell is an empty line
+        if len(row) != width:
+            raise ProtocolError(
+                f"run log {path}, line {index}: {len(row)} cells, header has {width}"
+            )
+    by_column = list(zip(*rows[1:], strict=True)) if len(rows) > 1 else [() for _ in header]
+    return {name: _column_array(list(cells)) for name, cells in zip(header, by_column, strict=True)}

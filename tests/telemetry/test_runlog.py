@@ -1,0 +1,214 @@
+"""The run log: written as the run goes, survives a kill, reads back exactly."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_array_equal
+
+from hil_bench.errors import ConfigError, LifecycleError, ProtocolError
+from hil_bench.telemetry import (
+    RUN_LOG_COLUMNS,
+    RunLogWriter,
+    collect_versions,
+    read_run_log,
+    read_run_meta,
+    write_run_meta,
+)
+
+_REPO_ROOT = Path(__file__).resolve().parents[2]
+
+_CHILD = """
+import os, signal, sys
+from hil_bench.telemetry import RunLogWriter
+path, n_rows, how = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+log = RunLogWriter(path)
+for k in range(n_rows):
+    log.write({"sample": k, "t_s": k * 0.02, "error_px": 100.0 / (k + 1)})
+if how == "sigkill":
+    os.kill(os.getpid(), signal.SIGKILL)
+os._exit(1)
+"""
+
+
+def _row(k: int) -> dict[str, float | int | None]:
+    return {"sample": k, "t_s": k * 0.02, "error_px": 100.0 / (k + 1)}
+
+
+@pytest.mark.parametrize(
+    "how",
+    [
+        "exit",
+        pytest.param(
+            "sigkill",
+            marks=pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="POSIX only"),
+        ),
+    ],
+)
+def test_rows_survive_an_abrupt_end_of_the_writing_process(tmp_path: Path, how: str) -> None:
+    path = tmp_path / "run.csv"
+    n_rows = 137
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(_REPO_ROOT), env.get("PYTHONPATH")]))
+    result = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(path), str(n_rows), how],
+        check=False,
+        timeout=60,
+        env=env,
+    )
+    assert result.returncode != 0  # the child really died without closing the writer
+    columns = read_run_log(path)
+    assert_array_equal(columns["sample"], np.arange(n_rows))
+    expected = np.array([100.0 / (k + 1) for k in range(n_rows)])
+    assert_array_equal(columns["error_px"], expected)  # exact: repr round-trips
+    assert np.isnan(columns["latency_s"]).all()
+
+
+def test_rows_survive_keyboard_interrupt_inside_the_with_block(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    holder: list[RunLogWriter] = []
+
+    def interrupted_run() -> None:
+        with RunLogWriter(path) as log:
+            holder.append(log)
+            for k in range(10):
+                log.write(_row(k))
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        interrupted_run()
+    assert holder[0].closed
+    assert_array_equal(read_run_log(path)["sample"], np.arange(10))
+
+
+def test_header_is_on_disk_before_the_first_row(tmp_path: Path) -> None:
+    path = tmp_path / "sub" / "run.csv"
+    with RunLogWriter(path):
+        assert path.read_text() == ",".join(RUN_LOG_COLUMNS) + "\n"
+        columns = read_run_log(path)
+    assert list(columns) == list(RUN_LOG_COLUMNS)
+    assert all(a.shape == (0,) for a in columns.values())
+
+
+def test_reader_drops_a_truncated_last_line(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    with RunLogWriter(path, ["sample", "t_s", "error_px"]) as log:
+        for k in range(5):
+            log.write(_row(k))
+    text = path.read_text()
+    path.write_text(text + "5,0.1")  # a kill cut the sixth row short
+    columns = read_run_log(path)
+    assert_array_equal(columns["sample"], np.arange(5))
+    assert_array_equal(columns["t_s"], [k * 0.02 for k in range(5)])
+    path.write_text(text[:-1])  # the cut fell just before the last newline
+    assert_array_equal(read_run_log(path)["sample"], np.arange(4))
+
+
+def test_reader_refuses_a_short_line_in_the_middle(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    path.write_text("sample,t_s\n0,0.0\n1\n2,0.04\n")
+    with pytest.raises(ProtocolError, match="line 3"):
+        read_run_log(path)
+
+
+def test_reader_refuses_a_file_without_header(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    path.write_text("sample,t_")
+    with pytest.raises(ProtocolError, match="header"):
+        read_run_log(path)
+
+
+def test_unknown_column_is_refused_and_named(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    with RunLogWriter(path) as log:
+        with pytest.raises(ConfigError, match="'hand_z_px'"):
+            log.write({"sample": 0, "hand_z_px": 1.0})
+        assert log.rows_written == 0
+    assert read_run_log(path)["sample"].shape == (0,)
+
+
+def test_missing_keys_are_empty_cells_and_types_are_kept(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    with RunLogWriter(path, ["sample", "t_s", "overrun", "note"]) as log:
+        log.write({"sample": np.int64(0), "t_s": np.float64(0.5), "overrun": True, "note": 'a,"b"'})
+        log.write({"sample": 1, "overrun": False, "note": "plain"})
+    columns = read_run_log(path)
+    assert columns["sample"].dtype == np.int64
+    assert columns["overrun"].dtype == np.int64
+    assert_array_equal(columns["overrun"], [1, 0])
+    assert columns["t_s"][0] == 0.5
+    assert np.isnan(columns["t_s"][1])
+    assert list(columns["note"]) == ['a,"b"', "plain"]
+
+
+def test_bad_columns_and_write_after_close_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="'t_s'"):
+        RunLogWriter(tmp_path / "a.csv", ["t_s", "t_s"])
+    with pytest.raises(ConfigError, match="identifier"):
+        RunLogWriter(tmp_path / "b.csv", ["bad,name"])
+    with pytest.raises(ConfigError, match="fsync_every_rows"):
+        RunLogWriter(tmp_path / "c.csv", fsync_every_rows=0)
+    log = RunLogWriter(tmp_path / "d.csv", fsync_every_rows=2)
+    log.write_many([_row(0), _row(1), _row(2)])
+    log.close()
+    log.close()  # twice is fine
+    with pytest.raises(LifecycleError, match="after close"):
+        log.write(_row(3))
+    assert_array_equal(read_run_log(tmp_path / "d.csv")["sample"], [0, 1, 2])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.one_of(st.none(), st.floats(allow_nan=False)), min_size=1, max_size=20))
+def test_floats_round_trip_exactly(
+    tmp_path_factory: pytest.TempPathFactory, values: list[float | None]
+) -> None:
+    path = tmp_path_factory.mktemp("rt") / "run.csv"
+    with RunLogWriter(path, ["value"]) as log:
+        for v in values:
+            log.write({"value": v})
+    read = read_run_log(path)["value"]
+    expected = np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+    assert_array_equal(read, expected)
+
+
+def test_same_rows_give_identical_files(tmp_path: Path) -> None:
+    for name in ("a.csv", "b.csv"):
+        with RunLogWriter(tmp_path / name) as log:
+            log.write_many(_row(k) for k in range(50))
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+
+
+def test_run_meta_round_trips_and_converts_numpy_and_paths(tmp_path: Path) -> None:
+    meta = {
+        "scenario": "paper-static",
+        "seed": np.int64(7),
+        "mode": "lockstep",
+        "out": tmp_path,
+        "initial_px": np.array([0.0, 0.0]),
+        "versions": collect_versions(["numpy", "no-such-package-xyz"]),
+    }
+    path = write_run_meta(tmp_path / "run", meta)
+    assert path.name == "meta.json"
+    read = read_run_meta(tmp_path / "run")
+    assert read["seed"] == 7
+    assert read["out"] == str(tmp_path)
+    assert read["initial_px"] == [0.0, 0.0]
+    assert read["versions"]["numpy"] == np.__version__
+    assert read["versions"]["no-such-package-xyz"] == "not installed"
+    assert json.loads(path.read_text()) == read
+    assert not any(p.name.endswith(".tmp") for p in path.parent.iterdir())
+
+
+def test_run_meta_refuses_values_that_are_not_json(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="object"):
+        write_run_meta(tmp_path, {"bad": object()})
+    assert not (tmp_path / "meta.json").exists()
