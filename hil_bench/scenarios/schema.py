@@ -1,0 +1,157 @@
+"""The scenario schema: what a scenario file may say, validated with pydantic.
+
+A scenario splits in two halves (see ``docs/scenarios.md``):
+
+* ``[plant]`` — robot, camera preset, initial hand position, target path, image
+  noise, servo rate: what configures the plant (in-process or a plant server);
+  a real robot cell has no such half.
+* ``[controller]`` — parameter preset (or inline axis tables), sampling period,
+  pairing of image axes to robot axes: what configures the controller process.
+
+plus ``[run]`` — duration, stop condition, observation mode, driver, time mode,
+seed. Unknown fields are refused; every error names the file and the field.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+PixelPair = tuple[FiniteFloat, FiniteFloat]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class StaticTargetSpec(_Strict):
+    """A target that stays at one image position."""
+
+    kind: Literal["static"]
+    position_px: PixelPair
+
+
+class CircleTargetSpec(_Strict):
+    """Eq. (42): ``p*(t) = (r sin(w t + phase), r cos(w t + phase)) + centre``."""
+
+    kind: Literal["circle"]
+    radius_px: PositiveFloat = 150.0
+    angular_rate_rad_s: FiniteFloat = 0.2
+    phase_rad: FiniteFloat = 0.0
+    centre_px: PixelPair = (0.0, 0.0)
+
+
+class JumpsTargetSpec(_Strict):
+    """Scripted jumps by sample index: ``positions_px[i]`` from sample ``at_samples[i]``."""
+
+    kind: Literal["jumps"]
+    positions_px: list[PixelPair] = Field(min_length=1)
+    at_samples: list[Annotated[int, Field(ge=0)]] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check_schedule(self) -> JumpsTargetSpec:
+        if len(self.positions_px) != len(self.at_samples):
+            raise ValueError("positions_px and at_samples must have the same length")
+        if self.at_samples[0] != 0:
+            raise ValueError("at_samples must start at 0")
+        if any(b <= a for a, b in zip(self.at_samples, self.at_samples[1:], strict=False)):
+            raise ValueError("at_samples must be strictly increasing")
+        return self
+
+
+class FileTargetSpec(_Strict):
+    """A path read from a CSV file (``t_s, x_px, y_px``), relative to the scenario file."""
+
+    kind: Literal["file"]
+    path: str
+
+
+TargetSpec = Annotated[
+    StaticTargetSpec | CircleTargetSpec | JumpsTargetSpec | FileTargetSpec,
+    Field(discriminator="kind"),
+]
+
+
+class NoiseSpec(_Strict):
+    """Seeded image noise per axis: normal with ``sigma_px``, clipped to ``+-clip_px``."""
+
+    sigma_px: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] = 5.0 / 3.0
+    clip_px: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] = 5.0
+
+
+class PlantSpec(_Strict):
+    """The plant half."""
+
+    robot: str = "scara_604s"
+    camera: str = "overhead"
+    hand_start_px: PixelPair = (0.0, 0.0)
+    target: TargetSpec
+    noise: NoiseSpec = NoiseSpec()
+    physics_step_s: PositiveFloat = 1.0 / 240.0
+    servo_rate_hz: PositiveFloat = 62.5
+
+
+AxisName = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
+
+
+class PairingSpec(_Strict):
+    """Which signed robot base axis each image axis's control drives."""
+
+    x: AxisName
+    y: AxisName
+
+    @model_validator(mode="after")
+    def _distinct(self) -> PairingSpec:
+        if self.x[1] == self.y[1]:
+            raise ValueError("image x and image y must drive different robot axes")
+        return self
+
+
+class ControllerSpec(_Strict):
+    """The controller half."""
+
+    preset: str = "table1"
+    presets_file: str | None = None
+    x: dict[str, Any] | None = None
+    """Inline overrides of the x axis's parameters (fields of AxisParams)."""
+    y: dict[str, Any] | None = None
+    """Inline overrides of the y axis's parameters."""
+    period_s: PositiveFloat = 0.02
+    pairing: PairingSpec | Literal["default"] = "default"
+    u_max_mm_s: PositiveFloat | None = None
+    stale_policy: Literal["hold", "zero"] = "zero"
+
+
+class RunSpec(_Strict):
+    """How the run goes."""
+
+    duration_s: PositiveFloat = 12.0
+    threshold_px: PositiveFloat = 10.0
+    stop_on_threshold: bool = False
+    tail_s: PositiveFloat = 2.0
+    mode: Literal["analytic", "rendered"] = "analytic"
+    driver: str = "sim"
+    time_mode: Literal["lockstep", "realtime"] = "lockstep"
+    seed: int = 1
+    figures: Literal["static", "circle", "experiment"] = "static"
+
+    @field_validator("duration_s")
+    @classmethod
+    def _bounded(cls, value: float) -> float:
+        if value > 24 * 3600 or math.isnan(value):
+            raise ValueError("must be at most one day")
+        return value
+
+
+class Scenario(_Strict):
+    """A whole scenario file."""
+
+    name: str
+    description: str = ""
+    plant: PlantSpec
+    controller: ControllerSpec = ControllerSpec()
+    run: RunSpec = RunSpec()

@@ -1,0 +1,86 @@
+"""Scenario files: the shipped ones load, overrides apply, bad fields are named."""
+
+from pathlib import Path
+
+import pytest
+
+from hil_bench.errors import ScenarioError
+from hil_bench.scenarios import apply_overrides, list_shipped, load_scenario
+
+
+def test_the_paper_scenarios_ship_and_load() -> None:
+    assert {"paper-static", "paper-circle", "paper-experiment"} <= set(list_shipped())
+    static, _ = load_scenario("paper-static")
+    assert static.controller.preset == "table1"
+    assert static.plant.hand_start_px == (0.0, 0.0)
+    assert static.plant.target.kind == "static"
+    assert static.plant.target.position_px == (200.0, -100.0)
+    assert static.plant.noise.clip_px == 5.0
+    circle, _ = load_scenario("paper-circle")
+    assert circle.plant.target.kind == "circle"
+    experiment, _ = load_scenario("paper-experiment")
+    assert experiment.controller.preset == "experiment"
+    assert experiment.plant.target.kind == "jumps"
+    assert experiment.plant.target.at_samples == [0, 10]
+    assert experiment.run.stop_on_threshold
+
+
+def test_overrides_set_nested_fields_with_toml_values() -> None:
+    scenario, _ = load_scenario("paper-static", ["controller.period_s=0.01", "run.mode=rendered",
+                                                 "plant.target.position_px=[150, 20]"])
+    assert scenario.controller.period_s == 0.01
+    assert scenario.run.mode == "rendered"
+    assert scenario.plant.target.position_px == (150.0, 20.0)
+
+
+def test_an_override_without_a_value_is_refused() -> None:
+    with pytest.raises(ScenarioError, match="expected FIELD=VALUE"):
+        apply_overrides({}, ["controller.period_s"])
+
+
+def test_a_wrong_field_in_a_file_is_named_with_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\n[plant]\ntarget = { kind = "static", position_px = [1, 2] }\n'
+                    '[controller]\nperiod_s = -0.02\n')
+    with pytest.raises(ScenarioError, match=r"bad.toml: controller.period_s: .*greater than 0"):
+        load_scenario(path)
+
+
+def test_an_unknown_field_is_refused_by_name(tmp_path: Path) -> None:
+    path = tmp_path / "typo.toml"
+    path.write_text('name = "typo"\n[plant]\ntarget = { kind = "static", position_px = [1, 2] }\n'
+                    'camra = "paper"\n')
+    with pytest.raises(ScenarioError, match=r"typo.toml: plant.camra: Extra inputs"):
+        load_scenario(path)
+
+
+def test_an_unknown_target_kind_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "kind.toml"
+    path.write_text('name = "k"\n[plant]\ntarget = { kind = "spiral" }\n')
+    with pytest.raises(ScenarioError, match=r"kind.toml: plant.target"):
+        load_scenario(path)
+
+
+def test_jumps_must_start_at_sample_zero_and_increase(tmp_path: Path) -> None:
+    path = tmp_path / "jumps.toml"
+    path.write_text('name = "j"\n[plant]\ntarget = { kind = "jumps", '
+                    'positions_px = [[1, 2], [3, 4]], at_samples = [0, 0] }\n')
+    with pytest.raises(ScenarioError, match="strictly increasing"):
+        load_scenario(path)
+
+
+def test_a_pairing_must_use_two_different_robot_axes() -> None:
+    with pytest.raises(ScenarioError, match="different robot axes"):
+        load_scenario("paper-static", ['controller.pairing={x = "+x", y = "-x"}'])
+
+
+def test_bad_toml_is_reported_with_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "broken.toml"
+    path.write_text("name = \n")
+    with pytest.raises(ScenarioError, match=r"broken.toml: not valid TOML"):
+        load_scenario(path)
+
+
+def test_an_unknown_scenario_name_lists_the_shipped_ones() -> None:
+    with pytest.raises(ScenarioError, match="paper-static"):
+        load_scenario("paper-nothing")
