@@ -1,0 +1,29 @@
+"""Seeded image noise: normal, clipped per axis (the paper's "max magnitude +-5 px")."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class ImageNoise:
+    """Draws (2,) px noise vectors, N(0, sigma_px) clipped to +-clip_px per axis."""
+
+    def __init__(self, sigma_px: float, clip_px: float, seed: int) -> None:
+        self.sigma_px = sigma_px
+        self.clip_px = clip_px
+        self.seed = seed
+        self._rng = np.random.default_rng(seed)
+
+    def reset(self) -> None:
+        """Restart the sequence from the seed."""
+        self._rng = np.random.default_rng(self.seed)
+
+    def sample_px(self) -> FloatArray:
+        """One noise vector (2,) px."""
+        if self.sigma_px == 0.0:
+            return np.zeros(2)
+        draw = self._rng.normal(0.0, self.sigma_px, size=2)
+        return np.clip(draw, -self.clip_px, self.clip_px)

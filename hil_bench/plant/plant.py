@@ -1,0 +1,297 @@
+"""The plant: a PyBullet robot seen by a fixed camera, driven by Cartesian hand velocity.
+
+Work frame: the robot base frame's axes, origin on the robot's base axis at the height
+of the work plane (z = 0 for the shipped robots). All public positions are mm, image
+points are centred px (x right, y up), velocities mm/s, times s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from hil_bench.errors import ConfigError, FeatureNotFoundError, LimitError
+from hil_bench.plant.config import PlantConfig, RenderMode
+from hil_bench.plant.motion import clamp_speed, clamp_to_box, dls_joint_velocity, resolve_rates
+from hil_bench.plant.noise import ImageNoise
+from hil_bench.plant.pairing import AxisPairing
+from hil_bench.plant.targets import TargetPath
+from hil_bench.plant.truth import total_disturbance_px_s
+from hil_bench.plant.world import RobotWorld
+from hil_bench.vision.camera import CameraModel
+from hil_bench.vision.detect import detect_hand_and_target
+from hil_bench.vision.render import Renderer
+from robots import robot_description
+
+FloatArray = npt.NDArray[np.float64]
+
+_DRIFT_GAIN_PER_STEP = 0.5  # fraction of the position lag corrected per physics step
+_IK_TOLERANCE_MM = 0.01
+_IK_ITERATIONS = 200
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One sample: measured hand and target px (2,), the truth, the noise, the clock."""
+
+    hand_px: FloatArray
+    target_px: FloatArray
+    hand_true_px: FloatArray
+    noise_px: FloatArray
+    sample_index: int
+    time_s: float
+
+
+class Plant:
+    """A robot, a camera and a target in its own PyBullet DIRECT client."""
+
+    def __init__(self, config: PlantConfig | None = None) -> None:
+        self.config = config or PlantConfig()
+        cfg = self.config
+        self.robot = robot_description(cfg.robot)
+        self.camera = CameraModel.from_preset(cfg.camera_preset)
+        self.box_min_mm = np.asarray(cfg.workspace_min_mm or self.robot.workspace_min_mm, float)
+        self.box_max_mm = np.asarray(cfg.workspace_max_mm or self.robot.workspace_max_mm, float)
+        if np.any(self.box_min_mm >= self.box_max_mm):
+            raise ConfigError("workspace_min_mm must be below workspace_max_mm on every axis")
+        self.max_speed_mm_s = cfg.max_speed_mm_s or self.robot.max_speed_mm_s
+        self.target_path: TargetPath = cfg.target
+        self._world = RobotWorld(self.robot, cfg.physics_step_s, cfg.gravity)
+        if not cfg.render_robot:
+            self._world.hide_robot()
+        self._renderer = Renderer(self.camera, self._world.client_id)
+        self._noise = ImageNoise(cfg.noise_sigma_px, cfg.noise_clip_px, cfg.seed)
+        self.time_s = 0.0
+        self.sample_index = 0
+        self._last_velocity_mm_s = np.zeros(3)
+        self._last_period_s = cfg.physics_step_s
+        self._noise_px = np.zeros(2)
+        self._previous_noise_px = np.zeros(2)
+        self._target_mm = np.zeros(3)
+        q_rest = np.asarray(self.robot.rest_positions, dtype=np.float64)
+        self._world.set_joint_positions(q_rest)
+        self._restart_clock()
+
+    # ----- state -------------------------------------------------------------------
+    @property
+    def client_id(self) -> int:
+        """This plant's own PyBullet client id."""
+        return self._world.client_id
+
+    def hand_position_mm(self) -> FloatArray:
+        """The hand point W (3,) mm in the work frame."""
+        return self._world.hand_position_m() * 1000.0
+
+    def joint_positions_rad(self) -> FloatArray:
+        """Driven joint positions (n,): rad for revolute joints, m for prismatic ones."""
+        return self._world.joint_positions()
+
+    def target_position_mm(self) -> FloatArray:
+        """Where the target object is (3,) mm, on the work plane."""
+        return np.array(self._target_mm, dtype=np.float64)
+
+    def hand_image_px(self) -> FloatArray:
+        """The true (noise-free) image of the hand point (2,) px."""
+        return np.asarray(self.camera.project_mm(self.hand_position_mm()), dtype=np.float64)
+
+    def target_image_px(self) -> FloatArray:
+        """The true image of the target (2,) px (the path's value at this sample)."""
+        return self.camera.project_mm(self._target_mm)
+
+    def substeps_for(self, period_s: float) -> int:
+        """Physics steps per control period: ``round(period_s / physics_step_s)``, at least 1."""
+        return max(1, round(period_s / self.config.physics_step_s))
+
+    # ----- resets ------------------------------------------------------------------
+    def _restart_clock(self) -> None:
+        self.time_s = 0.0
+        self.sample_index = 0
+        self._noise.reset()
+        self._noise_px = np.zeros(2)
+        self._previous_noise_px = np.zeros(2)
+        self._last_velocity_mm_s = np.zeros(3)
+        self._world.command_joint_rates(np.zeros(len(self._world.joints.indices)))
+        self._place_target()
+
+    def set_target_path(self, path: TargetPath) -> None:
+        """Follow a new target path from the current sample on."""
+        self.target_path = path
+        self._place_target()
+
+    def _place_target(self) -> None:
+        p_px = self.target_path.image_px(self.time_s, self.sample_index)
+        self._target_mm = self.camera.backproject_px(p_px, self.config.work_plane_z_mm)
+        self._world.place_target_mm(self._target_mm)
+
+    def reset_hand_mm(self, xyz_mm: npt.ArrayLike) -> FloatArray:
+        """Put the hand at ``xyz_mm`` (3,) by inverse kinematics; restart time and target.
+
+        Returns the joint positions. Raises :class:`LimitError` if the point is outside
+        the workspace box or cannot be reached within the joint limits.
+        """
+        goal = np.asarray(xyz_mm, dtype=np.float64)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            raise LimitError(f"reset position must be 3 finite numbers in mm, got {xyz_mm!r}")
+        if np.any(goal < self.box_min_mm - 1e-9) or np.any(goal > self.box_max_mm + 1e-9):
+            raise LimitError(f"reset position {goal} mm is outside the workspace box")
+        seeds = (self.robot.rest_positions, *self.robot.ik_seeds)
+        best_q, best_miss_mm = None, np.inf
+        for seed in seeds:
+            q, miss_mm = self._solve_ik(goal, np.asarray(seed, dtype=np.float64))
+            if miss_mm < best_miss_mm:
+                best_q, best_miss_mm = q, miss_mm
+            if miss_mm < _IK_TOLERANCE_MM:
+                break
+        assert best_q is not None
+        self._world.set_joint_positions(best_q)
+        if best_miss_mm >= _IK_TOLERANCE_MM:
+            raise LimitError(
+                f"hand position {goal} mm is not reachable (misses by {best_miss_mm:.2f} mm)"
+            )
+        q = best_q
+        self._restart_clock()
+        return q
+
+    def _solve_ik(self, goal_mm: FloatArray, q: FloatArray) -> tuple[FloatArray, float]:
+        """Damped least squares IK from ``q``; returns (joints, remaining miss in mm)."""
+        world, joints = self._world, self._world.joints
+        miss_mm = np.inf
+        for _ in range(_IK_ITERATIONS):
+            world.set_joint_positions(q)
+            error_m = (goal_mm - self.hand_position_mm()) / 1000.0
+            miss_mm = float(np.linalg.norm(error_m)) * 1000.0
+            if miss_mm < _IK_TOLERANCE_MM:
+                break
+            step = dls_joint_velocity(world.hand_jacobian(q), error_m, damping=0.02)
+            q = np.clip(q + step, joints.lower, joints.upper)
+        return q, miss_mm
+
+    def reset_hand_px(self, p_px: npt.ArrayLike, z_mm: float | None = None) -> FloatArray:
+        """Put the hand where its image is ``p_px`` (2,), on the plane z = ``z_mm``
+        (default the work plane), back-projected through the plant's own camera."""
+        plane = self.config.work_plane_z_mm if z_mm is None else z_mm
+        point = self.camera.backproject_px(p_px, plane)
+        return self.reset_hand_mm(point)
+
+    # ----- motion ------------------------------------------------------------------
+    def apply_velocity(self, velocity_mm_s: npt.ArrayLike, period_s: float) -> FloatArray:
+        """Drive the hand at U (3,) mm/s for one control period of whole physics steps.
+
+        U is clamped to the speed limit and to the workspace box; joints stop at their
+        position limits and are slowed to their rate limits. Returns the realised mean
+        hand velocity (3,) mm/s over the period. Raises :class:`LimitError` if U or
+        ``period_s`` is not finite.
+        """
+        command = np.asarray(velocity_mm_s, dtype=np.float64)
+        if command.shape != (3,) or not np.all(np.isfinite(command)):
+            raise LimitError(f"velocity must be 3 finite numbers in mm/s, got {velocity_mm_s!r}")
+        if not (np.isfinite(period_s) and period_s > 0):
+            raise LimitError(f"period_s must be finite and > 0, got {period_s!r}")
+        world, joints = self._world, self._world.joints
+        dt_s = self.config.physics_step_s
+        n_steps = self.substeps_for(period_s)
+        command = clamp_speed(command, self.max_speed_mm_s)
+        start_mm = self.hand_position_mm()
+        reference_mm = start_mm.copy()
+        for _ in range(n_steps):
+            q = world.joint_positions()
+            hand_mm = self.hand_position_mm()
+            v_mm_s = clamp_to_box(command, reference_mm, self.box_min_mm, self.box_max_mm, dt_s)
+            lag_mm_s = _DRIFT_GAIN_PER_STEP * (reference_mm - hand_mm) / dt_s
+            reference_mm = reference_mm + v_mm_s * dt_s
+            goal_m_s = (v_mm_s + lag_mm_s) / 1000.0
+            qdot = resolve_rates(
+                world.hand_jacobian(q),
+                goal_m_s,
+                q,
+                joints.lower,
+                joints.upper,
+                joints.max_rate,
+                dt_s,
+            )
+            world.command_joint_rates(qdot)
+            world.step()
+        world.command_joint_rates(np.zeros(len(joints.indices)))
+        elapsed_s = n_steps * dt_s
+        applied = (self.hand_position_mm() - start_mm) / elapsed_s
+        self.time_s += elapsed_s
+        self.sample_index += 1
+        self._last_velocity_mm_s = applied
+        self._last_period_s = elapsed_s
+        self._place_target()
+        return applied
+
+    # ----- vision ------------------------------------------------------------------
+    def render_frame(self) -> npt.NDArray[np.uint8]:
+        """The camera's current view, (H, W, 3) uint8 RGB."""
+        self._world.sync_marker()
+        return self._renderer.render()
+
+    def observe(self, mode: RenderMode | None = None) -> Observation:
+        """Measure hand and target px, adding the seeded noise to the hand.
+
+        ``mode`` "analytic" projects the known positions; "rendered" renders a frame and
+        detects both features in it. Raises :class:`FeatureNotFoundError` naming the
+        feature that is outside the image or not detected.
+        """
+        mode = mode or self.config.render_mode
+        hand_true = self.hand_image_px()
+        if mode == "analytic":
+            target = self.target_image_px()
+            for name, point in (("hand", hand_true), ("target", target)):
+                if not self.camera.in_image(point):
+                    raise FeatureNotFoundError(f"{name} is outside the image at {point} px")
+            hand_measured = hand_true
+        elif mode == "rendered":
+            detection = detect_hand_and_target(self.render_frame())
+            hand_measured, target = detection.hand_px, detection.target_px
+        else:
+            raise ConfigError(f"unknown observation mode {mode!r}")
+        self._previous_noise_px = self._noise_px
+        self._noise_px = self._noise.sample_px()
+        return Observation(
+            hand_px=hand_measured + self._noise_px,
+            target_px=target,
+            hand_true_px=hand_true,
+            noise_px=self._noise_px.copy(),
+            sample_index=self.sample_index,
+            time_s=self.time_s,
+        )
+
+    # ----- ground truth ------------------------------------------------------------
+    def true_image_jacobian_px_per_mm(self) -> FloatArray:
+        """J(W) of eq. (19) at the current hand position, (2, 3) px/mm."""
+        return np.asarray(self.camera.jacobian_px_per_mm(self.hand_position_mm()), dtype=np.float64)
+
+    def last_applied_velocity_mm_s(self) -> FloatArray:
+        """The realised hand velocity (3,) mm/s of the last :meth:`apply_velocity`."""
+        return np.array(self._last_velocity_mm_s, dtype=np.float64)
+
+    def true_disturbance_px_s(
+        self, pairing: AxisPairing, j_hat_px_per_mm: tuple[float, float]
+    ) -> FloatArray:
+        """The total disturbance a(t) (2,) px/s of eq. (24) for the last command.
+
+        The noise part is the change of the injected noise between the last two
+        observations divided by the last control period.
+        """
+        noise_rate = (self._noise_px - self._previous_noise_px) / self._last_period_s
+        return total_disturbance_px_s(
+            self.true_image_jacobian_px_per_mm(),
+            self._last_velocity_mm_s,
+            pairing,
+            j_hat_px_per_mm,
+            noise_rate,
+        )
+
+    def close(self) -> None:
+        """Release the PyBullet client (idempotent)."""
+        self._world.close()
+
+    def __enter__(self) -> Plant:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

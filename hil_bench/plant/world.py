@@ -1,0 +1,212 @@
+"""The PyBullet world of one plant: its own DIRECT client, the robot, marker and target.
+
+Every call passes ``physicsClientId``; nothing is global, so plants can coexist.
+Positions in this module's public methods are mm in the work frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pybullet as p
+
+from hil_bench.errors import ConfigError
+from robots import RobotDescription
+
+FloatArray = npt.NDArray[np.float64]
+
+HAND_RGBA = (1.0, 0.0, 0.0, 1.0)  # (255, 0, 0): hil_bench.vision.detect.HAND_MARKER
+TARGET_RGBA = (0.0, 200.0 / 255.0, 0.0, 1.0)  # (0, 200, 0): detect.TARGET
+MARKER_RADIUS_MM = 15.0
+TARGET_HALF_SIDE_MM = 20.0
+TARGET_HALF_THICKNESS_MM = 1.0
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """The driven joints: PyBullet indices, limits (rad or m) and rate/force limits."""
+
+    indices: tuple[int, ...]
+    lower: FloatArray
+    upper: FloatArray
+    max_rate: FloatArray
+    max_force: FloatArray
+    translation_mask: FloatArray
+    dof_columns: tuple[int, ...]
+    n_dof: int
+
+
+class RobotWorld:
+    """Owns a DIRECT physics client with one robot, a hand marker and a target object."""
+
+    def __init__(self, desc: RobotDescription, physics_step_s: float, gravity: bool) -> None:
+        self.desc = desc
+        self.client_id: int = p.connect(p.DIRECT)
+        cid = self.client_id
+        p.setTimeStep(physics_step_s, physicsClientId=cid)
+        p.setGravity(0.0, 0.0, -9.81 if gravity else 0.0, physicsClientId=cid)
+        base_m = [v / 1000.0 for v in desc.base_position_mm]
+        self.robot_id: int = p.loadURDF(
+            str(desc.urdf_path), basePosition=base_m, useFixedBase=True, physicsClientId=cid
+        )
+        self.joints = self._read_joints()
+        self.marker_link = self._link_index(desc.marker_link)
+        self.marker_offset_m = np.asarray(desc.marker_offset_mm, dtype=np.float64) / 1000.0
+        self.marker_body: int | None = None
+        if not desc.marker_in_urdf:
+            self.marker_body = self._visual_body(
+                p.createVisualShape(
+                    p.GEOM_SPHERE,
+                    radius=MARKER_RADIUS_MM / 1000.0,
+                    rgbaColor=HAND_RGBA,
+                    physicsClientId=cid,
+                )
+            )
+        half = [TARGET_HALF_SIDE_MM / 1000.0] * 2 + [TARGET_HALF_THICKNESS_MM / 1000.0]
+        self.target_body = self._visual_body(
+            p.createVisualShape(
+                p.GEOM_BOX, halfExtents=half, rgbaColor=TARGET_RGBA, physicsClientId=cid
+            )
+        )
+
+    def _visual_body(self, visual_shape: int) -> int:
+        body: int = p.createMultiBody(
+            baseMass=0.0, baseVisualShapeIndex=visual_shape, physicsClientId=self.client_id
+        )
+        return body
+
+    def _link_index(self, name: str) -> int:
+        cid = self.client_id
+        for j in range(p.getNumJoints(self.robot_id, physicsClientId=cid)):
+            if p.getJointInfo(self.robot_id, j, physicsClientId=cid)[12].decode() == name:
+                return j
+        raise ConfigError(f"robot {self.desc.name}: no link named {name!r}")
+
+    def _read_joints(self) -> JointInfo:
+        cid = self.client_id
+        by_name: dict[str, tuple[int, int, float, float, float, float]] = {}
+        dof = 0
+        for j in range(p.getNumJoints(self.robot_id, physicsClientId=cid)):
+            info = p.getJointInfo(self.robot_id, j, physicsClientId=cid)
+            if info[2] == p.JOINT_FIXED:
+                continue
+            by_name[info[1].decode()] = (j, dof, info[8], info[9], info[11], info[10])
+            dof += 1
+        missing = [n for n in self.desc.joints if n not in by_name]
+        if missing:
+            raise ConfigError(f"robot {self.desc.name}: joints not in URDF: {missing}")
+        rows = [by_name[n] for n in self.desc.joints]
+        return JointInfo(
+            indices=tuple(r[0] for r in rows),
+            lower=np.array([r[2] for r in rows]),
+            upper=np.array([r[3] for r in rows]),
+            max_rate=np.array([r[4] if r[4] > 0 else 1.0 for r in rows]),
+            max_force=np.array([r[5] if r[5] > 0 else 100.0 for r in rows]),
+            translation_mask=np.array(
+                [1.0 if n in self.desc.translation_joints else 0.0 for n in self.desc.joints]
+            ),
+            dof_columns=tuple(r[1] for r in rows),
+            n_dof=dof,
+        )
+
+    def joint_positions(self) -> FloatArray:
+        """Driven joint positions (n,) in rad or m."""
+        states = p.getJointStates(
+            self.robot_id, self.joints.indices, physicsClientId=self.client_id
+        )
+        return np.array([s[0] for s in states])
+
+    def set_joint_positions(self, q: FloatArray) -> None:
+        """Teleport the driven joints to ``q`` (n,) with zero velocity."""
+        for index, value in zip(self.joints.indices, q, strict=True):
+            p.resetJointState(
+                self.robot_id, index, float(value), 0.0, physicsClientId=self.client_id
+            )
+
+    def hand_position_m(self) -> FloatArray:
+        """The hand point W (3,) in metres (marker link origin plus the marker offset)."""
+        state = p.getLinkState(
+            self.robot_id,
+            self.marker_link,
+            computeForwardKinematics=True,
+            physicsClientId=self.client_id,
+        )
+        origin = np.asarray(state[4], dtype=np.float64)
+        if not self.marker_offset_m.any():
+            return origin
+        rot = np.asarray(p.getMatrixFromQuaternion(state[5]), dtype=np.float64).reshape(3, 3)
+        return np.asarray(origin + rot @ self.marker_offset_m, dtype=np.float64)
+
+    def hand_jacobian(self, q: FloatArray) -> FloatArray:
+        """Linear Jacobian (3, n) of the hand point w.r.t. the driven joints (m/rad, m/m)."""
+        cid = self.client_id
+        state = p.getLinkState(
+            self.robot_id, self.marker_link, computeForwardKinematics=True, physicsClientId=cid
+        )
+        com = np.asarray(state[0], dtype=np.float64)
+        com_rot = np.asarray(p.getMatrixFromQuaternion(state[1]), dtype=np.float64).reshape(3, 3)
+        local = com_rot.T @ (self.hand_position_m() - com)
+        all_q = [0.0] * self.joints.n_dof
+        for column, value in zip(self.joints.dof_columns, q, strict=True):
+            all_q[column] = float(value)
+        zeros = [0.0] * self.joints.n_dof
+        linear, _ = p.calculateJacobian(
+            self.robot_id,
+            self.marker_link,
+            local.tolist(),
+            all_q,
+            zeros,
+            zeros,
+            physicsClientId=cid,
+        )
+        full = np.asarray(linear, dtype=np.float64)
+        return full[:, list(self.joints.dof_columns)] * self.joints.translation_mask
+
+    def command_joint_rates(self, qdot: FloatArray) -> None:
+        """Velocity-control the driven joints at ``qdot`` (n,) for the next steps."""
+        p.setJointMotorControlArray(
+            self.robot_id,
+            list(self.joints.indices),
+            p.VELOCITY_CONTROL,
+            targetVelocities=qdot.tolist(),
+            forces=self.joints.max_force.tolist(),
+            physicsClientId=self.client_id,
+        )
+
+    def step(self) -> None:
+        """One physics step."""
+        p.stepSimulation(physicsClientId=self.client_id)
+
+    def place_target_mm(self, point_mm: FloatArray) -> None:
+        """Put the target tile so its top face's centre is at ``point_mm`` (3,)."""
+        centre = np.asarray(point_mm, dtype=np.float64) / 1000.0
+        centre[2] -= TARGET_HALF_THICKNESS_MM / 1000.0
+        p.resetBasePositionAndOrientation(
+            self.target_body, centre.tolist(), [0, 0, 0, 1], physicsClientId=self.client_id
+        )
+
+    def sync_marker(self) -> None:
+        """Move a plant-drawn marker (robots without one in the URDF) onto the hand point."""
+        if self.marker_body is not None:
+            p.resetBasePositionAndOrientation(
+                self.marker_body,
+                self.hand_position_m().tolist(),
+                [0, 0, 0, 1],
+                physicsClientId=self.client_id,
+            )
+
+    def hide_robot(self) -> None:
+        """Make the robot's links invisible to the renderer (the marker stays visible)."""
+        cid = self.client_id
+        for link in range(-1, p.getNumJoints(self.robot_id, physicsClientId=cid)):
+            if link == self.marker_link and self.desc.marker_in_urdf:
+                continue
+            p.changeVisualShape(self.robot_id, link, rgbaColor=[0, 0, 0, 0], physicsClientId=cid)
+
+    def close(self) -> None:
+        """Disconnect the client (idempotent)."""
+        if self.client_id >= 0:
+            p.disconnect(physicsClientId=self.client_id)
+            self.client_id = -1

@@ -1,0 +1,107 @@
+"""Robot models: one URDF and one TOML description per robot.
+
+Adding a robot is adding ``robots/<name>.toml`` (and its URDF, unless the
+description points into pybullet_data with ``urdf = "pybullet_data:<path>"``).
+Lengths in the TOML are in mm; joint values in rad (revolute) or m (prismatic),
+as PyBullet reads them.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hil_bench.errors import ConfigError
+
+ROBOTS_DIR = Path(__file__).resolve().parent
+_PYBULLET_DATA_PREFIX = "pybullet_data:"
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """What the plant needs to know about one robot (mm for lengths)."""
+
+    name: str
+    urdf_path: Path
+    description: str
+    base_position_mm: tuple[float, float, float]
+    joints: tuple[str, ...]
+    translation_joints: tuple[str, ...]
+    marker_link: str
+    marker_offset_mm: tuple[float, float, float]
+    marker_in_urdf: bool
+    rest_positions: tuple[float, ...]
+    ik_seeds: tuple[tuple[float, ...], ...]
+    workspace_min_mm: tuple[float, float, float]
+    workspace_max_mm: tuple[float, float, float]
+    max_speed_mm_s: float
+
+
+def robot_names() -> list[str]:
+    """Names of the robots shipped in this directory, sorted."""
+    return sorted(p.stem for p in ROBOTS_DIR.glob("*.toml"))
+
+
+def _toml_loads(text: str) -> dict[str, Any]:
+    try:
+        module = importlib.import_module("tomllib")
+    except ModuleNotFoundError:  # Python 3.10
+        module = importlib.import_module("tomli")
+    result: dict[str, Any] = module.loads(text)
+    return result
+
+
+def _resolve_urdf(value: str) -> Path:
+    if value.startswith(_PYBULLET_DATA_PREFIX):
+        import pybullet_data
+
+        return Path(pybullet_data.getDataPath()) / value[len(_PYBULLET_DATA_PREFIX) :]
+    return ROBOTS_DIR / value
+
+
+def _vec3(data: dict[str, Any], key: str, source: Path) -> tuple[float, float, float]:
+    value = data[key]
+    if len(value) != 3:
+        raise ConfigError(f"{source}: {key} must have 3 numbers, got {value!r}")
+    return (float(value[0]), float(value[1]), float(value[2]))
+
+
+def robot_description(name: str) -> RobotDescription:
+    """Read ``robots/<name>.toml``; raise :class:`ConfigError` if unknown or malformed."""
+    source = ROBOTS_DIR / f"{name}.toml"
+    if not source.is_file():
+        raise ConfigError(f"unknown robot {name!r}; known: {', '.join(robot_names())}")
+    data = _toml_loads(source.read_text(encoding="utf-8"))
+    try:
+        joints = tuple(str(j) for j in data["joints"])
+        translation = tuple(str(j) for j in data.get("translation_joints", joints))
+        rest = tuple(float(q) for q in data["rest_positions"])
+        desc = RobotDescription(
+            name=str(data["name"]),
+            urdf_path=_resolve_urdf(str(data["urdf"])),
+            description=str(data.get("description", "")),
+            base_position_mm=_vec3(data, "base_position_mm", source),
+            joints=joints,
+            translation_joints=translation,
+            marker_link=str(data["marker_link"]),
+            marker_offset_mm=_vec3(data, "marker_offset_mm", source),
+            marker_in_urdf=bool(data["marker_in_urdf"]),
+            rest_positions=rest,
+            ik_seeds=tuple(tuple(float(q) for q in seed) for seed in data.get("ik_seeds", [])),
+            workspace_min_mm=_vec3(data, "workspace_min_mm", source),
+            workspace_max_mm=_vec3(data, "workspace_max_mm", source),
+            max_speed_mm_s=float(data["max_speed_mm_s"]),
+        )
+    except KeyError as exc:
+        raise ConfigError(f"{source}: missing field {exc.args[0]!r}") from exc
+    if desc.name != name:
+        raise ConfigError(f"{source}: name = {desc.name!r} does not match the file name")
+    if any(len(seed) != len(joints) for seed in (rest, *desc.ik_seeds)):
+        raise ConfigError(f"{source}: rest_positions and ik_seeds need one value per joint")
+    if not set(translation) <= set(joints):
+        raise ConfigError(f"{source}: translation_joints must be a subset of joints")
+    if not desc.urdf_path.is_file():
+        raise ConfigError(f"{source}: URDF not found at {desc.urdf_path}")
+    return desc

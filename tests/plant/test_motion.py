@@ -1,0 +1,37 @@
+"""The pure resolved-rate helpers."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from hil_bench.plant.motion import clamp_speed, clamp_to_box, dls_joint_velocity, resolve_rates
+
+
+def test_dls_inverts_a_well_conditioned_jacobian() -> None:
+    jac = np.array([[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.0]])
+    v = np.array([0.1, -0.2, 0.3])
+    assert_allclose(jac @ dls_joint_velocity(jac, v, damping=1e-4), v, rtol=1e-6)
+
+
+def test_clamp_speed_keeps_direction() -> None:
+    out = clamp_speed(np.array([300.0, 400.0, 0.0]), 100.0)
+    assert_allclose(out, [60.0, 80.0, 0.0], atol=1e-12)
+
+
+def test_clamp_to_box_stops_at_the_wall_and_allows_moving_back() -> None:
+    lo, hi = np.full(3, -10.0), np.full(3, 10.0)
+    pos = np.array([9.0, 0.0, 12.0])
+    out = clamp_to_box(np.array([100.0, 5.0, 50.0]), pos, lo, hi, dt_s=0.1)
+    assert_allclose(out, [10.0, 5.0, 0.0], atol=1e-12)
+    back = clamp_to_box(np.array([0.0, 0.0, -50.0]), pos, lo, hi, dt_s=0.1)
+    assert_allclose(back, [0.0, 0.0, -50.0], atol=1e-12)
+
+
+def test_resolve_rates_freezes_joint_at_its_limit_and_scales_to_rate_limit() -> None:
+    jac = np.eye(3)
+    q = np.array([0.99, 0.0, 0.0])
+    lower, upper = np.full(3, -1.0), np.full(3, 1.0)
+    qdot = resolve_rates(jac, np.array([1.0, 4.0, 0.0]), q, lower, upper, np.full(3, 2.0), 0.1)
+    assert qdot[0] == 0.0
+    assert_allclose(qdot[1], 2.0, rtol=1e-3)

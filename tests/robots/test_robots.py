@@ -1,0 +1,57 @@
+"""The robot descriptions and their URDFs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as p
+import pytest
+from numpy.testing import assert_allclose
+
+from hil_bench.errors import ConfigError
+from hil_bench.plant import Plant, PlantConfig
+from robots import robot_description, robot_names
+
+
+def test_shipped_robots_are_listed() -> None:
+    assert {"scara_604s", "kuka_iiwa"} <= set(robot_names())
+
+
+@pytest.mark.parametrize("name", ["scara_604s", "kuka_iiwa"])
+def test_description_loads_and_urdf_has_its_joints(name: str) -> None:
+    desc = robot_description(name)
+    assert desc.urdf_path.is_file()
+    cid = p.connect(p.DIRECT)
+    try:
+        body = p.loadURDF(str(desc.urdf_path), useFixedBase=True, physicsClientId=cid)
+        names = {
+            p.getJointInfo(body, j, physicsClientId=cid)[1].decode()
+            for j in range(p.getNumJoints(body, physicsClientId=cid))
+        }
+    finally:
+        p.disconnect(physicsClientId=cid)
+    assert set(desc.joints) <= names
+
+
+def test_unknown_robot_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="unknown robot"):
+        robot_description("puma_560")
+
+
+def test_scara_link_lengths_give_600_mm_reach() -> None:
+    with Plant(PlantConfig(robot="scara_604s")) as plant:
+        plant._world.set_joint_positions(np.array([0.0, 0.0, 0.105, 0.0]))
+        assert_allclose(plant.hand_position_mm(), [600.0, 0.0, 0.0], atol=1e-6)
+
+
+def test_kuka_moves_the_hand_as_commanded() -> None:
+    # the iiwa's hand orientation is free, so its own links can hide the marker from
+    # above: render the marker and target only
+    with Plant(PlantConfig(robot="kuka_iiwa", render_robot=False)) as plant:
+        plant.reset_hand_mm([100.0, -250.0, 0.0])
+        start = plant.hand_position_mm()
+        for _ in range(10):
+            plant.apply_velocity([60.0, -40.0, 20.0], 4 / 240)
+        # the iiwa under gravity tracks the rate within about 3 %
+        assert_allclose(plant.hand_position_mm() - start, [10.0, -6.667, 3.333], atol=0.3)
+        obs = plant.observe("rendered")
+        assert_allclose(obs.hand_px - obs.noise_px, obs.hand_true_px, atol=1.0)

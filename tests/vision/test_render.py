@@ -1,0 +1,43 @@
+"""Rendered-and-detected positions agree with the analytic projection."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from hil_bench.errors import FeatureNotFoundError
+from hil_bench.plant import Plant, PlantConfig
+from hil_bench.plant.targets import StaticTarget
+
+
+@pytest.fixture(scope="module")
+def plant() -> Iterator[Plant]:
+    with Plant(PlantConfig(noise_sigma_px=0.0)) as p:
+        yield p
+
+
+def test_frame_has_camera_shape_and_dtype(plant: Plant) -> None:
+    frame = plant.render_frame()
+    assert frame.shape == (512, 582, 3)
+    assert frame.dtype == np.uint8
+
+
+def test_rendered_positions_agree_with_analytic_within_one_px_over_a_grid(plant: Plant) -> None:
+    for x_mm, y_mm in itertools.product((-250.0, 100.0, 300.0), (-420.0, -300.0, -180.0)):
+        plant.reset_hand_mm([x_mm, y_mm, 0.0])
+        plant.set_target_path(StaticTarget((0.4 * x_mm + 30.0, -0.3 * y_mm - 60.0)))
+        rendered = plant.observe("rendered")
+        analytic = plant.observe("analytic")
+        assert_allclose(rendered.hand_px, analytic.hand_px, atol=1.0)
+        assert_allclose(rendered.target_px, analytic.target_px, atol=1.0)
+
+
+def test_rendered_target_outside_image_is_not_found(plant: Plant) -> None:
+    plant.reset_hand_mm([0.0, -225.0, 0.0])
+    plant.set_target_path(StaticTarget((400.0, 0.0)))
+    with pytest.raises(FeatureNotFoundError, match="target"):
+        plant.observe("rendered")
