@@ -1,0 +1,143 @@
+"""The messages that cross the driver boundary, one tick at a time.
+
+Per tick the loop reads one :class:`Observation` from a driver and writes one
+:class:`Command` to it. All are frozen, slotted dataclasses of plain floats and
+tuples (cheap to build every tick); only :attr:`Observation.frame` is a numpy
+array.
+
+Conventions (the paper's, see ``docs/drivers.md``):
+
+* image positions are in pixels with the origin at the image centre, ``(u, v)``;
+* hand positions and velocities are Cartesian, in the robot base frame, in mm
+  and mm/s, ``(x, y, z)``;
+* times are seconds; a driver's ``stamp_s`` is on the *plant's* time axis
+  (lockstep: simulated time from 0; real time: the plant's clock), a command's
+  ``stamp_s`` on the *loop's* time axis (see :mod:`hil_bench.loop`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntFlag
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "Command",
+    "FrameU8",
+    "Observation",
+    "PixelXY",
+    "RobotState",
+    "RobotStatus",
+    "Truth",
+    "Vector3",
+]
+
+PixelXY = tuple[float, float]
+"""An image position ``(u, v)`` in px, origin at the image centre."""
+
+Vector3 = tuple[float, float, float]
+"""A Cartesian vector ``(x, y, z)`` in the robot base frame (mm or mm/s)."""
+
+FrameU8 = npt.NDArray[np.uint8]
+"""A camera frame: ``uint8`` array of shape ``(H, W, 3)``, RGB."""
+
+
+class RobotStatus(IntFlag):
+    """Status bits a robot (or its simulation) reports in :class:`RobotState`.
+
+    ``NONE`` is "powered off, nothing to report". The bits mirror what a real
+    cell reports: power, whether motion commands are accepted, whether the
+    command watchdog stopped the robot, whether a joint or workspace limit is
+    clamping the motion, and a latched fault.
+    """
+
+    NONE = 0
+    POWERED = 1
+    ENABLED = 2
+    WATCHDOG_STOP = 4
+    LIMIT_ACTIVE = 8
+    FAULT = 16
+
+
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    """What the robot reports about itself with an observation.
+
+    Attributes:
+        hand_mm: hand (marker) position ``(x, y, z)`` in the base frame, mm.
+        joints_rad: joint positions, rad (prismatic joints in mm are listed
+            by the driver's docs; may be empty for a Cartesian double).
+        status: :class:`RobotStatus` bit flags.
+        last_applied_seq: ``seq`` of the last :class:`Command` the plant
+            applied; ``-1`` before the first.
+        last_applied_stamp_s: plant time at which that command started to be
+            applied, s; ``nan`` before the first.
+    """
+
+    hand_mm: Vector3
+    joints_rad: tuple[float, ...]
+    status: RobotStatus
+    last_applied_seq: int
+    last_applied_stamp_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class Truth:
+    """Ground truth only a simulation knows, for diagnostics and logs.
+
+    A controller must never read it; telemetry may.
+
+    Attributes:
+        hand_px_true: the hand's noise-free image position, px.
+        jacobian_px_per_mm: the true image Jacobian, 2x3 as rows
+            ``((du/dx, du/dy, du/dz), (dv/dx, dv/dy, dv/dz))``, px/mm.
+        applied_velocity_mm_s: the hand velocity the plant actually applied
+            over the last period (after any clamping), mm/s.
+    """
+
+    hand_px_true: PixelXY
+    jacobian_px_per_mm: tuple[Vector3, Vector3]
+    applied_velocity_mm_s: Vector3
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """One sample from the plant.
+
+    Attributes:
+        seq: sample number; strictly increasing over a driver's reads.
+        stamp_s: plant time of the sample, s; never decreases.
+        hand_px: hand image position, px; ``None`` when the driver delivers a
+            frame to detect it in (or the marker is not visible).
+        target_px: target image position, px; ``None`` as for ``hand_px``.
+        frame: camera frame, ``uint8`` ``(H, W, 3)``; ``None`` in analytic
+            mode. Excluded from ``==`` (compare frames with numpy).
+        robot_state: what the robot reports; ``None`` if it reports nothing.
+        truth: simulation ground truth; ``None`` for real hardware.
+    """
+
+    seq: int
+    stamp_s: float
+    hand_px: PixelXY | None = None
+    target_px: PixelXY | None = None
+    frame: FrameU8 | None = field(default=None, compare=False, repr=False)
+    robot_state: RobotState | None = None
+    truth: Truth | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """One hand-velocity set-point.
+
+    Attributes:
+        seq: command number; strictly increasing over a driver's writes.
+        velocity_mm_s: hand velocity ``(x, y, z)`` in the base frame, mm/s;
+            every component finite.
+        stamp_s: when the command was issued, on the loop's time axis, s.
+    """
+
+    seq: int
+    velocity_mm_s: Vector3
+    stamp_s: float

@@ -1,0 +1,251 @@
+"""The fixed-period loop: the one place that owns time.
+
+One tick, for tick slot ``j`` with deadline ``t0 + j*h`` (see ``docs/loop.md``)::
+
+    wait until the deadline (real time) | no wait (lockstep)
+    acquire  obs = driver.read()
+    detect   obs = detect(obs, tick)            frame -> px, or pass-through
+    stop?    stop(obs, tick) True -> log this tick (final, no command), end the run
+    control  u = control(obs, tick)             velocity mm/s, or None to send nothing
+    send     driver.write(Command(seq, u, stamp_s))
+    advance  driver.advance(h)                  lockstep plant steps exactly h
+    log      on_tick(TickOutcome)
+
+Deadlines are absolute, ``t0 + j*h``, so timing errors never accumulate. When a
+tick ends after the next deadline it is an *overrun*: the loop counts it and
+moves to the first deadline still in the future, skipping the missed ones; it
+never runs ticks back to back to catch up. Lockstep mode never waits, so it
+runs as fast as the machine allows and its tick times are virtual (``j*h``).
+
+A command gets ``seq = driver.last_command_seq + 1 + tick.index`` (at start)
+and ``stamp_s`` = the tick's nominal time ``slot*h`` (lockstep, deterministic)
+or the loop-clock time after control, relative to the start (real time).
+The loop calls ``driver.advance(h)`` every tick in both modes: a lockstep
+driver in a real-time loop is thereby paced to the wall clock, a real-time
+driver ignores it.
+
+Each tick's clock readings go to a :class:`TimingRecord` (append-only arrays of
+floats, no per-tick numpy work); ``on_tick`` receives the tick's
+:class:`TickTiming` (stages up to advance) with its outcome.
+
+``KeyboardInterrupt`` ends the run cleanly:
+:meth:`FixedPeriodLoop.run` returns a result with reason ``INTERRUPTED`` and
+the ticks completed so far. Any other exception propagates; ``loop.record``
+still holds every completed tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import Enum
+
+from drivers.base import Driver, DriverState
+from drivers.types import Command, Observation, Vector3
+from hil_bench.clock import Clock, MonotonicClock
+from hil_bench.errors import ConfigError, LifecycleError
+
+from .timing import TickTiming, TimeMode, TimingRecord
+
+__all__ = ["FixedPeriodLoop", "LoopResult", "StopReason", "Tick", "TickOutcome"]
+
+
+class StopReason(Enum):
+    """Why a run ended."""
+
+    MAX_TICKS = "max_ticks"
+    DURATION = "duration"
+    STOP_CONDITION = "stop_condition"
+    INTERRUPTED = "interrupted"
+
+
+@dataclass(frozen=True, slots=True)
+class Tick:
+    """What stages learn about the current tick (they never see the clock).
+
+    Attributes:
+        index: ticks run before this one (0, 1, 2, ...).
+        slot: deadline number; the deadline is ``slot * period_s`` after start.
+        time_s: nominal time of the tick, ``slot * period_s``, s.
+        period_s: the sampling period ``h``, s.
+        dt_s: nominal time since the previous tick, s: ``h``, or a multiple
+            of it after an overrun skipped deadlines.
+    """
+
+    index: int
+    slot: int
+    time_s: float
+    period_s: float
+    dt_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class TickOutcome:
+    """What happened in one tick, handed to ``on_tick`` (e.g. for a run log)."""
+
+    tick: Tick
+    observation: Observation
+    command: Command | None
+    timing: TickTiming
+    final: bool = False  # True for the tick whose stop condition ended the run
+
+
+DetectFn = Callable[[Observation, Tick], Observation]
+ControlFn = Callable[[Observation, Tick], "Vector3 | None"]
+StopFn = Callable[[Observation, Tick], bool]
+TickHook = Callable[[TickOutcome], None]
+
+
+@dataclass(frozen=True, slots=True)
+class LoopResult:
+    """How a run ended."""
+
+    reason: StopReason
+    ticks: int
+    overruns: int
+    skipped_deadlines: int
+    record: TimingRecord
+    last_observation: Observation | None
+
+
+_ROUNDING_S = 1e-9
+"""A tick ending within this of the next deadline is on time (float rounding of j*h), s."""
+
+
+def _pass_through(obs: Observation, tick: Tick) -> Observation:
+    return obs
+
+
+class FixedPeriodLoop:
+    """Run ``control`` against ``driver`` every ``period_s`` seconds.
+
+    Args:
+        driver: an ACTIVE driver (the caller owns its lifecycle: ``with driver:``).
+        control: ``(obs, tick) -> velocity_mm_s`` or ``None`` to send nothing.
+        period_s: sampling period ``h``, s (> 0).
+        mode: :class:`TimeMode`; LOCKSTEP needs ``driver.lockstep``.
+        clock: real time source; default :class:`MonotonicClock`. Lockstep
+            uses it only to time the stages.
+        detect: ``(obs, tick) -> obs`` (frame -> px); default pass-through.
+        stop: ``(obs, tick) -> bool``, checked after detect; True ends the run.
+        on_tick: called with each :class:`TickOutcome` at the end of a tick.
+        max_ticks: run at most this many ticks.
+        duration_s: run the deadlines before ``duration_s`` (nominal time), s.
+    """
+
+    def __init__(
+        self,
+        driver: Driver,
+        control: ControlFn,
+        *,
+        period_s: float,
+        mode: TimeMode = TimeMode.LOCKSTEP,
+        clock: Clock | None = None,
+        detect: DetectFn | None = None,
+        stop: StopFn | None = None,
+        on_tick: TickHook | None = None,
+        max_ticks: int | None = None,
+        duration_s: float | None = None,
+    ) -> None:
+        if not (math.isfinite(period_s) and period_s > 0.0):
+            raise ConfigError(f"period_s = {period_s!r}: must be finite and > 0")
+        if max_ticks is not None and max_ticks < 0:
+            raise ConfigError(f"max_ticks = {max_ticks!r}: must be >= 0")
+        if duration_s is not None and not (math.isfinite(duration_s) and duration_s >= 0.0):
+            raise ConfigError(f"duration_s = {duration_s!r}: must be finite and >= 0")
+        if mode is TimeMode.LOCKSTEP and max_ticks is None and duration_s is None:
+            raise ConfigError("a lockstep loop needs max_ticks or duration_s")
+        if mode is TimeMode.LOCKSTEP and not driver.lockstep:
+            raise ConfigError(f"a lockstep loop needs a lockstep driver; {driver!r} is not")
+        self.driver = driver
+        self.control = control
+        self.period_s = period_s
+        self.mode = mode
+        self.clock: Clock = clock if clock is not None else MonotonicClock()
+        self.detect = detect or _pass_through
+        self.stop = stop
+        self.on_tick = on_tick
+        self.max_ticks = max_ticks
+        self.slot_limit = None if duration_s is None else math.ceil(duration_s / period_s - 1e-9)
+        self.record = TimingRecord(period_s, mode)
+        self._last: Observation | None = None
+
+    def run(self) -> LoopResult:
+        """Run until a bound, the stop condition or Ctrl-C; see the module docstring.
+
+        Raises:
+            LifecycleError: the driver is not ACTIVE.
+        """
+        if self.driver.state is not DriverState.ACTIVE:
+            raise LifecycleError(f"the loop needs an ACTIVE driver; {self.driver!r}")
+        rec = self.record = TimingRecord(self.period_s, self.mode)
+        self._last = None
+        try:
+            reason = self._run_ticks(rec)
+        except KeyboardInterrupt:
+            rec.truncate()
+            reason = StopReason.INTERRUPTED
+        return LoopResult(reason, len(rec), rec.overruns, rec.skipped_deadlines, rec, self._last)
+
+    def _run_ticks(self, rec: TimingRecord) -> StopReason:
+        """Run ticks until a bound or the stop condition; returns which."""
+        h, clock, driver = self.period_s, self.clock, self.driver
+        realtime = self.mode is TimeMode.REALTIME
+        nan = math.nan
+        seq0 = driver.last_command_seq + 1
+        t0 = rec.t0_s = clock.now_s()
+        index, slot, prev_slot, prev_start = 0, 0, -1, nan
+        while True:
+            if self.max_ticks is not None and index >= self.max_ticks:
+                return StopReason.MAX_TICKS
+            if self.slot_limit is not None and slot >= self.slot_limit:
+                return StopReason.DURATION
+            deadline_s = slot * h
+            start = (clock.wait_until_s(t0 + deadline_s) if realtime else clock.now_s()) - t0
+            dt_s = h if prev_slot < 0 else (slot - prev_slot) * h
+            tick = Tick(index, slot, deadline_s, h, dt_s)
+            obs = self._last = driver.read()
+            acquired = clock.now_s() - t0
+            obs = self._last = self.detect(obs, tick)
+            detected = controlled = sent = clock.now_s() - t0
+            final = self.stop is not None and self.stop(obs, tick)
+            cmd: Command | None = None
+            if not final:
+                velocity_mm_s = self.control(obs, tick)
+                controlled = clock.now_s() - t0
+                if velocity_mm_s is not None:
+                    cmd = Command(
+                        seq0 + index, velocity_mm_s, controlled if realtime else deadline_s
+                    )
+                    driver.write(cmd)
+                sent = clock.now_s() - t0
+                driver.advance(h)
+            advanced = clock.now_s() - t0
+            period_s = start - prev_start
+            timing = TickTiming(
+                start_s=start,
+                lateness_s=start - deadline_s if realtime else nan,
+                period_s=period_s,
+                period_error_s=period_s - dt_s if realtime else nan,
+                acquire_s=acquired - start,
+                detect_s=detected - acquired,
+                control_s=controlled - detected,
+                send_s=sent - controlled,
+                advance_s=advanced - sent,
+                skipped_before=max(slot - prev_slot - 1, 0) if prev_slot >= 0 else 0,
+            )
+            outcome = TickOutcome(tick, obs, cmd, timing, final)
+            if self.on_tick is not None:
+                self.on_tick(outcome)
+            end = clock.now_s() - t0
+            stamps = (start, acquired, detected, controlled, sent, advanced, end)
+            rec.append(slot, deadline_s, stamps)
+            if final:
+                return StopReason.STOP_CONDITION
+            index, prev_slot, prev_start, slot = index + 1, slot, start, slot + 1
+            if realtime and end > slot * h + _ROUNDING_S:  # overrun: skip to the next deadline
+                next_slot = max(slot + 1, math.floor(end / h) + 1)
+                rec.overruns += 1
+                rec.skipped_deadlines += next_slot - slot
+                slot = next_slot

@@ -1,0 +1,150 @@
+"""Driver names and URIs: parsing, lazy import, errors naming the URI."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from drivers.base import DriverState
+from drivers.loopback import LoopbackDriver
+from drivers.registry import (
+    DEFAULT_REGISTRY,
+    DriverEntry,
+    DriverSpec,
+    Registry,
+    UriForm,
+    create_driver,
+    parse_driver_uri,
+)
+from hil_bench.errors import ConfigError
+
+
+def test_the_default_registry_ships_four_schemes_as_strings() -> None:
+    assert DEFAULT_REGISTRY.schemes == ("can", "loopback", "sim", "socket")
+    targets = {e.scheme: e.target for e in DEFAULT_REGISTRY}
+    assert targets == {
+        "sim": "drivers.sim:SimDriver",
+        "loopback": "drivers.loopback:LoopbackDriver",
+        "socket": "drivers.socket:SocketDriver",
+        "can": "drivers.can:CanDriver",
+    }
+
+
+@pytest.mark.parametrize(
+    ("uri", "expected"),
+    [
+        ("sim", DriverSpec("sim", "sim")),
+        ("  loopback ", DriverSpec("  loopback ", "loopback")),
+        (
+            "socket://127.0.0.1:5000",
+            DriverSpec("socket://127.0.0.1:5000", "socket", host="127.0.0.1", port=5000),
+        ),
+        ("socket://[::1]:65535", DriverSpec("socket://[::1]:65535", "socket", "::1", 65535)),
+        (
+            "can://virtual/vcan0",
+            DriverSpec("can://virtual/vcan0", "can", host="virtual", path="vcan0"),
+        ),
+        (
+            "can://remote/ws://127.0.0.1:54701",
+            DriverSpec(
+                "can://remote/ws://127.0.0.1:54701", "can", "remote", path="ws://127.0.0.1:54701"
+            ),
+        ),
+    ],
+)
+def test_uri_forms_parse(uri: str, expected: DriverSpec) -> None:
+    assert parse_driver_uri(uri) == expected
+
+
+def test_options_follow_a_question_mark() -> None:
+    spec = parse_driver_uri("can://socketcan/can0?bitrate=500000&fd=0")
+    assert (spec.host, spec.path) == ("socketcan", "can0")
+    assert dict(spec.options) == {"bitrate": "500000", "fd": "0"}
+    assert dict(parse_driver_uri("loopback?seed=3").options) == {"seed": "3"}
+    assert dict(parse_driver_uri("loopback://?seed=3").options) == {"seed": "3"}
+
+
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "",
+        "robot",
+        "ftp://host:21",
+        "socket://127.0.0.1",
+        "socket://127.0.0.1:0",
+        "socket://127.0.0.1:70000",
+        "socket://:5000",
+        "socket://host:port",
+        "can://virtual",
+        "can:///vcan0",
+        "sim://somewhere",
+        "loopback?seed",
+        "loopback?seed=1&seed=2",
+    ],
+)
+def test_bad_uris_raise_config_error_naming_the_uri(uri: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        parse_driver_uri(uri)
+    assert repr(uri) in str(info.value)
+    assert isinstance(info.value, ValueError)
+
+
+def test_create_driver_builds_an_unconfigured_loopback_with_options() -> None:
+    d = create_driver("loopback?seed=3&noise_px=0.5", hand_px=(10.0, 20.0))
+    assert isinstance(d, LoopbackDriver)
+    assert d.state is DriverState.UNCONFIGURED
+    with d:
+        obs = d.read()
+    assert obs.truth is not None
+    assert obs.truth.hand_px_true == (10.0, 20.0)
+
+
+@pytest.mark.parametrize("uri", ["loopback?colour=red", "loopback?seed=abc"])
+def test_bad_driver_options_name_the_uri(uri: str) -> None:
+    with pytest.raises(ConfigError, match="loopback"):
+        create_driver(uri)
+
+
+def test_a_missing_module_is_a_config_error() -> None:
+    registry = DEFAULT_REGISTRY.with_entry(DriverEntry("ghost", "drivers.no_such_module:Ghost"))
+    with pytest.raises(ConfigError, match="no_such_module"):
+        registry.create("ghost")
+
+
+def test_a_target_that_is_not_a_driver_is_a_config_error() -> None:
+    registry = Registry({"bad": DriverEntry("bad", "drivers.types:Command")})
+    with pytest.raises(ConfigError, match="not a Driver"):
+        registry.create("bad")
+
+
+def test_with_entry_returns_a_new_registry_and_leaves_the_default_alone() -> None:
+    extra = DEFAULT_REGISTRY.with_entry(
+        DriverEntry("mock", "drivers.loopback:LoopbackDriver", UriForm.NAME)
+    )
+    assert "mock" in extra.schemes
+    assert "mock" not in DEFAULT_REGISTRY.schemes
+    assert isinstance(create_driver("mock", registry=extra), LoopbackDriver)
+    with pytest.raises(ConfigError, match="mock"):
+        create_driver("mock")
+
+
+def test_malformed_entries_are_refused() -> None:
+    with pytest.raises(ConfigError):
+        Registry({"x": DriverEntry("y", "a:B")})
+    with pytest.raises(ConfigError):
+        Registry({"x": DriverEntry("x", "no_colon")})
+
+
+def test_choosing_a_driver_imports_no_other_transport() -> None:
+    code = (
+        "import sys, drivers; drivers.parse_driver_uri('can://virtual/vcan0');"
+        "d = drivers.create_driver('loopback');"
+        "bad = [m for m in ('can', 'pybullet', 'drivers.sim', 'drivers.can', 'drivers.socket')"
+        " if m in sys.modules]; print(bad)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert out.stdout.strip() == "[]"
