@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from collections.abc import Sequence
@@ -70,6 +71,47 @@ def _cmd_ideal(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from hil_bench.scenarios import list_shipped
+
+    for name, description in list_shipped().items():
+        print(f"{name:20s} {description}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from hil_bench.runner import run_scenario
+    from hil_bench.scenarios import load_scenario
+    from hil_bench.telemetry import format_summary
+
+    overrides = list(args.set)
+    if args.driver is not None:
+        overrides.append(f"run.driver={json.dumps(args.driver)}")
+    if args.time_mode is not None:
+        overrides.append(f'run.time_mode="{args.time_mode}"')
+    if args.mode is not None:
+        overrides.append(f'run.mode="{args.mode}"')
+    if args.seed is not None:
+        overrides.append(f"run.seed={args.seed}")
+    scenario, path = load_scenario(args.scenario, overrides)
+    out = Path(args.out) if args.out else Path("runs") / scenario.name / time.strftime(
+        "%Y%m%d-%H%M%S")
+    driver_kwargs = {"gui": True} if args.gui else None
+    result = run_scenario(scenario, out, base_dir=path.parent, figures=not args.no_figures,
+                          progress=not args.no_progress, driver_kwargs=driver_kwargs)
+    print(f"{scenario.name}: {scenario.run.mode} mode, {scenario.run.time_mode}, "
+          f"driver {scenario.run.driver}, seed {scenario.run.seed}; "
+          f"ended by {result.reason} after {result.wall_s:.2f} s")
+    print(format_summary(result.summary))
+    print(f"log: {result.log_path}")
+    if result.figures:
+        print(f"figures: {', '.join(p.name for p in result.figures)} in {result.out_dir}")
+    return 0
+
+
 def _add_plant_jacobian(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--j11", type=float, default=0.47, help="true J11, px/mm")
     parser.add_argument("--j12", type=float, default=0.1, help="true J12, px/mm")
@@ -82,6 +124,30 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hil-bench", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hil-bench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scenario (default paper-static on the sim driver)")
+    run.add_argument("scenario", nargs="?", default="paper-static",
+                     help="a shipped scenario name or a .toml file")
+    run.add_argument("--driver", help="driver name or URI (sim, socket://HOST:PORT, ...)")
+    run.add_argument("--realtime", dest="time_mode", action="store_const", const="realtime",
+                     help="pace the loop with the wall clock")
+    run.add_argument("--lockstep", dest="time_mode", action="store_const", const="lockstep",
+                     help="advance the plant exactly one period per tick (default)")
+    run.add_argument("--render", dest="mode", action="store_const", const="rendered",
+                     help="render frames and detect the markers with OpenCV")
+    run.add_argument("--analytic", dest="mode", action="store_const", const="analytic",
+                     help="project the markers through the camera model (default)")
+    run.add_argument("--seed", type=int, help="seed of the noise")
+    run.add_argument("--out", help="output folder (default runs/NAME/TIMESTAMP)")
+    run.add_argument("--gui", action="store_true", help="PyBullet's GUI (needs a display)")
+    run.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                     help="override a scenario field, e.g. controller.period_s=0.01")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
+
+    scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
+    scenarios.set_defaults(func=_cmd_scenarios)
 
     presets = sub.add_parser("presets", help="list the ADRC parameter presets")
     presets.add_argument("--file", help="a user preset file (TOML) to add")

@@ -100,6 +100,7 @@ def pairing_from_jacobian(
 # Found over each preset's workspace (docs/camera.md, tests/plant/test_pairing.py).
 DEFAULT_PAIRINGS: dict[str, AxisPairing] = {
     "overhead": AxisPairing(x_axis=0, x_sign=1, y_axis=1, y_sign=1),
+    "workcell": AxisPairing(x_axis=0, x_sign=1, y_axis=1, y_sign=1),
     "paper": AxisPairing(x_axis=1, x_sign=1, y_axis=0, y_sign=-1),
 }
 

@@ -27,7 +27,8 @@ from robots import robot_description
 
 FloatArray = npt.NDArray[np.float64]
 
-_DRIFT_GAIN_PER_STEP = 0.5  # fraction of the position lag corrected per physics step
+_DRIFT_GAIN_PER_CHUNK = 0.5  # fraction of the position lag corrected per rate update
+_RESOLVE_PERIOD_S = 0.02  # longest time joint rates are held before they are resolved again
 _IK_TOLERANCE_MM = 0.01
 _IK_ITERATIONS = 200
 
@@ -195,24 +196,31 @@ class Plant:
         command = clamp_speed(command, self.max_speed_mm_s)
         start_mm = self.hand_position_mm()
         reference_mm = start_mm.copy()
-        for _ in range(n_steps):
+        # joint rates are resolved once per chunk of at most _RESOLVE_PERIOD_S and held
+        # over its physics steps by the joint velocity motors (a robot's servo cycle)
+        chunk_steps = max(1, min(n_steps, round(_RESOLVE_PERIOD_S / dt_s)))
+        done = 0
+        while done < n_steps:
+            steps = min(chunk_steps, n_steps - done)
+            chunk_s = steps * dt_s
             q = world.joint_positions()
-            hand_mm = self.hand_position_mm()
-            v_mm_s = clamp_to_box(command, reference_mm, self.box_min_mm, self.box_max_mm, dt_s)
-            lag_mm_s = _DRIFT_GAIN_PER_STEP * (reference_mm - hand_mm) / dt_s
-            reference_mm = reference_mm + v_mm_s * dt_s
-            goal_m_s = (v_mm_s + lag_mm_s) / 1000.0
+            hand_mm = start_mm if done == 0 else self.hand_position_mm()
+            v_mm_s = clamp_to_box(command, reference_mm, self.box_min_mm, self.box_max_mm, chunk_s)
+            lag_mm_s = _DRIFT_GAIN_PER_CHUNK * (reference_mm - hand_mm) / chunk_s
+            reference_mm = reference_mm + v_mm_s * chunk_s
             qdot = resolve_rates(
                 world.hand_jacobian(q),
-                goal_m_s,
+                (v_mm_s + lag_mm_s) / 1000.0,
                 q,
                 joints.lower,
                 joints.upper,
                 joints.max_rate,
-                dt_s,
+                chunk_s,
             )
             world.command_joint_rates(qdot)
-            world.step()
+            for _ in range(steps):
+                world.step()
+            done += steps
         world.command_joint_rates(np.zeros(len(joints.indices)))
         elapsed_s = n_steps * dt_s
         applied = (self.hand_position_mm() - start_mm) / elapsed_s

@@ -36,12 +36,11 @@ class StaticTargetSpec(_Strict):
 
 
 class CircleTargetSpec(_Strict):
-    """Eq. (42): ``p*(t) = (r sin(w t + phase), r cos(w t + phase)) + centre``."""
+    """Eq. (42): ``p*(t) = (r sin(t / tau), r cos(t / tau)) + centre`` (r = 150 px, tau = 5 s)."""
 
     kind: Literal["circle"]
     radius_px: PositiveFloat = 150.0
-    angular_rate_rad_s: FiniteFloat = 0.2
-    phase_rad: FiniteFloat = 0.0
+    tau_s: PositiveFloat = 5.0
     centre_px: PixelPair = (0.0, 0.0)
 
 
@@ -87,12 +86,16 @@ class PlantSpec(_Strict):
     """The plant half."""
 
     robot: str = "scara_604s"
-    camera: str = "overhead"
+    camera: str = "workcell"
     hand_start_px: PixelPair = (0.0, 0.0)
     target: TargetSpec
     noise: NoiseSpec = NoiseSpec()
     physics_step_s: PositiveFloat = 1.0 / 240.0
+    """Longest physics step, s; shortened to divide the sampling period exactly."""
     servo_rate_hz: PositiveFloat = 62.5
+    """A plant server's own servo rate (the Adept V+ trajectory cycle is 16 ms)."""
+    render_robot: bool = True
+    """Rendered mode: draw the robot's links (False draws only the markers: faster)."""
 
 
 AxisName = Literal["+x", "-x", "+y", "-y", "+z", "-z"]

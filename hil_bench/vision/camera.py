@@ -37,6 +37,9 @@ PRESETS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]
     # looking straight down from 1500 mm above the work-frame point (0, -225, 0):
     # R = Rx(180 deg) so image x = +x_work and image y = +y_work
     "overhead": ((0.0, 0.0, 180.0), (0.0, -225.0, 1500.0)),
+    # looking straight down from 1000 mm above (0, -380, 0), the middle of the SCARA's
+    # reach: the paper's scenarios (the circle of eq. (42) included) fit its workspace
+    "workcell": ((0.0, 0.0, 180.0), (0.0, -380.0, 1000.0)),
 }
 
 

@@ -1,0 +1,193 @@
+"""A whole run of a scenario: driver, fixed-period loop, run log, summary, figures.
+
+:func:`run_scenario` is what ``hil-bench run`` calls. The log is written row by
+row as the loop goes (``run.csv``, flushed per row), so a run interrupted by
+Ctrl-C or by an exception keeps every sample taken so far, and the summary and
+figures are still made from it before the error is re-raised. ``meta.json``
+(scenario, seed, modes, versions) is written before the first tick and
+completed with the summary at the end.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from drivers.registry import create_driver
+from drivers.types import Observation
+from hil_bench.adrc import ControllerParams, load_presets
+from hil_bench.plant.pairing import AxisPairing, default_pairing
+from hil_bench.runner.controller import EyeHandController
+from hil_bench.runner.detection import FrameDetector
+from hil_bench.runner.rows import tick_row
+from hil_bench.runtime.loop import FixedPeriodLoop, LoopResult, StopReason, Tick, TickOutcome
+from hil_bench.runtime.timing import TimeMode
+from hil_bench.scenarios.schema import Scenario
+from hil_bench.telemetry import (
+    RUN_LOG_FILENAME,
+    RunLogWriter,
+    RunSummary,
+    collect_versions,
+    read_run_log,
+    summarize_run,
+    summary_to_dict,
+    write_run_meta,
+)
+
+
+@dataclass
+class RunResult:
+    """What a run produced."""
+
+    summary: RunSummary
+    out_dir: Path
+    log_path: Path
+    reason: str
+    wall_s: float
+    figures: list[Path] = field(default_factory=list)
+    loop: LoopResult | None = None
+
+
+def controller_params(scenario: Scenario, base_dir: Path | None = None) -> ControllerParams:
+    """The scenario's ADRC parameters: its preset, inline axis overrides, saturation."""
+    spec = scenario.controller
+    presets_file = spec.presets_file
+    if presets_file is not None and base_dir is not None:
+        presets_file = str((base_dir / presets_file).resolve())
+    params = load_presets(presets_file).controller(spec.preset)
+    x, y = params.x, params.y
+    if spec.x:
+        x = x.replace(**spec.x)
+    if spec.y:
+        y = y.replace(**spec.y)
+    if spec.u_max_mm_s is not None:
+        x, y = x.replace(u_max_mm_s=spec.u_max_mm_s), y.replace(u_max_mm_s=spec.u_max_mm_s)
+    return ControllerParams(x=x, y=y, name=params.name)
+
+
+def scenario_pairing(scenario: Scenario) -> AxisPairing:
+    """The scenario's pairing, or the camera preset's default."""
+    pairing = scenario.controller.pairing
+    if pairing == "default":
+        return default_pairing(scenario.plant.camera)
+    return AxisPairing.from_names(pairing.x, pairing.y)
+
+
+def _threshold_stop(threshold_px: float) -> Callable[[Observation, Tick], bool]:
+    def stop(obs: Observation, tick: Tick) -> bool:
+        hand, target = obs.hand_px, obs.target_px
+        if hand is None or target is None:
+            return False
+        return math.hypot(hand[0] - target[0], hand[1] - target[1]) < threshold_px
+
+    return stop
+
+
+def run_scenario(
+    scenario: Scenario,
+    out_dir: str | Path,
+    *,
+    base_dir: Path | None = None,
+    figures: bool = True,
+    progress: bool = False,
+    driver_kwargs: dict[str, Any] | None = None,
+) -> RunResult:
+    """Run ``scenario`` and write ``run.csv``, ``meta.json``, ``summary.json`` and figures.
+
+    Args:
+        scenario: the validated scenario (its ``run.driver`` names the driver).
+        out_dir: the run's output folder (created).
+        base_dir: folder that relative paths in the scenario are relative to.
+        figures: write the PNG figures.
+        progress: show a progress bar (tqdm, on stderr).
+        driver_kwargs: extra keyword arguments for the driver's constructor.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    run = scenario.run
+    params = controller_params(scenario, base_dir)
+    controller = EyeHandController(
+        params, scenario.controller.period_s, scenario_pairing(scenario),
+        scenario.controller.stale_policy,
+    )
+    meta: dict[str, Any] = {
+        "scenario": scenario.model_dump(mode="json"),
+        "controller_params": params.to_dict(),
+        "pairing": list(controller.pairing.names()),
+        "observation_mode": run.mode,
+        "time_mode": run.time_mode,
+        "driver": run.driver,
+        "seed": run.seed,
+        "versions": collect_versions(),
+        "started_unix_s": time.time(),
+    }
+    write_run_meta(out, meta)
+    log_path = out / RUN_LOG_FILENAME
+    mode = TimeMode.REALTIME if run.time_mode == "realtime" else TimeMode.LOCKSTEP
+    total_ticks = round(run.duration_s / scenario.controller.period_s)
+    bar = _progress_bar(total_ticks, scenario.name) if progress else None
+    driver = create_driver(run.driver, scenario=scenario, base_dir=base_dir,
+                           **(driver_kwargs or {}))
+    loop_result: LoopResult | None = None
+    reason = "error"
+    started = time.perf_counter()
+    with RunLogWriter(log_path) as writer:
+
+        def on_tick(outcome: TickOutcome) -> None:
+            writer.write(tick_row(outcome, controller))
+            if bar is not None:
+                bar.update(1)
+
+        try:
+            with driver:
+                loop = FixedPeriodLoop(
+                    driver, controller.control, period_s=scenario.controller.period_s,
+                    mode=mode, detect=FrameDetector(),
+                    stop=_threshold_stop(run.threshold_px) if run.stop_on_threshold else None,
+                    on_tick=on_tick, duration_s=run.duration_s,
+                )
+                loop_result = loop.run()
+                reason = loop_result.reason.value
+        finally:
+            if bar is not None:
+                bar.close()
+            wall_s = time.perf_counter() - started
+            writer.close()
+            result = _finish(out, log_path, scenario, meta, reason, wall_s, figures)
+            result.loop = loop_result
+    return result
+
+
+def _progress_bar(total: int, name: str) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=name, unit="sample", leave=False, mininterval=0.5)
+
+
+def _finish(
+    out: Path,
+    log_path: Path,
+    scenario: Scenario,
+    meta: dict[str, Any],
+    reason: str,
+    wall_s: float,
+    figures: bool,
+) -> RunResult:
+    columns = read_run_log(log_path)
+    summary = summarize_run(columns, threshold_px=scenario.run.threshold_px,
+                            tail_s=scenario.run.tail_s)
+    meta.update({"stop_reason": reason, "wall_s": wall_s, "summary": summary_to_dict(summary)})
+    write_run_meta(out, meta)
+    written: list[Path] = []
+    if figures and len(columns.get("sample", ())) > 1:
+        from hil_bench.telemetry.figures import write_figures
+
+        written = write_figures(columns, out, scenario.run.figures)
+    return RunResult(summary, out, log_path, reason, wall_s, written)
+
+
+__all__ = ["RunResult", "StopReason", "controller_params", "run_scenario", "scenario_pairing"]
