@@ -112,6 +112,49 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plant(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    from hil_bench.scenarios import load_scenario
+    from hil_bench.server import PlantServerCore
+
+    scenario, path = load_scenario(args.scenario, list(args.set))
+    servo_period_s = 1.0 / (args.servo_rate_hz or scenario.plant.servo_rate_hz)
+    watchdog_s = None if args.watchdog_ms is None else args.watchdog_ms / 1000.0
+    core = PlantServerCore(scenario, base_dir=path.parent, servo_period_s=servo_period_s,
+                           watchdog_s=watchdog_s, max_accel_mm_s2=args.max_accel_mm_s2)
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    def announce(text: str) -> None:
+        print(text, flush=True)
+
+    announce(f"hil-bench plant: scenario {scenario.name} ({scenario.plant.robot}, camera "
+             f"{scenario.plant.camera}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
+             f"{(watchdog_s or 3 * servo_period_s) * 1e3:.0f} ms")
+    try:
+        if args.transport == "socket":
+            from drivers.socket.server import serve_socket
+
+            serve_socket(core, host=args.host, port=args.port, allow_remote=args.allow_remote,
+                         announce=announce, stop=stop)
+        else:
+            from drivers.can.node import serve_can
+
+            serve_can(core, interface=args.can_interface, channel=args.can_channel,
+                      bitrate=args.bitrate, log_path=args.can_log, announce=announce, stop=stop)
+    finally:
+        core.close()
+    announce("hil-bench plant: stopped")
+    return 0
+
+
 def _add_plant_jacobian(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--j11", type=float, default=0.47, help="true J11, px/mm")
     parser.add_argument("--j12", type=float, default=0.1, help="true J12, px/mm")
@@ -145,6 +188,29 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    plant = sub.add_parser("plant", help="run the plant as a server (socket or CAN)")
+    plant.add_argument("--transport", choices=("socket", "can"), default="socket")
+    plant.add_argument("--scenario", default="paper-static",
+                       help="the scenario whose plant half the server runs")
+    plant.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                       help="override a scenario field")
+    plant.add_argument("--host", default="127.0.0.1", help="socket: address to listen on")
+    plant.add_argument("--port", type=int, default=0, help="socket: port (0 picks a free one)")
+    plant.add_argument("--allow-remote", action="store_true",
+                       help="socket: allow listening on an address other than loopback")
+    plant.add_argument("--servo-rate-hz", type=float,
+                       help="servo cycle rate (default the scenario's, 62.5 Hz = 16 ms)")
+    plant.add_argument("--watchdog-ms", type=float, help="watchdog time (default 3 cycles)")
+    plant.add_argument("--max-accel-mm-s2", type=float, default=10_000.0,
+                       help="acceleration limit of the hand, mm/s^2")
+    plant.add_argument("--can-interface", default="remote",
+                       help="CAN: python-can interface (remote, virtual, socketcan, ...)")
+    plant.add_argument("--can-channel", default="ws://127.0.0.1:54701",
+                       help="CAN: channel (a can_remote URL, vcan0, can0, ...)")
+    plant.add_argument("--bitrate", type=int, default=500_000, help="CAN: bitrate, bit/s")
+    plant.add_argument("--can-log", help="CAN: record the bus traffic to this .blf or .asc file")
+    plant.set_defaults(func=_cmd_plant)
 
     scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
     scenarios.set_defaults(func=_cmd_scenarios)

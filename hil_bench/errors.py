@@ -9,6 +9,7 @@ Python's builtins still catch it::
     │   ├── ParameterError                a controller parameter is out of range
     │   └── ScenarioError                 a scenario file is wrong (names file and field)
     ├── LifecycleError (RuntimeError)     an operation in the wrong driver state
+    ├── BusyError (RuntimeError)          the robot is held by another controller
     ├── ProtocolError (ValueError)        a malformed message, frame or header
     ├── StaleDataError (RuntimeError)     an observation is too old or repeated
     ├── FeatureNotFoundError (LookupError) a marker is not visible in the image
@@ -46,6 +47,10 @@ class ScenarioError(ConfigError):
 
 class LifecycleError(HilBenchError, RuntimeError):
     """An operation was asked of a driver in a state that does not allow it."""
+
+
+class BusyError(HilBenchError, RuntimeError):
+    """The robot is held by another controller; only one may command it at a time."""
 
 
 class ProtocolError(HilBenchError, ValueError):

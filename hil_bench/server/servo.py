@@ -1,0 +1,84 @@
+"""The real-time servo loop of a plant server: one cycle every ``servo_period_s``.
+
+Each cycle, under the core's lock, a real-time session (if one is open) is
+advanced by exactly one servo period and its state report is handed to
+``publish`` (the transport sends it: a socket line, CAN frames). Deadlines are
+absolute (``t0 + k * servo_period_s``); a cycle that ends past the next deadline
+is counted as an overrun and the loop skips to the next future deadline — plant
+time then lags the wall clock by the skipped cycles, exactly as a real
+controller that missed trajectory cycles would.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable
+
+from hil_bench.clock import Clock, MonotonicClock
+from hil_bench.server.core import PlantServerCore
+from hil_bench.server.session import ServerState
+
+Publish = Callable[[ServerState], None]
+
+
+class ServoLoop:
+    """Runs servo cycles in a background thread until :meth:`stop`.
+
+    Args:
+        core: the robot whose real-time session is advanced.
+        publish: called with each cycle's state report (from the servo thread).
+        clock: the real-time clock (sleep-then-spin by default).
+    """
+
+    def __init__(self, core: PlantServerCore, publish: Publish, clock: Clock | None = None) -> None:
+        self.core = core
+        self.publish = publish
+        self.clock: Clock = clock if clock is not None else MonotonicClock()
+        self.cycles = 0
+        self.overruns = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        #: the exception that ended the loop, if one did
+        self.error: BaseException | None = None
+
+    def start(self) -> None:
+        """Start the servo thread."""
+        self._thread = threading.Thread(target=self._run, name="servo", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Stop the servo thread and wait for it."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+
+    def cycle(self) -> ServerState | None:
+        """One servo cycle now (the thread calls this; tests may call it directly)."""
+        with self.core.lock:
+            session = self.core.realtime_session
+            if session is None:
+                return None
+            session.advance(self.core.servo_period_s)
+            state = session.state()
+        self.publish(state)
+        return state
+
+    def _run(self) -> None:
+        period_s = self.core.servo_period_s
+        clock = self.clock
+        t0 = clock.now_s()
+        k = 0
+        try:
+            while not self._stop.is_set():
+                clock.wait_until_s(t0 + k * period_s)
+                self.cycle()
+                self.cycles += 1
+                k += 1
+                late_by = clock.now_s() - (t0 + k * period_s)
+                if late_by > 0.0:
+                    self.overruns += 1
+                    k += math.floor(late_by / period_s) + 1
+        except BaseException as exc:  # the thread must not die silently
+            self.error = exc
+            raise

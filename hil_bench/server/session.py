@@ -1,0 +1,239 @@
+"""One controller's session with the plant, as a real robot controller would run it.
+
+Safety rules (the plant is safe by itself, whatever the client sends):
+
+* a set-point that is not three finite numbers is refused (:class:`LimitError`),
+  as is one whose ``seq`` does not increase (:class:`ProtocolError`), or any
+  motion command while the robot is not enabled (:class:`LifecycleError`);
+  nothing refused is ever applied;
+* the applied velocity follows the set-point within the acceleration limit
+  ``max_accel_mm_s2`` and is clamped to the robot's speed limit (the plant
+  clamps it again, and keeps the hand in its workspace box); when a clamp acts,
+  the state's ``LIMIT_ACTIVE`` bit is set;
+* the **watchdog**: when no valid command has arrived for ``watchdog_s`` of
+  plant time (default 3 servo cycles), the hand is ramped to zero velocity at
+  the acceleration limit with the power kept on (an IEC 60204-1 category-2
+  stop), ``ENABLED`` is cleared, ``WATCHDOG_STOP`` is set with the reason, and
+  the robot moves again only after an explicit :meth:`ServoSession.enable`;
+* :meth:`ServoSession.disable` ramps to zero the same way.
+
+Time: :meth:`ServoSession.advance` moves plant time by exactly ``period_s``
+(whole physics steps), one servo cycle at a time or one lockstep period at a
+time; the watchdog and the ramps run in plant time, so lockstep runs are
+deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drivers.types import PixelXY, RobotStatus, Vector3
+from hil_bench.errors import FeatureNotFoundError, LifecycleError, LimitError, ProtocolError
+from hil_bench.plant import Plant
+
+_ZERO = np.zeros(3)
+
+
+@dataclass(frozen=True, slots=True)
+class ServerState:
+    """A state report.
+
+    Attributes:
+        seq: report number (increases by one per report).
+        plant_time_s: plant time of the report, s.
+        hand_mm: hand position in the base frame, mm.
+        joints: driven joint positions (rad; prismatic joints in m).
+        status: :class:`RobotStatus` bits.
+        last_applied_seq: ``seq`` of the last command applied; -1 before any.
+        last_applied_time_s: plant time at which it was first applied, s; NaN before.
+        applied_velocity_mm_s: the velocity applied over the last period, mm/s.
+        hand_px, target_px: camera features (smart-camera mode), px; None if not seen.
+        capture_time_s: plant time the features were captured, s.
+        stop_reason: why the robot is stopped ("" when it is not).
+    """
+
+    seq: int
+    plant_time_s: float
+    hand_mm: Vector3
+    joints: tuple[float, ...]
+    status: RobotStatus
+    last_applied_seq: int
+    last_applied_time_s: float
+    applied_velocity_mm_s: Vector3
+    hand_px: PixelXY | None
+    target_px: PixelXY | None
+    capture_time_s: float
+    stop_reason: str
+
+
+def _vector(values: object, name: str) -> np.ndarray:
+    try:
+        vector = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise LimitError(f"{name} must be three numbers, got {values!r}") from None
+    if vector.shape != (3,) or not np.all(np.isfinite(vector)):
+        raise LimitError(f"{name} must be three finite numbers, got {values!r}")
+    return vector
+
+
+class ServoSession:
+    """The plant behind a robot-controller interface (one controller at a time).
+
+    Args:
+        plant: the plant, reset to its start pose.
+        servo_period_s: the servo (trajectory) cycle, s; ALTER displacements are per cycle.
+        watchdog_s: longest plant time without a valid command while enabled, s.
+        max_accel_mm_s2: acceleration limit of the applied velocity, mm/s^2.
+    """
+
+    def __init__(
+        self,
+        plant: Plant,
+        *,
+        servo_period_s: float = 0.016,
+        watchdog_s: float | None = None,
+        max_accel_mm_s2: float = 10_000.0,
+    ) -> None:
+        if not (math.isfinite(servo_period_s) and servo_period_s > 0.0):
+            raise LimitError(f"servo_period_s = {servo_period_s!r}: must be finite and > 0")
+        if not (math.isfinite(max_accel_mm_s2) and max_accel_mm_s2 > 0.0):
+            raise LimitError(f"max_accel_mm_s2 = {max_accel_mm_s2!r}: must be finite and > 0")
+        self.plant = plant
+        self.servo_period_s = servo_period_s
+        self.watchdog_s = 3.0 * servo_period_s if watchdog_s is None else float(watchdog_s)
+        self.max_accel_mm_s2 = max_accel_mm_s2
+        self.max_speed_mm_s = plant.max_speed_mm_s
+        self.enabled = False
+        self.stop_reason = ""
+        self._setpoint = _ZERO.copy()
+        self._velocity = _ZERO.copy()
+        self._limit_active = False
+        self._watchdog_stop = False
+        self._last_command_seq = -1
+        self._last_command_time_s = 0.0
+        self._pending_seq = -1
+        self._applied_seq = -1
+        self._applied_time_s = math.nan
+        self._report_seq = -1
+        #: commands refused (bad values, stale seq, not enabled)
+        self.refused = 0
+
+    # -- commands ----------------------------------------------------------------------
+    def enable(self) -> None:
+        """Power on and enable motion; clears a watchdog stop (the explicit re-enable)."""
+        self.enabled = True
+        self._watchdog_stop = False
+        self.stop_reason = ""
+        self._setpoint = _ZERO.copy()
+        self._last_command_time_s = self.plant.time_s
+
+    def disable(self, reason: str = "disabled by the controller") -> None:
+        """Stop motion (ramped to zero, power kept on); motion commands are refused after."""
+        self.enabled = False
+        self._setpoint = _ZERO.copy()
+        self.stop_reason = reason
+
+    def _accept(self, seq: int) -> None:
+        if not self.enabled:
+            self.refused += 1
+            reason = f": {self.stop_reason}" if self.stop_reason else ""
+            raise LifecycleError(f"command {seq} refused: the robot is not enabled{reason}")
+        if seq <= self._last_command_seq:
+            self.refused += 1
+            raise ProtocolError(
+                f"command {seq} refused: seq must increase (last {self._last_command_seq})")
+
+    def set_velocity(self, seq: int, velocity_mm_s: object) -> None:
+        """A hand velocity set-point (mm/s, base frame), held until the next one."""
+        try:
+            vector = _vector(velocity_mm_s, "velocity_mm_s")
+        except LimitError:
+            self.refused += 1
+            raise
+        self._accept(seq)
+        self._store(seq, vector)
+
+    def set_alter(self, seq: int, displacement_mm: object) -> None:
+        """An ALTER-style displacement (mm) for the next servo cycle -> velocity set-point."""
+        try:
+            vector = _vector(displacement_mm, "displacement_mm")
+        except LimitError:
+            self.refused += 1
+            raise
+        self._accept(seq)
+        self._store(seq, vector / self.servo_period_s)
+
+    def _store(self, seq: int, velocity_mm_s: np.ndarray) -> None:
+        speed = float(np.linalg.norm(velocity_mm_s))
+        self._limit_active = speed > self.max_speed_mm_s
+        if self._limit_active:
+            velocity_mm_s = velocity_mm_s * (self.max_speed_mm_s / speed)
+        self._setpoint = velocity_mm_s
+        self._last_command_seq = seq
+        self._pending_seq = seq
+        self._last_command_time_s = self.plant.time_s
+
+    # -- time ----------------------------------------------------------------------------
+    def advance(self, period_s: float) -> None:
+        """Move plant time by ``period_s`` (whole physics steps) under the set-point."""
+        plant = self.plant
+        if self.enabled and plant.time_s - self._last_command_time_s > self.watchdog_s + 1e-9:
+            waited_ms = (plant.time_s - self._last_command_time_s) * 1e3
+            self.disable(f"watchdog: no valid command for {waited_ms:.0f} ms "
+                         f"(limit {self.watchdog_s * 1e3:.0f} ms)")
+            self._watchdog_stop = True
+        target = self._setpoint if self.enabled else _ZERO
+        step = self.max_accel_mm_s2 * period_s
+        change = target - self._velocity
+        norm = float(np.linalg.norm(change))
+        if norm > step:
+            change = change * (step / norm)
+            self._limit_active = True
+        self._velocity = self._velocity + change
+        if self._pending_seq != self._applied_seq and self.enabled:
+            self._applied_seq = self._pending_seq
+            self._applied_time_s = plant.time_s
+        plant.apply_velocity(self._velocity, period_s)
+
+    # -- reports -------------------------------------------------------------------------
+    @property
+    def status(self) -> RobotStatus:
+        """The status bits now."""
+        bits = RobotStatus.POWERED
+        if self.enabled:
+            bits |= RobotStatus.ENABLED
+        if self._watchdog_stop:
+            bits |= RobotStatus.WATCHDOG_STOP
+        if self._limit_active:
+            bits |= RobotStatus.LIMIT_ACTIVE
+        return bits
+
+    def state(self) -> ServerState:
+        """A state report, with the camera's features measured now (analytic, noisy)."""
+        plant = self.plant
+        try:
+            seen = plant.observe("analytic")
+            hand_px: PixelXY | None = (float(seen.hand_px[0]), float(seen.hand_px[1]))
+            target_px: PixelXY | None = (float(seen.target_px[0]), float(seen.target_px[1]))
+        except FeatureNotFoundError:
+            hand_px = target_px = None
+        hand = plant.hand_position_mm()
+        applied = plant.last_applied_velocity_mm_s()
+        self._report_seq += 1
+        return ServerState(
+            seq=self._report_seq,
+            plant_time_s=plant.time_s,
+            hand_mm=(float(hand[0]), float(hand[1]), float(hand[2])),
+            joints=tuple(float(q) for q in plant.joint_positions_rad()),
+            status=self.status,
+            last_applied_seq=self._applied_seq,
+            last_applied_time_s=self._applied_time_s,
+            applied_velocity_mm_s=(float(applied[0]), float(applied[1]), float(applied[2])),
+            hand_px=hand_px,
+            target_px=target_px,
+            capture_time_s=plant.time_s,
+            stop_reason=self.stop_reason,
+        )
