@@ -21,6 +21,17 @@ def test_overhead_projection_matches_hand_computed_pinhole_values() -> None:
     assert_allclose(p_px, [FX * 100 / 1500, FY * 100 / 1500], atol=1e-9)
 
 
+def test_workcell_looks_straight_down_at_the_middle_of_the_scara_reach() -> None:
+    cam = CameraModel.from_preset("workcell")
+    look_at_mm = [0.0, -380.0, 0.0]
+    assert_allclose(cam.position_mm, [0.0, -380.0, 1000.0], atol=1e-9)
+    assert_allclose(cam.project_mm(look_at_mm), [0.0, 0.0], atol=1e-9)
+    # straight down from 1000 mm: J = diag(fx, fy) / 1000 on the work plane
+    assert_allclose(
+        cam.jacobian_px_per_mm(look_at_mm), [[0.713, 0.0, 0.0], [0.0, 0.830, 0.0]], atol=1e-3
+    )
+
+
 def test_paper_preset_puts_base_origin_at_t_over_depth() -> None:
     cam = CameraModel.from_preset("paper")
     assert_allclose(cam.project_mm(np.zeros(3)), [FX * 40 / 1500, -FY * 10 / 1500], atol=1e-9)
