@@ -15,9 +15,13 @@ Lifecycle (after ros2_control's hardware components)::
 
 The base checks every transition and every message, and counts them in
 :class:`DriverStats`: a command whose velocity is not finite, not three long,
-or whose ``seq`` does not increase is refused with :class:`LimitError`; an
-observation whose ``seq`` does not increase or whose stamp goes backwards is
-refused with :class:`StaleDataError`. A subclass writes only the hooks
+or whose ``seq`` does not increase is refused with :class:`LimitError`. An
+observation whose ``seq`` does not increase (a frozen camera, a duplicated or
+reordered message) or whose stamp goes backwards is *stale*: the base counts it
+in ``stats.stale`` and hands it on unchanged, so the controller can see it and
+hold (it never computes a command from it; see ``hil_bench/runner/controller.py``)
+and the timing report can count it; a stamp that is not a number is refused with
+:class:`StaleDataError`. A subclass writes only the hooks
 ``_read`` and ``_write`` (required) and ``_configure``, ``_activate``,
 ``_deactivate``, ``_close``, ``_advance`` (optional, no-ops by default).
 ``_deactivate`` must leave the plant commanded to zero velocity.
@@ -67,8 +71,10 @@ class DriverStats:
         writes: commands passed to the transport.
         advances: ``advance()`` calls completed.
         refused: calls refused by the base's rules (wrong state, bad command,
-            stale observation).
+            an observation stamp that is not a number).
         errors: exceptions raised by the subclass's hooks.
+        stale: observations delivered whose ``seq`` did not increase or whose
+            stamp went backwards (handed on, counted).
     """
 
     reads: int = 0
@@ -76,6 +82,7 @@ class DriverStats:
     advances: int = 0
     refused: int = 0
     errors: int = 0
+    stale: int = 0
 
 
 _READABLE = (DriverState.INACTIVE, DriverState.ACTIVE)
@@ -94,6 +101,7 @@ class Driver(ABC):
         self._advances = 0
         self._refused = 0
         self._errors = 0
+        self._stale = 0
         self._last_read_seq = -1
         self._last_read_stamp_s = -math.inf
         self._last_command_seq = -1
@@ -135,7 +143,9 @@ class Driver(ABC):
     @property
     def stats(self) -> DriverStats:
         """A snapshot of the counters."""
-        return DriverStats(self._reads, self._writes, self._advances, self._refused, self._errors)
+        return DriverStats(
+            self._reads, self._writes, self._advances, self._refused, self._errors, self._stale
+        )
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r} {self._state.value}>"
@@ -210,26 +220,24 @@ class Driver(ABC):
     def read(self) -> Observation:
         """Return the newest observation (INACTIVE or ACTIVE).
 
+        A stale observation (``seq`` not above the newest seen, or a stamp before
+        it) is counted in ``stats.stale`` and returned as it is.
+
         Raises:
             LifecycleError: the driver is UNCONFIGURED or CLOSED.
-            StaleDataError: the transport delivered a repeated ``seq`` or a stamp
-                older than the previous one.
+            StaleDataError: the observation's stamp is not a number.
         """
         self._require("read", _READABLE)
         obs = self._call_hook(self._read)
-        if obs.seq <= self._last_read_seq:
+        if math.isnan(obs.stamp_s):
             self._refused += 1
-            raise StaleDataError(
-                f"{self.name}: observation seq {obs.seq} after {self._last_read_seq}"
-            )
-        if not obs.stamp_s >= self._last_read_stamp_s:  # also catches NaN
-            self._refused += 1
-            raise StaleDataError(
-                f"{self.name}: observation stamp {obs.stamp_s} s before {self._last_read_stamp_s} s"
-            )
+            raise StaleDataError(f"{self.name}: observation {obs.seq} has no time stamp (NaN)")
+        self._reads += 1
+        if obs.seq <= self._last_read_seq or obs.stamp_s < self._last_read_stamp_s:
+            self._stale += 1
+            return obs
         self._last_read_seq = obs.seq
         self._last_read_stamp_s = obs.stamp_s
-        self._reads += 1
         return obs
 
     def write(self, cmd: Command) -> None:

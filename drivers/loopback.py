@@ -107,9 +107,22 @@ class LoopbackDriver(Driver):
 
     @classmethod
     def from_spec(cls, spec: DriverSpec, **kwargs: Any) -> LoopbackDriver:
-        """``loopback?seed=3&noise_px=5``: options ``seed`` (int) and ``noise_px`` (float)."""
+        """``loopback?seed=3&noise_px=5``: options ``seed`` (int) and ``noise_px`` (float).
+
+        Given a ``scenario`` (as ``hil-bench run`` does), the hand starts at its
+        ``plant.hand_start_px``, a static target is placed at its position, and
+        the run's seed seeds the noise; other targets and the plant's robot and
+        camera mean nothing to this ideal image-space double.
+        """
         if spec.host is not None or spec.path:
             raise ConfigError(f"driver URI {spec.uri!r}: loopback takes no address")
+        scenario = kwargs.pop("scenario", None)
+        kwargs.pop("base_dir", None)
+        if scenario is not None:
+            kwargs.setdefault("hand_px", scenario.plant.hand_start_px)
+            kwargs.setdefault("seed", scenario.run.seed)
+            if scenario.plant.target.kind == "static":
+                kwargs.setdefault("target_px", scenario.plant.target.position_px)
         for key, text in spec.options.items():
             convert = _OPTION_TYPES.get(key)
             if convert is None:

@@ -109,7 +109,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"log: {result.log_path}")
     if result.figures:
         print(f"figures: {', '.join(p.name for p in result.figures)} in {result.out_dir}")
-    return 0
+    return 130 if result.reason == "interrupted" else 0
 
 
 def _cmd_plant(args: argparse.Namespace) -> int:
@@ -164,7 +164,10 @@ def _add_plant_jacobian(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``hil-bench``."""
-    parser = argparse.ArgumentParser(prog="hil-bench", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="hil-bench",
+        description="A PyBullet hardware-in-the-loop testbench for calibration-free eye-hand "
+                    "coordination with an ADRC. See docs/commands.md.")
     parser.add_argument("--version", action="version", version=f"hil-bench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 

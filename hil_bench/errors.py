@@ -11,7 +11,7 @@ Python's builtins still catch it::
     ├── LifecycleError (RuntimeError)     an operation in the wrong driver state
     ├── BusyError (RuntimeError)          the robot is held by another controller
     ├── ProtocolError (ValueError)        a malformed message, frame or header
-    ├── StaleDataError (RuntimeError)     an observation is too old or repeated
+    ├── StaleDataError (RuntimeError)     an observation without a usable time stamp
     ├── FeatureNotFoundError (LookupError) a marker is not visible in the image
     ├── LimitError (ValueError)           a command that is not finite or not allowed
     └── DeadlineError (TimeoutError)      a deadline or watchdog expired
@@ -58,7 +58,11 @@ class ProtocolError(HilBenchError, ValueError):
 
 
 class StaleDataError(HilBenchError, RuntimeError):
-    """An observation is older than allowed or was seen before."""
+    """An observation cannot be used at all (its time stamp is not a number).
+
+    A merely stale observation (repeated or out of order) is not an error: drivers
+    count it and hand it on, and the controller holds.
+    """
 
 
 class FeatureNotFoundError(HilBenchError, LookupError):

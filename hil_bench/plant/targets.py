@@ -105,7 +105,11 @@ def read_csv_path(path: str | Path) -> TablePath:
     Rows must be sorted by the first column. Raises :class:`ConfigError` naming the file.
     """
     source = Path(path)
-    with source.open(newline="", encoding="utf-8") as handle:
+    try:
+        handle = source.open(newline="", encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{source}: cannot read the target path: {exc.strerror}") from None
+    with handle:
         reader = csv.DictReader(handle)
         fields: Sequence[str] = reader.fieldnames or ()
         if "x_px" not in fields or "y_px" not in fields:

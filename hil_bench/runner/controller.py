@@ -56,15 +56,22 @@ class EyeHandController:
         self.u_mm_s: tuple[float, float] = (0.0, 0.0)
         #: ticks on which the ADRC was not stepped (missing or stale observation)
         self.held_ticks = 0
+        #: ticks whose observation was stale (seq not above the newest seen)
+        self.stale_ticks = 0
         #: whether the last tick held (True) or stepped the ADRC (False)
         self.held = False
-        self._last_seq: int | None = None
+        #: whether the last tick's observation was stale
+        self.stale = False
+        self._newest_seq = -1
 
     def control(self, obs: Observation, tick: Tick) -> Vector3:
         """The loop's control stage: observation -> hand velocity (mm/s, base frame)."""
         hand, target = obs.hand_px, obs.target_px
-        stale = obs.seq == self._last_seq
-        self._last_seq = obs.seq
+        self.stale = stale = obs.seq <= self._newest_seq
+        if stale:
+            self.stale_ticks += 1
+        else:
+            self._newest_seq = obs.seq
         if hand is None or target is None or stale:
             self.held = True
             self.held_ticks += 1

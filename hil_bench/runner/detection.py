@@ -1,7 +1,8 @@
 """The loop's detect stage: find the hand and the target in a frame.
 
 Observations that already carry image positions (analytic mode, a smart camera)
-pass through untouched. A frame is searched with OpenCV colour segmentation and
+pass through untouched, even if they also carry a frame. A frame without
+positions is searched with OpenCV colour segmentation and
 moments (:mod:`hil_bench.vision.detect`); a feature that is not found becomes
 ``None``, which the controller treats as missing data.
 """
@@ -37,7 +38,7 @@ class FrameDetector:
         return float(p[0]), float(p[1])
 
     def __call__(self, obs: Observation, tick: Tick) -> Observation:
-        if obs.frame is None:
+        if obs.frame is None or (obs.hand_px is not None and obs.target_px is not None):
             return obs
         return dataclasses.replace(
             obs, hand_px=self._find(obs, self.hand), target_px=self._find(obs, self.target)

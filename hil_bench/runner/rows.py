@@ -6,6 +6,12 @@ the hand velocity ``U`` and its true image Jacobian was ``J(W)``, so the hand's
 image moved at ``J U`` while the controller's model expected ``J_hat u``;
 ``a = J U - J_hat u`` per image axis, with ``u`` the paired controls of ``U``.
 Image noise is measurement noise, not part of ``a``.
+
+Timing (``docs/timing.md``): every command's seq is remembered with the capture
+time of the frame it was computed from. When the robot first reports a command
+applied (``robot_state.last_applied_seq``), that row carries the end-to-end
+latency ``applied time - capture time`` (both on the plant's clock), and every
+earlier command never reported applied counts as lost.
 """
 
 from __future__ import annotations
@@ -32,44 +38,102 @@ def _true_disturbance_px_s(obs: Observation, controller: EyeHandController) -> t
     )
 
 
-def tick_row(outcome: TickOutcome, controller: EyeHandController) -> dict[str, Cell]:
-    """The log row of one tick."""
-    obs, timing, tick = outcome.observation, outcome.timing, outcome.tick
-    hand, target = obs.hand_px, obs.target_px
-    error = math.dist(hand, target) if hand is not None and target is not None else None
-    row: dict[str, Cell] = {
-        "sample": tick.index,
-        "t_s": tick.time_s,
-        "ref_x_px": None if target is None else target[0],
-        "ref_y_px": None if target is None else target[1],
-        "hand_x_px": None if hand is None else hand[0],
-        "hand_y_px": None if hand is None else hand[1],
-        "error_px": error,
-        "t_acquire_s": timing.acquire_s,
-        "t_detect_s": timing.detect_s,
-        "t_control_s": timing.control_s,
-        "t_send_s": timing.send_s,
-        "period_s": timing.period_s,
-        "period_error_s": timing.period_error_s,
-        "overrun": 1 if timing.skipped_before > 0 else 0,
-    }
-    truth = obs.truth
-    if truth is not None:
-        row["true_hand_x_px"], row["true_hand_y_px"] = truth.hand_px_true
-        if target is not None:
-            row["true_ref_x_px"], row["true_ref_y_px"] = target
-            row["true_error_px"] = math.dist(truth.hand_px_true, target)
-        row["dist_true_x_px_s"], row["dist_true_y_px_s"] = _true_disturbance_px_s(obs, controller)
-    if not outcome.final:
-        adrc = controller.adrc
-        row.update({
-            "td_x1_x_px": adrc.x.x1, "td_x1_y_px": adrc.y.x1,
-            "td_x2_x_px_s": adrc.x.x2, "td_x2_y_px_s": adrc.y.x2,
-            "eso_z1_x_px": adrc.x.z1, "eso_z1_y_px": adrc.y.z1,
-            "eso_z2_x_px_s": adrc.x.z2, "eso_z2_y_px_s": adrc.y.z2,
-            "u_x_mm_s": controller.u_mm_s[0], "u_y_mm_s": controller.u_mm_s[1],
-        })
-    if outcome.command is not None:
-        vx, vy, vz = outcome.command.velocity_mm_s
-        row.update({"cmd_vx_mm_s": vx, "cmd_vy_mm_s": vy, "cmd_vz_mm_s": vz})
-    return row
+class RowBuilder:
+    """Builds each tick's log row and keeps the command bookkeeping across ticks.
+
+    Args:
+        controller: the eye-hand controller (its ADRC states are logged).
+        latency_source: an object with ``last_latency_s`` (the driver), or None.
+    """
+
+    def __init__(self, controller: EyeHandController, latency_source: object = None) -> None:
+        self.controller = controller
+        self.latency_source = latency_source
+        #: command seq -> capture time (s) of the fresh frame it was computed from
+        self._capture_by_command: dict[int, float | None] = {}
+        self._first_command: int | None = None
+        self._newest_applied = -1
+        #: commands sent but never seen applied
+        self.lost_commands = 0
+        #: commands sent
+        self.sent_commands = 0
+        #: end-to-end latencies measured, s
+        self.e2e_latencies_s: list[float] = []
+
+    def _applied(self, obs: Observation, row: dict[str, Cell]) -> None:
+        state = obs.robot_state
+        if state is None or state.last_applied_seq < 0:
+            return
+        seq = state.last_applied_seq
+        row["applied_seq"] = seq
+        row["applied_s"] = state.last_applied_stamp_s
+        if seq <= self._newest_applied or seq not in self._capture_by_command:
+            return
+        floor = self._newest_applied if self._newest_applied >= 0 else (
+            self._first_command if self._first_command is not None else seq) - 1
+        self.lost_commands += sum(1 for s in range(floor + 1, seq) if s in self._capture_by_command)
+        self._newest_applied = seq
+        capture_s = self._capture_by_command.pop(seq)
+        for old in [s for s in self._capture_by_command if s < seq]:
+            del self._capture_by_command[old]
+        if capture_s is not None:
+            latency_s = state.last_applied_stamp_s - capture_s
+            row["e2e_latency_s"] = latency_s
+            self.e2e_latencies_s.append(latency_s)
+
+    def row(self, outcome: TickOutcome) -> dict[str, Cell]:
+        """The log row of one tick."""
+        controller = self.controller
+        obs, timing, tick = outcome.observation, outcome.timing, outcome.tick
+        hand, target = obs.hand_px, obs.target_px
+        error = math.dist(hand, target) if hand is not None and target is not None else None
+        row: dict[str, Cell] = {
+            "sample": tick.index,
+            "t_s": tick.time_s,
+            "ref_x_px": None if target is None else target[0],
+            "ref_y_px": None if target is None else target[1],
+            "hand_x_px": None if hand is None else hand[0],
+            "hand_y_px": None if hand is None else hand[1],
+            "error_px": error,
+            "t_acquire_s": timing.acquire_s,
+            "t_detect_s": timing.detect_s,
+            "t_control_s": timing.control_s,
+            "t_send_s": timing.send_s,
+            "period_s": timing.period_s,
+            "period_error_s": timing.period_error_s,
+            "overrun": 1 if timing.skipped_before > 0 else 0,
+            "obs_seq": obs.seq,
+            "capture_s": obs.stamp_s,
+        }
+        truth = obs.truth
+        if truth is not None:
+            row["true_hand_x_px"], row["true_hand_y_px"] = truth.hand_px_true
+            if target is not None:
+                row["true_ref_x_px"], row["true_ref_y_px"] = target
+                row["true_error_px"] = math.dist(truth.hand_px_true, target)
+            row["dist_true_x_px_s"], row["dist_true_y_px_s"] = _true_disturbance_px_s(
+                obs, controller)
+        self._applied(obs, row)
+        if not outcome.final:
+            adrc = controller.adrc
+            row.update({
+                "td_x1_x_px": adrc.x.x1, "td_x1_y_px": adrc.y.x1,
+                "td_x2_x_px_s": adrc.x.x2, "td_x2_y_px_s": adrc.y.x2,
+                "eso_z1_x_px": adrc.x.z1, "eso_z1_y_px": adrc.y.z1,
+                "eso_z2_x_px_s": adrc.x.z2, "eso_z2_y_px_s": adrc.y.z2,
+                "u_x_mm_s": controller.u_mm_s[0], "u_y_mm_s": controller.u_mm_s[1],
+                "stale": 1 if controller.stale else 0,
+            })
+        command = outcome.command
+        if command is not None:
+            vx, vy, vz = command.velocity_mm_s
+            row.update({"cmd_vx_mm_s": vx, "cmd_vy_mm_s": vy, "cmd_vz_mm_s": vz})
+            self.sent_commands += 1
+            if self._first_command is None:
+                self._first_command = command.seq
+            self._capture_by_command[command.seq] = None if controller.held else obs.stamp_s
+        latency = getattr(self.latency_source, "last_latency_s", None)
+        if isinstance(latency, float):
+            row["latency_s"] = latency
+        row["lost_commands"] = self.lost_commands
+        return row

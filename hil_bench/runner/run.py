@@ -1,11 +1,13 @@
 """A whole run of a scenario: driver, fixed-period loop, run log, summary, figures.
 
-:func:`run_scenario` is what ``hil-bench run`` calls. The log is written row by
-row as the loop goes (``run.csv``, flushed per row), so a run interrupted by
-Ctrl-C or by an exception keeps every sample taken so far, and the summary and
-figures are still made from it before the error is re-raised. ``meta.json``
-(scenario, seed, modes, versions) is written before the first tick and
-completed with the summary at the end.
+:func:`run_scenario` is what ``hil-bench run`` calls. Everything that can be
+refused — parameters, pairing, the driver and its plant — is built and
+configured before anything is written, so a bad scenario leaves no files. The
+log is then written row by row as the loop goes (``run.csv``, flushed per row),
+so a run interrupted by Ctrl-C or by an exception keeps every sample taken so
+far, and the summary and figures are still made from it before the error is
+re-raised. ``meta.json`` (scenario, seed, modes, versions) is written before the
+first tick and completed with the summary (in its ``summary`` key) at the end.
 """
 
 from __future__ import annotations
@@ -17,13 +19,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from drivers.base import Driver
+from drivers.faults import FaultyDriver
 from drivers.registry import create_driver
 from drivers.types import Observation
-from hil_bench.adrc import ControllerParams, load_presets
+from hil_bench.adrc import AxisParams, ControllerParams, load_presets
+from hil_bench.errors import ScenarioError
 from hil_bench.plant.pairing import AxisPairing, default_pairing
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.detection import FrameDetector
-from hil_bench.runner.rows import tick_row
+from hil_bench.runner.rows import RowBuilder
 from hil_bench.runtime.loop import FixedPeriodLoop, LoopResult, StopReason, Tick, TickOutcome
 from hil_bench.runtime.timing import TimeMode
 from hil_bench.scenarios.schema import Scenario
@@ -37,6 +42,7 @@ from hil_bench.telemetry import (
     summary_to_dict,
     write_run_meta,
 )
+from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
 
 
 @dataclass
@@ -50,6 +56,7 @@ class RunResult:
     wall_s: float
     figures: list[Path] = field(default_factory=list)
     loop: LoopResult | None = None
+    counts: dict[str, Any] = field(default_factory=dict)
 
 
 def controller_params(scenario: Scenario, base_dir: Path | None = None) -> ControllerParams:
@@ -61,9 +68,9 @@ def controller_params(scenario: Scenario, base_dir: Path | None = None) -> Contr
     params = load_presets(presets_file).controller(spec.preset)
     x, y = params.x, params.y
     if spec.x:
-        x = x.replace(**spec.x)
+        x = AxisParams.from_mapping({**x.to_dict(), **spec.x}, "controller.x")
     if spec.y:
-        y = y.replace(**spec.y)
+        y = AxisParams.from_mapping({**y.to_dict(), **spec.y}, "controller.y")
     if spec.u_max_mm_s is not None:
         x, y = x.replace(u_max_mm_s=spec.u_max_mm_s), y.replace(u_max_mm_s=spec.u_max_mm_s)
     return ControllerParams(x=x, y=y, name=params.name)
@@ -73,6 +80,9 @@ def scenario_pairing(scenario: Scenario) -> AxisPairing:
     """The scenario's pairing, or the camera preset's default."""
     pairing = scenario.controller.pairing
     if pairing == "default":
+        if scenario.plant.camera not in CAMERA_PRESETS:
+            raise ScenarioError(f"plant.camera: unknown camera preset {scenario.plant.camera!r}; "
+                                f"known: {', '.join(sorted(CAMERA_PRESETS))}")
         return default_pairing(scenario.plant.camera)
     return AxisPairing.from_names(pairing.x, pairing.y)
 
@@ -87,6 +97,18 @@ def _threshold_stop(threshold_px: float) -> Callable[[Observation, Tick], bool]:
     return stop
 
 
+def build_driver(
+    scenario: Scenario, base_dir: Path | None = None, driver_kwargs: dict[str, Any] | None = None
+) -> Driver:
+    """The scenario's driver (UNCONFIGURED), wrapped in a :class:`FaultyDriver` if it has faults."""
+    driver = create_driver(scenario.run.driver, scenario=scenario, base_dir=base_dir,
+                           **(driver_kwargs or {}))
+    if scenario.faults.active():
+        driver = FaultyDriver(driver, scenario.faults, period_s=scenario.controller.period_s,
+                              seed=scenario.run.seed + 7919)
+    return driver
+
+
 def run_scenario(
     scenario: Scenario,
     out_dir: str | Path,
@@ -96,30 +118,38 @@ def run_scenario(
     progress: bool = False,
     driver_kwargs: dict[str, Any] | None = None,
 ) -> RunResult:
-    """Run ``scenario`` and write ``run.csv``, ``meta.json``, ``summary.json`` and figures.
+    """Run ``scenario``; write ``run.csv``, ``meta.json`` (with the summary) and the figures.
 
     Args:
         scenario: the validated scenario (its ``run.driver`` names the driver).
-        out_dir: the run's output folder (created).
+        out_dir: the run's output folder (created once the driver is configured).
         base_dir: folder that relative paths in the scenario are relative to.
         figures: write the PNG figures.
         progress: show a progress bar (tqdm, on stderr).
         driver_kwargs: extra keyword arguments for the driver's constructor.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     run = scenario.run
     params = controller_params(scenario, base_dir)
     controller = EyeHandController(
         params, scenario.controller.period_s, scenario_pairing(scenario),
         scenario.controller.stale_policy,
     )
+    driver = build_driver(scenario, base_dir, driver_kwargs)
+    try:
+        driver.configure()
+    except BaseException:
+        driver.close()
+        raise
+    mode = (TimeMode.REALTIME if run.time_mode == "realtime" or not driver.lockstep
+            else TimeMode.LOCKSTEP)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     meta: dict[str, Any] = {
         "scenario": scenario.model_dump(mode="json"),
         "controller_params": params.to_dict(),
         "pairing": list(controller.pairing.names()),
         "observation_mode": run.mode,
-        "time_mode": run.time_mode,
+        "time_mode": mode.value,
         "driver": run.driver,
         "seed": run.seed,
         "versions": collect_versions(),
@@ -127,18 +157,16 @@ def run_scenario(
     }
     write_run_meta(out, meta)
     log_path = out / RUN_LOG_FILENAME
-    mode = TimeMode.REALTIME if run.time_mode == "realtime" else TimeMode.LOCKSTEP
     total_ticks = round(run.duration_s / scenario.controller.period_s)
     bar = _progress_bar(total_ticks, scenario.name) if progress else None
-    driver = create_driver(run.driver, scenario=scenario, base_dir=base_dir,
-                           **(driver_kwargs or {}))
+    rows = RowBuilder(controller, driver)
     loop_result: LoopResult | None = None
     reason = "error"
     started = time.perf_counter()
     with RunLogWriter(log_path) as writer:
 
         def on_tick(outcome: TickOutcome) -> None:
-            writer.write(tick_row(outcome, controller))
+            writer.write(rows.row(outcome))
             if bar is not None:
                 bar.update(1)
 
@@ -157,9 +185,26 @@ def run_scenario(
                 bar.close()
             wall_s = time.perf_counter() - started
             writer.close()
+            meta["counts"] = _counts(driver, controller, rows)
             result = _finish(out, log_path, scenario, meta, reason, wall_s, figures)
             result.loop = loop_result
+            result.counts = meta["counts"]
     return result
+
+
+def _counts(driver: Driver, controller: EyeHandController, rows: RowBuilder) -> dict[str, Any]:
+    """What was injected and what the run saw, for meta.json and the timing report."""
+    stats = driver.stats
+    counts: dict[str, Any] = {
+        "observations": stats.reads,
+        "stale_observations": stats.stale,
+        "held_ticks": controller.held_ticks,
+        "commands_sent": rows.sent_commands,
+        "lost_commands": rows.lost_commands,
+    }
+    if isinstance(driver, FaultyDriver):
+        counts["injected"] = driver.injected.as_dict()
+    return counts
 
 
 def _progress_bar(total: int, name: str) -> Any:
@@ -190,4 +235,11 @@ def _finish(
     return RunResult(summary, out, log_path, reason, wall_s, written)
 
 
-__all__ = ["RunResult", "StopReason", "controller_params", "run_scenario", "scenario_pairing"]
+__all__ = [
+    "RunResult",
+    "StopReason",
+    "build_driver",
+    "controller_params",
+    "run_scenario",
+    "scenario_pairing",
+]

@@ -15,9 +15,19 @@ seed. Unknown fields are refused; every error names the file and the field.
 from __future__ import annotations
 
 import math
+import re
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    field_validator,
+    model_validator,
+)
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
@@ -63,7 +73,8 @@ class JumpsTargetSpec(_Strict):
 
 
 class FileTargetSpec(_Strict):
-    """A path read from a CSV file (``t_s, x_px, y_px``), relative to the scenario file."""
+    """A path read from a CSV file, relative to the scenario file: columns ``t_s, x_px, y_px``
+    (interpolated in time) or ``sample, x_px, y_px`` (held from each sample on)."""
 
     kind: Literal["file"]
     path: str
@@ -150,6 +161,99 @@ class RunSpec(_Strict):
         return value
 
 
+_DURATION = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(ms|s|samples?)?\s*$")
+
+
+def _parse_duration(value: object) -> Duration:
+    if isinstance(value, Duration):
+        return value
+    if isinstance(value, bool):
+        raise ValueError("a duration is a number of samples or a string like '40ms'")
+    if isinstance(value, int):
+        if value < 0:
+            raise ValueError("must be >= 0")
+        return Duration(float(value), "samples")
+    if isinstance(value, str):
+        match = _DURATION.match(value)
+        if match is None:
+            raise ValueError(
+                f"{value!r} is not a duration: use e.g. 3, '3 samples', '40ms', '0.04s'")
+        amount, unit = float(match.group(1)), match.group(2) or "samples"
+        if unit.startswith("sample"):
+            if amount != int(amount):
+                raise ValueError(f"{value!r}: a number of samples must be whole")
+            return Duration(amount, "samples")
+        return Duration(amount / 1000.0 if unit == "ms" else amount, "s")
+    raise ValueError("a duration is a number of samples or a string like '40ms'")
+
+
+@dataclass(frozen=True)
+class Duration:
+    """A time span given either in samples (lockstep-exact) or in seconds."""
+
+    amount: float
+    unit: Literal["samples", "s"]
+
+    def samples(self, period_s: float) -> int:
+        """The span in whole sampling periods; seconds must be a whole number of periods."""
+        if self.unit == "samples":
+            return int(self.amount)
+        count = self.amount / period_s
+        if abs(count - round(count)) > 1e-6:
+            raise ValueError(f"{self.amount * 1e3:g} ms is not a whole number of "
+                             f"{period_s * 1e3:g} ms periods")
+        return round(count)
+
+    def seconds(self, period_s: float) -> float:
+        """The span in seconds (samples times the period)."""
+        return self.amount * period_s if self.unit == "samples" else self.amount
+
+    def __str__(self) -> str:
+        if self.unit == "samples":
+            return f"{int(self.amount)} samples"
+        return f"{self.amount * 1e3:g}ms"
+
+
+DurationField = Annotated[Duration, BeforeValidator(_parse_duration),
+                          PlainSerializer(str, return_type=str)]
+Rate = Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)]
+
+
+class WindowSpec(_Strict):
+    """A window of time from ``start`` for ``length`` (durations, see :class:`Duration`)."""
+
+    start: DurationField
+    length: DurationField
+
+
+class FaultsSpec(_Strict):
+    """Injected delays and faults (``docs/timing.md``); all off by default.
+
+    Durations are whole samples (exact in lockstep) or strings in ms/s (exact in
+    real time; in lockstep they must be whole numbers of periods). Jitter adds a
+    delay drawn uniformly from ``[0, jitter]`` (whole samples in lockstep), seeded.
+    """
+
+    camera_latency: DurationField = Duration(0.0, "samples")
+    camera_jitter: DurationField = Duration(0.0, "samples")
+    command_latency: DurationField = Duration(0.0, "samples")
+    command_jitter: DurationField = Duration(0.0, "samples")
+    frame_drop_rate: Rate = 0.0
+    command_drop_rate: Rate = 0.0
+    duplicate_rate: Rate = 0.0
+    reorder_rate: Rate = 0.0
+    freeze: list[WindowSpec] = []
+    burst: list[WindowSpec] = []
+    seed: int | None = None
+
+    def active(self) -> bool:
+        """Whether any fault or delay is set."""
+        return any((
+            self.camera_latency.amount, self.camera_jitter.amount, self.command_latency.amount,
+            self.command_jitter.amount, self.frame_drop_rate, self.command_drop_rate,
+            self.duplicate_rate, self.reorder_rate, self.freeze, self.burst))
+
+
 class Scenario(_Strict):
     """A whole scenario file."""
 
@@ -158,3 +262,4 @@ class Scenario(_Strict):
     plant: PlantSpec
     controller: ControllerSpec = ControllerSpec()
     run: RunSpec = RunSpec()
+    faults: FaultsSpec = FaultsSpec()

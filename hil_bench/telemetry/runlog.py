@@ -81,6 +81,13 @@ RUN_LOG_COLUMNS: Final[tuple[str, ...]] = (
     "period_error_s",
     "overrun",
     "latency_s",
+    "obs_seq",
+    "capture_s",
+    "stale",
+    "applied_seq",
+    "applied_s",
+    "e2e_latency_s",
+    "lost_commands",
 )
 
 #: One cell of a row: a number, a string, or ``None`` for an empty cell.

@@ -79,7 +79,7 @@ class CameraModel:
 
     @classmethod
     def from_preset(cls, name: str) -> CameraModel:
-        """The camera of a named preset (``"paper"`` or ``"overhead"``)."""
+        """The camera of a named preset (``"paper"``, ``"overhead"`` or ``"workcell"``)."""
         if name not in PRESETS:
             raise ConfigError(f"unknown camera preset {name!r}; known: {sorted(PRESETS)}")
         (psi, theta, phi), t_mm = PRESETS[name]

@@ -250,23 +250,32 @@ def test_a_command_is_accepted_exactly_when_every_component_is_finite(
             d.write(Command(0, velocity, 0.0))
 
 
-def test_repeated_observation_seq_is_stale() -> None:
+def test_repeated_observation_seq_is_counted_stale_and_handed_on() -> None:
     d = _in_state(DriverState.ACTIVE)
-    d.read()
+    first = d.read()
     d.seq -= 1  # the transport repeats the last sample
-    with pytest.raises(StaleDataError, match="seq"):
-        d.read()
-    assert d.stats.reads == 1
-    assert d.stats.refused == 1
+    again = d.read()
+    assert again.seq == first.seq
+    assert d.stats.reads == 2
+    assert d.stats.stale == 1
+    assert d.stats.refused == 0
 
 
-@pytest.mark.parametrize("stamp_s", [-1.0, math.nan])
-def test_observation_stamp_going_back_is_stale(stamp_s: float) -> None:
+def test_observation_stamp_going_back_is_counted_stale() -> None:
     d = _in_state(DriverState.ACTIVE)
     d.read()
-    d.stamp_s = stamp_s
-    with pytest.raises(StaleDataError, match="stamp"):
+    d.stamp_s = -1.0
+    d.read()
+    assert d.stats.stale == 1
+
+
+def test_observation_without_a_stamp_is_refused() -> None:
+    d = _in_state(DriverState.ACTIVE)
+    d.read()
+    d.stamp_s = math.nan
+    with pytest.raises(StaleDataError, match="NaN"):
         d.read()
+    assert d.stats.refused == 1
 
 
 def test_advance_runs_the_hook_and_checks_the_period() -> None:

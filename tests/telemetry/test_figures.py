@@ -81,6 +81,7 @@ def test_experiment_figures_from_a_log_file_with_blank_ground_truth(tmp_path: Pa
                 {
                     name: (None if name.startswith(("true_", "dist_true")) else run[name][i].item())
                     for name in RUN_LOG_COLUMNS
+                    if name in run
                 }
             )
     columns = read_run_log(tmp_path / "run.csv")

@@ -1,0 +1,101 @@
+"""The fault-injection wrapper on the loopback double: what it injects, exactly."""
+
+import pytest
+
+from drivers.faults import FaultyDriver
+from drivers.loopback import LoopbackDriver
+from drivers.types import Command
+from hil_bench.errors import ConfigError
+from hil_bench.scenarios.schema import FaultsSpec
+
+PERIOD_S = 0.02
+
+
+def _faulty(**faults: object) -> FaultyDriver:
+    return FaultyDriver(LoopbackDriver(), FaultsSpec(**faults), period_s=PERIOD_S, seed=3)
+
+
+def _run(driver: FaultyDriver, ticks: int) -> list:
+    observations = []
+    with driver:
+        for k in range(ticks):
+            observations.append(driver.read())
+            driver.write(Command(k, (1.0, 0.0, 0.0), k * PERIOD_S))
+            driver.advance(PERIOD_S)
+    return observations
+
+
+def test_camera_latency_delivers_the_frame_captured_k_samples_ago() -> None:
+    observations = _run(_faulty(camera_latency=3), 10)
+    # nothing has arrived for the first 3 reads; then frame k - 3 at read k
+    assert [o.seq for o in observations[:3]] == [-1, -1, -1]
+    assert [o.seq for o in observations[3:]] == list(range(7))
+    assert observations[5].stamp_s == pytest.approx(2 * PERIOD_S)
+    # the robot's own state is current, not delayed
+    assert observations[5].robot_state.last_applied_seq == 4
+
+
+def test_camera_latency_in_milliseconds_must_be_whole_periods_in_lockstep() -> None:
+    assert _run(_faulty(camera_latency="40ms"), 4)[2].seq == 0
+    with pytest.raises(ConfigError, match="whole number"):
+        _faulty(camera_latency="30ms")
+
+
+def test_command_latency_applies_each_command_k_samples_later() -> None:
+    observations = _run(_faulty(command_latency=2), 8)
+    # command j is applied at the advance of tick j + 2, seen at read j + 3
+    assert observations[3].robot_state.last_applied_seq == 0
+    assert observations[7].robot_state.last_applied_seq == 4
+
+
+def test_command_drops_are_counted_and_never_reach_the_robot() -> None:
+    driver = _faulty(command_drop_rate=0.3)
+    applied = set()
+    with driver:
+        for k in range(200):
+            applied.add(driver.read().robot_state.last_applied_seq)
+            driver.write(Command(k, (1.0, 0.0, 0.0), k * PERIOD_S))
+            driver.advance(PERIOD_S)
+        applied.add(driver.read().robot_state.last_applied_seq)
+    never_applied = [k for k in range(200) if k not in applied]
+    assert driver.injected.commands_dropped == len(never_applied)
+    assert 30 < driver.injected.commands_dropped < 90
+
+
+def test_a_frozen_camera_repeats_the_same_frame_for_its_window() -> None:
+    driver = _faulty(freeze=[{"start": 4, "length": 5}])
+    observations = _run(driver, 12)
+    assert [o.seq for o in observations] == [0, 1, 2, 3, 3, 3, 3, 3, 3, 9, 10, 11]
+    assert driver.stats.stale == 5
+    assert driver.injected.frozen_reads == 5
+
+
+def test_a_burst_stops_frames_and_commands_for_its_window() -> None:
+    driver = _faulty(burst=[{"start": 2, "length": 3}])
+    observations = _run(driver, 8)
+    assert [o.seq for o in observations] == [0, 1, 1, 1, 1, 5, 6, 7]
+    assert driver.injected.commands_dropped == 3
+
+
+def test_frame_drops_duplicates_and_reorders_show_as_stale_observations() -> None:
+    driver = _faulty(frame_drop_rate=0.1, duplicate_rate=0.1, reorder_rate=0.1)
+    _run(driver, 300)
+    injected = driver.injected
+    assert injected.frames_dropped > 0
+    assert injected.frames_duplicated > 0
+    assert injected.frames_reordered > 0
+    assert driver.stats.stale > 0
+
+
+def test_duplicated_and_reordered_commands_are_refused_by_the_robot_side() -> None:
+    driver = _faulty(duplicate_rate=0.2, reorder_rate=0.1)
+    _run(driver, 200)
+    injected = driver.injected
+    assert injected.commands_refused_downstream == (
+        injected.commands_duplicated + injected.commands_reordered)
+
+
+def test_the_same_seed_injects_the_same_faults() -> None:
+    first = _run(_faulty(frame_drop_rate=0.2, camera_jitter=2), 50)
+    second = _run(_faulty(frame_drop_rate=0.2, camera_jitter=2), 50)
+    assert [o.seq for o in first] == [o.seq for o in second]
