@@ -1,0 +1,187 @@
+"""The timing report of a run: latencies, periods, stage times, stale and lost data.
+
+Made from a run log (``run.csv``) and the run's counts (``meta.json``: what the
+fault wrapper injected, stale observations, lost commands). Percentiles are
+numpy's linear interpolation over the finite values; histograms use fixed bins
+stated in the JSON. Quantities (``docs/timing.md``):
+
+* ``e2e_latency`` — photons to motion: plant time at which a command was first
+  applied minus the capture time of the frame it was computed from; also in
+  samples (divided by the sampling period);
+* ``command_latency`` — the driver's own command-to-application measurement
+  (``latency_s``), where the driver reports one;
+* ``period`` and ``period_error`` — the loop's actual period and its error against
+  the deadline (real time only; lockstep has no deadlines);
+* ``stage.acquire|detect|control|send`` — stage durations per tick;
+* counts — overruns, stale observations, lost commands, and each injected fault.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+TIMING_FILENAME = "timing.json"
+TIMING_PLOT_FILENAME = "timing_report.png"
+_HISTOGRAM_BINS = 20
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """p50/p95/p99/max (and count, mean) of one timing quantity, with a histogram."""
+
+    unit: str
+    count: int
+    mean: float | None
+    p50: float | None
+    p95: float | None
+    p99: float | None
+    max: float | None
+    histogram_edges: list[float] = field(default_factory=list)
+    histogram_counts: list[int] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, values: FloatArray, unit: str, scale: float = 1.0) -> Distribution:
+        """The distribution of the finite ``values`` times ``scale`` (e.g. 1e3 for ms)."""
+        finite = values[np.isfinite(values)] * scale
+        if finite.size == 0:
+            return cls(unit, 0, None, None, None, None, None)
+        p50, p95, p99 = (float(v) for v in np.percentile(finite, [50, 95, 99]))
+        low, high = float(np.min(finite)), float(np.max(finite))
+        if high - low <= 1e-9 * max(1.0, abs(high)):  # one value (up to rounding)
+            low, high = low - 0.5, high + 0.5
+        counts, edges = np.histogram(finite, bins=_HISTOGRAM_BINS, range=(low, high))
+        return cls(unit, int(finite.size), float(np.mean(finite)), p50, p95, p99,
+                   float(np.max(finite)), [float(e) for e in edges], [int(c) for c in counts])
+
+    def line(self, name: str) -> str:
+        """One line of text: ``name  p50 / p95 / p99 / max unit (n)``."""
+        if self.count == 0:
+            return f"{name:22s} n/a"
+        return (f"{name:22s} p50 {self.p50:9.3f}  p95 {self.p95:9.3f}  p99 {self.p99:9.3f}  "
+                f"max {self.max:9.3f} {self.unit}  (n={self.count})")
+
+
+@dataclass(frozen=True)
+class TimingReport:
+    """Everything the timing report says about one run."""
+
+    period_s: float
+    distributions: dict[str, Distribution]
+    counts: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "period_s": self.period_s,
+            "distributions": {k: vars(v) for k, v in self.distributions.items()},
+            "counts": self.counts,
+        }
+
+
+def _col(columns: Mapping[str, Any], name: str) -> FloatArray:
+    if name not in columns:
+        return np.array([], dtype=np.float64)
+    return np.asarray(columns[name], dtype=np.float64)
+
+
+def timing_report(
+    columns: Mapping[str, Any], period_s: float, counts: Mapping[str, Any] | None = None
+) -> TimingReport:
+    """Build the report from run-log columns, the sampling period and the run's counts."""
+    e2e = _col(columns, "e2e_latency_s")
+    dists = {
+        "e2e_latency_ms": Distribution.of(e2e, "ms", 1e3),
+        "e2e_latency_samples": Distribution.of(e2e / period_s, "samples"),
+        "command_latency_ms": Distribution.of(_col(columns, "latency_s"), "ms", 1e3),
+        "period_ms": Distribution.of(_col(columns, "period_s"), "ms", 1e3),
+        "period_error_us": Distribution.of(np.abs(_col(columns, "period_error_s")), "us", 1e6),
+    }
+    for stage in ("acquire", "detect", "control", "send"):
+        dists[f"stage_{stage}_us"] = Distribution.of(_col(columns, f"t_{stage}_s"), "us", 1e6)
+    overrun = _col(columns, "overrun")
+    stale = _col(columns, "stale")
+    all_counts: dict[str, Any] = {
+        "samples": int(_col(columns, "sample").size),
+        "overruns": int(np.nansum(overrun)) if overrun.size else 0,
+        "stale_ticks_logged": int(np.nansum(stale)) if stale.size else 0,
+        "e2e_latencies_measured": int(np.isfinite(e2e).sum()),
+    }
+    lost = _col(columns, "lost_commands")
+    finite_lost = lost[np.isfinite(lost)]
+    all_counts["lost_commands_logged"] = int(finite_lost[-1]) if finite_lost.size else 0
+    all_counts.update(dict(counts or {}))
+    return TimingReport(period_s, dists, all_counts)
+
+
+def format_timing_report(report: TimingReport) -> str:
+    """The report as text for the terminal."""
+    lines = [f"timing report (sampling period {report.period_s * 1e3:g} ms)"]
+    for name, dist in report.distributions.items():
+        lines.append("  " + dist.line(name))
+    counts = report.counts
+    simple = {k: v for k, v in counts.items() if not isinstance(v, dict)}
+    lines.append("  counts: " + ", ".join(f"{k} {v}" for k, v in simple.items()))
+    injected = counts.get("injected")
+    if isinstance(injected, dict):
+        nonzero = {k: v for k, v in injected.items() if v}
+        lines.append("  injected: " + (", ".join(f"{k} {v}" for k, v in nonzero.items())
+                                       or "nothing"))
+    return "\n".join(lines)
+
+
+def write_timing_report(report: TimingReport, out_dir: str | Path, plot: bool = True) -> list[Path]:
+    """Write ``timing.json`` (and ``timing_report.png``) into ``out_dir``; return the paths."""
+    out = Path(out_dir)
+    path = out / TIMING_FILENAME
+    path.write_text(json.dumps(report.to_dict(), indent=2, allow_nan=False, default=_json_default))
+    written = [path]
+    if plot:
+        written.append(_plot(report, out / TIMING_PLOT_FILENAME))
+    return written
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    raise TypeError(f"not JSON serialisable: {value!r}")
+
+
+def _plot(report: TimingReport, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in ("e2e_latency_ms", "command_latency_ms", "period_error_us",
+                         "stage_acquire_us", "stage_detect_us", "stage_control_us")
+             if report.distributions[n].count]
+    cols = 3
+    rows = max(1, math.ceil(len(names) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(12, 3.2 * rows), squeeze=False)
+    for ax, name in zip(axes.flat, names, strict=False):
+        dist = report.distributions[name]
+        edges = np.asarray(dist.histogram_edges)
+        ax.stairs(dist.histogram_counts, edges, fill=True, alpha=0.6)
+        for label, value in (("p50", dist.p50), ("p99", dist.p99)):
+            if value is not None:
+                ax.axvline(value, linestyle="--", linewidth=1)
+                ax.text(value, ax.get_ylim()[1] * 0.9, f" {label}", fontsize=8)
+        ax.set_title(name.replace("_", " "), fontsize=10)
+        ax.set_xlabel(dist.unit)
+        ax.set_ylabel("samples")
+    for ax in list(axes.flat)[len(names):]:
+        ax.axis("off")
+    fig.suptitle(f"timing report, h = {report.period_s * 1e3:g} ms")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
