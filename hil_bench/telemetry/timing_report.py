@@ -134,7 +134,7 @@ def format_timing_report(report: TimingReport) -> str:
     if isinstance(injected, dict):
         nonzero = {k: v for k, v in injected.items() if v}
         lines.append("  injected: " + (", ".join(f"{k} {v}" for k, v in nonzero.items())
-                                       or "nothing"))
+                                       or "no drops, duplicates, reorders, freezes or bursts"))
     return "\n".join(lines)
 
 
