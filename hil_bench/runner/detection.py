@@ -28,10 +28,12 @@ class FrameDetector:
         self.target = target
         self.misses = 0
 
-    def _find(self, obs: Observation, feature: ColourFeature) -> tuple[float, float] | None:
+    def _find(
+        self, obs: Observation, feature: ColourFeature, occluder: ColourFeature | None = None
+    ) -> tuple[float, float] | None:
         assert obs.frame is not None
         try:
-            p = detect_feature_px(obs.frame, feature)
+            p = detect_feature_px(obs.frame, feature, occluder)
         except FeatureNotFoundError:
             self.misses += 1
             return None
@@ -41,5 +43,6 @@ class FrameDetector:
         if obs.frame is None or (obs.hand_px is not None and obs.target_px is not None):
             return obs
         return dataclasses.replace(
-            obs, hand_px=self._find(obs, self.hand), target_px=self._find(obs, self.target)
+            obs, hand_px=self._find(obs, self.hand),
+            target_px=self._find(obs, self.target, occluder=self.hand)
         )

@@ -1,9 +1,12 @@
 """Find the hand marker and the target in a rendered frame by colour.
 
 Each feature is the largest connected blob of its colour (within a tolerance per
-channel). Its position is the centroid of the blob's outer contour, so a hole cut by
-the hand marker lying on top of the target does not move the target's centre. The
-result is in centred image px (x right, y up) with sub-pixel precision.
+channel). Its position is the centroid of the blob's filled outer contour, so a hole
+cut by the hand marker lying on top of the target does not move the target's centre;
+and the pixels of an *occluder* (the hand marker, for the target) that lie inside the
+blob's convex hull count as the blob's, so an edge notch cut by the hand does not move
+it either (both markers are convex; a corner covered by the hand still biases it a
+little). The result is in centred image px (x right, y up) with sub-pixel precision.
 
 "Not found" is :class:`hil_bench.errors.FeatureNotFoundError`, raised when no blob of
 at least ``min_area_px`` is present, or when the blob touches the image border (it is
@@ -44,8 +47,13 @@ def _mask(frame: Frame, feature: ColourFeature) -> Frame:
     return np.asarray(cv2.inRange(frame, lo, hi), dtype=np.uint8)
 
 
-def detect_feature_px(frame: Frame, feature: ColourFeature) -> FloatArray:
-    """Centred px (2,) of ``feature`` in an (H, W, 3) RGB frame; raises FeatureNotFoundError."""
+def detect_feature_px(
+    frame: Frame, feature: ColourFeature, occluder: ColourFeature | None = None
+) -> FloatArray:
+    """Centred px (2,) of ``feature`` in an (H, W, 3) RGB frame; raises FeatureNotFoundError.
+
+    ``occluder``: a feature that may lie on top of this one (see the module docstring).
+    """
     height, width = frame.shape[:2]
     mask = _mask(frame, feature)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -57,6 +65,12 @@ def detect_feature_px(frame: Frame, feature: ColourFeature) -> FloatArray:
         raise FeatureNotFoundError(f"{feature.name} touches the image border")
     filled = np.zeros((h, w), dtype=np.uint8)
     cv2.drawContours(filled, [best], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+    if occluder is not None:
+        hull = np.zeros((h, w), dtype=np.uint8)
+        cv2.drawContours(hull, [cv2.convexHull(best)], -1, 255, thickness=cv2.FILLED,
+                         offset=(-x, -y))
+        covered = _mask(frame[y : y + h, x : x + w], occluder)
+        filled |= hull & covered
     moments = cv2.moments(filled, binaryImage=True)
     if moments["m00"] < feature.min_area_px:
         raise FeatureNotFoundError(
@@ -80,5 +94,6 @@ def detect_hand_and_target(
 ) -> Detection:
     """Both features of one frame; raises FeatureNotFoundError naming the missing one."""
     return Detection(
-        hand_px=detect_feature_px(frame, hand), target_px=detect_feature_px(frame, target)
+        hand_px=detect_feature_px(frame, hand),
+        target_px=detect_feature_px(frame, target, occluder=hand),
     )

@@ -79,3 +79,14 @@ def test_another_seed_gives_another_log(
     _, other = run_shipped("paper-static", tmp_path, ("run.seed=2", "run.duration_s=1.0"))
     n = len(other["sample"])
     assert not np.array_equal(first["hand_x_px"][:n], other["hand_x_px"])
+
+
+def test_paper_experiment_rendered_stops_within_a_sample_or_two_of_analytic(
+    tmp_path: Path,
+) -> None:
+    # the hand marker ends on the target's edge: the target must not be pulled off
+    # its centre by the notch the marker cuts (hil_bench/vision/detect.py)
+    analytic, _ = run_shipped("paper-experiment", tmp_path / "a")
+    rendered, columns = run_shipped("paper-experiment", tmp_path / "r", ("run.mode=rendered",))
+    assert rendered.reason == "stop_condition"
+    assert abs(len(columns["sample"]) - analytic.summary.samples) <= 2

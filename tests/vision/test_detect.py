@@ -54,3 +54,11 @@ def test_feature_cut_by_image_border_is_not_found() -> None:
     disc(frame, (W / 2 - 3.0, 0.0), 8, TARGET.rgb)
     with pytest.raises(FeatureNotFoundError, match="border"):
         detect_feature_px(frame, TARGET)
+
+
+def test_target_centre_ignores_an_edge_notch_cut_by_the_hand_marker() -> None:
+    frame = blank()
+    disc(frame, (100.0, 50.0), 20, TARGET.rgb)
+    disc(frame, (117.0, 50.0), 8, HAND_MARKER.rgb)  # over the target's right edge
+    found = detect_hand_and_target(frame)
+    assert_allclose(found.target_px, [100.0, 50.0], atol=0.3)
