@@ -1,0 +1,328 @@
+"""The controller's CAN driver: ``can://interface/channel`` behind the driver interface.
+
+Lifecycle over the bus (``hilbench.dbc``; see ``docs/can.md``):
+
+* ``configure`` -- HELLO (lockstep with the period, or real time) and wait for
+  HELLO_ACK (ERROR ``BUSY`` -> :class:`BusyError`) and the first complete state;
+* ``activate`` / ``deactivate`` -- ENABLE on / off, each confirmed by NODE_STATUS;
+* ``write`` -- one COMMAND frame (velocity mm/s, seq modulo 4096, rolling counter);
+* ``advance`` -- one CTRL_HEARTBEAT every tick; lockstep: then STEP, and wait
+  (``timeout_s``, else :class:`DeadlineError`) for the five STATE frames of that step;
+* ``read`` -- lockstep: the state of the last step; real time: the newest
+  complete state received (blocking only for the first, or up to
+  ``fresh_wait_s`` for one newer than the last read);
+* ``close`` -- HELLO BYE.
+
+A receiver thread stamps each frame's arrival (``time.perf_counter``). The
+**command-to-application latency** of a command is the arrival time of the
+first STATE_APPLIED frame reporting it applied minus the time its COMMAND was
+sent: :attr:`CanDriver.last_latency_s` is the newest latency resolved since the
+previous read (None if none), :attr:`CanDriver.latencies_s` all of them.
+ERROR frames addressed to this client are kept in :attr:`CanDriver.node_errors`;
+counter errors of the STATE frames in :attr:`CanDriver.counter_errors`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hil_bench.errors import BusyError, ConfigError, DeadlineError, ProtocolError
+from hil_bench.scenarios.schema import Scenario
+
+from ..base import Driver
+from ..registry import DriverSpec
+from ..types import Command, Observation, RobotState
+from .bus import CanLink, open_bus
+from .codec import CounterCheck, RollingCounter, decode, encode, frame_id, protocol_version
+from .latency import LatencyMeter
+from .messages import (
+    Enable,
+    ErrorCode,
+    ErrorFrame,
+    Heartbeat,
+    Hello,
+    HelloAck,
+    HelloMode,
+    NodeStatus,
+    StateApplied,
+    StateHandPx,
+    StatePose,
+    StateStatus,
+    StateTargetPx,
+    Step,
+    VelocityCommand,
+)
+from .report import SEQ_MODULUS, TIME_MODULUS_US, CanState, StateAssembler, unwrap
+
+__all__ = ["CanDriver"]
+
+_V_MAX_MM_S = 16000.0  # the DBC's Cmd_V* range
+_STATE_TYPES = (StateStatus, StateApplied, StatePose, StateHandPx, StateTargetPx)
+_OPTIONS = ("bitrate", "client_id", "timeout_s", "time_mode", "log", "fresh_wait_s", "period_s")
+
+
+class CanDriver(Driver):
+    """The plant node on a CAN bus.
+
+    Args:
+        interface, channel, bitrate: the python-can bus (``virtual``/``remote``/``socketcan``).
+        scenario: its ``run.time_mode`` and ``controller.period_s`` are used unless given.
+        base_dir: folder a relative ``log_path`` is relative to.
+        time_mode: ``"lockstep"`` or ``"realtime"``.
+        period_s: the lockstep period, s.
+        client_id: this controller's id on the bus, 1..255 (default: from the process id).
+        timeout_s: longest wait for any reply, s.
+        log_path: record this side's bus traffic (``.blf``/``.asc``).
+        fresh_wait_s: real time: how long ``read`` waits for a state newer than the last, s.
+    """
+
+    name = "can"
+
+    def __init__(self, interface: str = "virtual", channel: str = "hilbench", *,
+                 bitrate: int | None = None, scenario: Scenario | None = None,
+                 base_dir: Path | None = None, time_mode: str | None = None,
+                 period_s: float | None = None, client_id: int | None = None,
+                 timeout_s: float = 2.0, log_path: str | Path | None = None,
+                 fresh_wait_s: float = 0.0) -> None:
+        super().__init__()
+        mode = time_mode or (scenario.run.time_mode if scenario is not None else "lockstep")
+        if mode not in ("lockstep", "realtime"):
+            raise ConfigError(f"time_mode = {mode!r}: must be 'lockstep' or 'realtime'")
+        period = period_s or (scenario.controller.period_s if scenario is not None else 0.02)
+        cid = client_id if client_id is not None else os.getpid() % 255 + 1
+        if not 1 <= cid <= 255:
+            raise ConfigError(f"client_id = {cid}: must be 1..255")
+        if not (math.isfinite(timeout_s) and timeout_s > 0 and period > 0):
+            raise ConfigError(f"timeout_s = {timeout_s}, period_s = {period}: must be > 0")
+        if log_path is not None and base_dir is not None and not Path(log_path).is_absolute():
+            log_path = base_dir / log_path
+        self.interface, self.channel, self.bitrate = interface, channel, bitrate
+        self.time_mode, self.period_s, self.client_id = mode, float(period), cid
+        self.timeout_s, self.fresh_wait_s, self.log_path = timeout_s, fresh_wait_s, log_path
+        self._link: CanLink | None = None
+        self._assembler = StateAssembler()
+        self.counter_errors = CounterCheck()
+        self._cmd_counter, self._hb_counter = RollingCounter(), RollingCounter()
+        self._latest: CanState | None = None
+        self._delivered: CanState | None = None
+        self._time_us = 0
+        self._steps = 0
+        self._last_sent_seq = -1
+        self._latency = LatencyMeter()
+        self._ack: HelloAck | None = None
+        self._node: NodeStatus | None = None
+        self._obs_seq = -1
+        #: command-to-application latency of the newest command resolved before the last read, s
+        self.last_latency_s: float | None = None
+        #: every latency measured, s, in order
+        self.latencies_s: list[float] = self._latency.samples_s
+        #: ERROR frames the node sent to this client
+        self.node_errors: list[ErrorFrame] = []
+        #: frames from the bus that did not decode
+        self.bad_frames = 0
+
+    @classmethod
+    def from_spec(cls, spec: DriverSpec, **kwargs: Any) -> CanDriver:
+        """``can://virtual/NAME``, ``can://remote/ws://127.0.0.1:PORT``, ``can://socketcan/can0``.
+
+        Options: ``bitrate``, ``client_id``, ``timeout_s``, ``time_mode``, ``period_s``,
+        ``log`` (a .blf/.asc path), ``fresh_wait_s``.
+        """
+        if spec.host is None or not spec.path:
+            raise ConfigError(f"driver URI {spec.uri!r}: expected can://interface/channel")
+        return cls(spec.host, spec.path, **_options(spec), **kwargs)
+
+    @property
+    def lockstep(self) -> bool:
+        """True in lockstep mode."""
+        return self.time_mode == "lockstep"
+
+    @property
+    def node_status(self) -> NodeStatus | None:
+        """The last NODE_STATUS frame received."""
+        return self._node
+
+    # -- hooks -----------------------------------------------------------------------------
+    def _configure(self) -> None:
+        link = CanLink(open_bus(self.interface, self.channel, self.bitrate), self.log_path)
+        self._link = link
+        link.start_receiver()
+        period_us = round(self.period_s * 1e6) if self.lockstep else 0
+        mode = HelloMode.LOCKSTEP if self.lockstep else HelloMode.REALTIME
+        self._send(Hello(client_id=self.client_id, version=protocol_version(), mode=mode,
+                         period_us=period_us))
+        self._pump_until(lambda: self._ack is not None, "HELLO_ACK", refuse=True)
+        self._pump_until(lambda: self._latest is not None, "the first state")
+
+    def _activate(self) -> None:
+        self._switch(True)
+        self._heartbeat()
+
+    def _deactivate(self) -> None:
+        self._switch(False)
+
+    def _close(self) -> None:
+        link, self._link = self._link, None
+        if link is None:
+            return
+        try:
+            link.send(encode(Hello(client_id=self.client_id, version=protocol_version(),
+                                   mode=HelloMode.BYE)))
+        finally:
+            link.close()
+
+    def _write(self, cmd: Command) -> None:
+        v = cmd.velocity_mm_s
+        peak = max(abs(c) for c in v)
+        scale = _V_MAX_MM_S / peak if peak > _V_MAX_MM_S else 1.0  # keep the direction
+        self._send(VelocityCommand(vx_mm_s=v[0] * scale, vy_mm_s=v[1] * scale,
+                                   vz_mm_s=v[2] * scale, counter=self._cmd_counter.next(),
+                                   seq=cmd.seq % SEQ_MODULUS))
+        self._latency.sent(cmd.seq, time.perf_counter())
+        self._last_sent_seq = cmd.seq
+
+    def _advance(self, period_s: float) -> None:
+        self._heartbeat()
+        if not self.lockstep:
+            return
+        if abs(period_s - self.period_s) > 1e-9:
+            raise ConfigError(f"advance({period_s}) but the session's lockstep period is "
+                              f"{self.period_s} s")
+        self._steps += 1
+        step = self._steps % 256
+        self._send(Step(client_id=self.client_id, seq=step))
+        self._pump_until(lambda: self._latest is not None and self._latest.step == step,
+                         f"the state of STEP {step}")
+
+    def _read(self) -> Observation:
+        self._pump(0.0)
+        if not self.lockstep and self.fresh_wait_s > 0 and self._latest is self._delivered:
+            deadline = time.perf_counter() + self.fresh_wait_s
+            def fresh() -> bool:
+                return self._latest is not self._delivered
+
+            while not fresh() and time.perf_counter() < deadline:
+                self._pump(deadline - time.perf_counter(), stop=fresh)
+        state = self._latest
+        if state is None:
+            raise DeadlineError(f"{self.name}: no state from the plant node")
+        self._delivered = state
+        self.last_latency_s = self._latency.take()
+        self._obs_seq += 1
+        return self._observation(state)
+
+    # -- bus -------------------------------------------------------------------------------
+    def _send(self, msg: Any) -> None:
+        if self._link is None:
+            raise ConfigError(f"{self.name}: not configured")
+        self._link.send(encode(msg))
+
+    def _heartbeat(self) -> None:
+        self._send(Heartbeat(client_id=self.client_id, counter=self._hb_counter.next()))
+
+    def _switch(self, on: bool) -> None:
+        self._node = None
+        self._send(Enable(client_id=self.client_id, on=on))
+        word = "ENABLE" if on else "DISABLE"
+        self._pump_until(lambda: self._node is not None and self._node.holder == self.client_id
+                         and self._node.enabled == on, f"NODE_STATUS after {word}", refuse=True)
+
+    def _pump_until(self, done: Callable[[], bool], what: str, refuse: bool = False) -> None:
+        errors_before = len(self.node_errors)
+        deadline = time.perf_counter() + self.timeout_s
+        while not done():
+            if refuse and len(self.node_errors) > errors_before:
+                error = self.node_errors[-1]
+                if error.code is ErrorCode.BUSY:
+                    raise BusyError(f"{self.name}: the plant node refused client {self.client_id}:"
+                                    " the robot is held by another controller")
+                raise ProtocolError(f"{self.name}: the plant node answered {error.code.name} "
+                                    f"while waiting for {what}")
+            left_s = deadline - time.perf_counter()
+            if left_s <= 0.0:
+                raise DeadlineError(f"{self.name}: no {what} within {self.timeout_s} s "
+                                    f"on {self.interface}/{self.channel}")
+            self._pump(min(left_s, 0.05), stop=done)
+
+    def _pump(self, timeout_s: float, stop: Callable[[], bool] | None = None) -> None:
+        """Handle received frames: all waiting ones, then any arriving within ``timeout_s``."""
+        link = self._link
+        if link is None:
+            return
+        deadline = time.perf_counter() + timeout_s
+        while True:
+            item = link.get(max(0.0, deadline - time.perf_counter()))
+            if item is None:
+                if link.rx_error is not None:
+                    raise ProtocolError(f"{self.name}: receiver failed: {link.rx_error}")
+                return
+            self._on_frame(*item)
+            if stop is not None and stop():
+                return
+
+    def _on_frame(self, arrival_s: float, frame: Any) -> None:
+        try:
+            msg = decode(frame)
+        except ProtocolError:
+            self.bad_frames += 1
+            return
+        if isinstance(msg, _STATE_TYPES):
+            self.counter_errors.check(frame_id(type(msg)), msg.counter)
+            state = self._assembler.feed(msg, arrival_s)
+            if state is not None:
+                self._on_state(state)
+        elif isinstance(msg, NodeStatus):
+            self._node = msg
+        elif isinstance(msg, HelloAck) and msg.client_id == self.client_id:
+            self._ack = msg
+        elif isinstance(msg, ErrorFrame) and msg.client_id in (self.client_id, 0):
+            self.node_errors.append(msg)
+            del self.node_errors[:-256]
+
+    def _on_state(self, state: CanState) -> None:
+        self._time_us = unwrap(state.plant_time_us, self._time_us, TIME_MODULUS_US)
+        self._latest = state
+        if state.applied_seq is None or self._last_sent_seq < 0:
+            return
+        applied = unwrap(state.applied_seq, self._last_sent_seq, SEQ_MODULUS)
+        self._latency.applied(applied, state.applied_arrival_s)
+
+    def _observation(self, state: CanState) -> Observation:
+        applied_seq = -1
+        applied_stamp_s = math.nan
+        if state.applied_seq is not None and self._last_sent_seq >= 0:
+            applied_seq = unwrap(state.applied_seq, self._last_sent_seq, SEQ_MODULUS)
+            applied_us = unwrap(state.applied_time_us, self._time_us, TIME_MODULUS_US)
+            applied_stamp_s = applied_us / 1e6
+        robot = RobotState(hand_mm=state.hand_mm, joints_rad=(), status=state.status,
+                           last_applied_seq=applied_seq, last_applied_stamp_s=applied_stamp_s)
+        return Observation(seq=self._obs_seq, stamp_s=self._time_us / 1e6, hand_px=state.hand_px,
+                           target_px=state.target_px, robot_state=robot)
+
+
+def _options(spec: DriverSpec) -> dict[str, Any]:
+    """The constructor's keyword arguments for a URI's ``?key=value`` options."""
+    options = dict(spec.options)
+    unknown = sorted(set(options) - set(_OPTIONS))
+    if unknown:
+        raise ConfigError(f"driver URI {spec.uri!r}: unknown option(s) {unknown}")
+    kwargs: dict[str, Any] = {}
+    try:
+        for key in ("bitrate", "client_id"):
+            if key in options:
+                kwargs[key] = int(options[key])
+        for key in ("timeout_s", "fresh_wait_s", "period_s"):
+            if key in options:
+                kwargs[key] = float(options[key])
+    except ValueError as exc:
+        raise ConfigError(f"driver URI {spec.uri!r}: {exc}") from None
+    if "time_mode" in options:
+        kwargs["time_mode"] = options["time_mode"]
+    if "log" in options:
+        kwargs["log_path"] = options["log"]
+    return kwargs

@@ -1,0 +1,312 @@
+"""The plant node's frame handling: a robot node speaking ``hilbench.dbc``.
+
+:class:`CanPlantNode` is transport-free (frames in through :meth:`~CanPlantNode.handle`,
+frames out through a ``send`` callable, time from an injectable clock);
+:func:`drivers.can.node.serve_can` wires it to a bus and the servo loop.
+The node's rules (see ``docs/can.md``):
+
+* **one controller at a time** -- HELLO opens a session for its ``client_id``;
+  another client's HELLO gets ERROR ``BUSY`` (unless the holder's heartbeat has
+  been silent for the DBC's ``SessionTimeoutMs``: then the dead holder's
+  session is closed and the newcomer takes the robot); BYE frees it;
+* **lockstep** -- STEP advances the plant one lockstep period and answers with
+  the STATE frames of that step (``Status_Step`` echoes ``Step_Seq``);
+* **heartbeat** -- without CTRL_HEARTBEAT from the holder for the DBC's
+  ``ConsumerTimeoutMs`` (wall clock in real time; plant time, checked at each
+  STEP, in lockstep) the robot is stopped (category 2, as the session's
+  watchdog), the status bits show ``WATCHDOG_STOP`` and the stop reason
+  ``HEARTBEAT``; it moves again only after ENABLE;
+* **bad frames** -- a frame the DBC refuses (length, range, code, extended or
+  remote) or a command the session refuses (not enabled, stale seq, not
+  finite) gets an ERROR frame and is counted; it is never applied and never
+  stops the node. Unknown IDs (other devices' traffic) are counted and ignored;
+* **rolling counters** of COMMAND, ALTER and CTRL_HEARTBEAT are checked; a
+  skipped or repeated counter is counted (``Node_CounterErrors``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import can
+
+from drivers.types import RobotStatus
+from hil_bench.errors import BusyError, ConfigError, LifecycleError, LimitError, ProtocolError
+from hil_bench.server.core import PlantServerCore, SessionOptions
+from hil_bench.server.session import ServerState, ServoSession
+
+from .codec import (
+    CounterCheck,
+    FrameError,
+    RollingCounter,
+    UnknownFrameError,
+    consumer_timeout_s,
+    cycle_time_s,
+    decode,
+    encode,
+    frame_id,
+    protocol_version,
+    session_timeout_s,
+)
+from .messages import (
+    Alter,
+    CanMessage,
+    Enable,
+    ErrorCode,
+    ErrorFrame,
+    Heartbeat,
+    Hello,
+    HelloAck,
+    HelloMode,
+    NodeMode,
+    NodeStatus,
+    Step,
+    Stop,
+    StopReason,
+    VelocityCommand,
+)
+from .report import SEQ_MODULUS, state_frames, stop_reason_code, unwrap
+
+__all__ = ["CanPlantNode", "client_name"]
+
+_NO_SEQ = 65535
+
+
+class CanPlantNode:
+    """Frame handling of the plant node (transport-free: frames in, ``send`` out).
+
+    Args:
+        core: the robot (one session at a time).
+        send: puts one frame on the bus (thread-safe).
+        clock: wall-clock seconds (monotonic) for the real-time heartbeat, injectable.
+    """
+
+    def __init__(self, core: PlantServerCore, send: Callable[[can.Message], None],
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.core = core
+        self._send = send
+        self._clock = clock
+        self.consumer_timeout_s = consumer_timeout_s()
+        self.session_timeout_s = session_timeout_s()
+        self.status_period_s = cycle_time_s(NodeStatus) or 0.1
+        self.holder_id: int | None = None
+        #: frames the DBC or the session refused (each got an ERROR frame)
+        self.bad_frames = 0
+        #: frames with IDs the DBC does not define, or not meant for the node
+        self.ignored = 0
+        self.counters = CounterCheck()
+        self.heartbeat_lost = False
+        self._cause: StopReason | None = None
+        self._last_seq: int | None = None
+        self._last_hb_s = 0.0
+        self._last_hb_plant_s = 0.0
+        self._state_counter = RollingCounter()
+        self._status_counter = RollingCounter()
+        self._next_status_s = 0.0
+
+    # -- frames in -------------------------------------------------------------------------
+    def handle(self, frame: can.Message) -> None:
+        """Act on one received frame; never raises for anything a frame contains."""
+        try:
+            msg = decode(frame)
+        except UnknownFrameError:
+            self.ignored += 1
+            return
+        except FrameError as exc:
+            self._refuse(self.holder_id or 0, exc.code, exc.frame_id)
+            return
+        with self.core.lock:
+            self._dispatch(msg)
+
+    def _dispatch(self, msg: CanMessage) -> None:
+        fid = frame_id(type(msg))
+        if isinstance(msg, VelocityCommand | Alter):
+            self._motion(msg, fid)
+        elif isinstance(msg, Heartbeat):
+            self.counters.check(fid, msg.counter)
+            if msg.client_id == self.holder_id:
+                self._last_hb_s = self._clock()
+                session = self._session()
+                self._last_hb_plant_s = session.plant.time_s if session else 0.0
+                self.heartbeat_lost = False
+        elif isinstance(msg, Step):
+            self._step(msg, fid)
+        elif isinstance(msg, Hello):
+            self._hello(msg, fid)
+        elif isinstance(msg, Enable):
+            self._enable(msg, fid)
+        elif isinstance(msg, Stop):
+            session = self._session()
+            if session is not None:
+                session.disable(f"STOP frame from node {msg.client_id} (reason {msg.reason})")
+                self._cause = StopReason.STOP_FRAME
+            self.send_status()
+        else:  # a frame another plant node would send: not for us
+            self.ignored += 1
+
+    def _session(self) -> ServoSession | None:
+        if self.holder_id is None:
+            return None
+        if self.core.holder != client_name(self.holder_id):  # closed by the server itself
+            self.holder_id = None
+            return None
+        return self.core.session(client_name(self.holder_id))
+
+    def _motion(self, msg: VelocityCommand | Alter, fid: int) -> None:
+        self.counters.check(fid, msg.counter)
+        session = self._session()
+        if session is None:
+            self._refuse(0, ErrorCode.NO_SESSION, fid, msg.seq)
+            return
+        full = msg.seq if self._last_seq is None else unwrap(msg.seq, self._last_seq, SEQ_MODULUS)
+        try:
+            if isinstance(msg, VelocityCommand):
+                session.set_velocity(full, (msg.vx_mm_s, msg.vy_mm_s, msg.vz_mm_s))
+            else:
+                session.set_alter(full, (msg.dx_mm, msg.dy_mm, msg.dz_mm))
+        except LifecycleError:
+            self._refuse(self.holder_id or 0, ErrorCode.NOT_ENABLED, fid, msg.seq)
+        except LimitError:
+            self._refuse(self.holder_id or 0, ErrorCode.BAD_VALUE, fid, msg.seq)
+        except ProtocolError:
+            self._refuse(self.holder_id or 0, ErrorCode.STALE_SEQ, fid, msg.seq)
+        else:
+            self._last_seq = full
+
+    def _step(self, msg: Step, fid: int) -> None:
+        if msg.client_id != self.holder_id:
+            self._refuse(msg.client_id, ErrorCode.NOT_HOLDER, fid, msg.seq)
+            return
+        session = self._session()
+        period_s = self.core.options.period_s
+        if session is None or not self.core.options.lockstep or period_s is None:
+            self._refuse(msg.client_id, ErrorCode.BAD_CONFIG, fid, msg.seq)
+            return
+        silent_s = session.plant.time_s - self._last_hb_plant_s
+        if session.enabled and silent_s > self.consumer_timeout_s + 1e-9:
+            self._heartbeat_stop(session, silent_s)
+        session.advance(period_s)
+        self.publish_state(session.state(), step=msg.seq)
+
+    def _hello(self, msg: Hello, fid: int) -> None:
+        cid = msg.client_id
+        if msg.mode is HelloMode.BYE:
+            if cid == self.holder_id:
+                self.core.close_session(client_name(cid))
+                self.holder_id = None
+            self.send_status()
+            return
+        holder = self.holder_id
+        stale = self._holder_silent_s() > self.session_timeout_s
+        if holder is not None and (holder == cid or stale):
+            self.core.close_session(client_name(holder))
+            self.holder_id = None
+        lockstep = msg.mode is HelloMode.LOCKSTEP
+        options = SessionOptions(lockstep=lockstep,
+                                 period_s=msg.period_us / 1e6 if lockstep else None)
+        try:
+            session = self.core.open_session(client_name(cid), options)
+        except BusyError:
+            self._refuse(cid, ErrorCode.BUSY, fid)
+            return
+        except ConfigError:
+            self._refuse(cid, ErrorCode.BAD_CONFIG, fid)
+            return
+        self.holder_id = cid
+        self._last_seq = None
+        self._cause = None
+        self.heartbeat_lost = False
+        self.counters.reset()
+        self._last_hb_s, self._last_hb_plant_s = self._clock(), session.plant.time_s
+        self._emit(HelloAck(client_id=cid, version=protocol_version(),
+                            servo_period_us=round(self.core.servo_period_s * 1e6),
+                            watchdog_ms=min(65535, round(session.watchdog_s * 1e3)),
+                            lockstep=lockstep))
+        if lockstep:  # the state before the first step; real time: the servo loop publishes
+            self.publish_state(session.state(), step=0)
+        self.send_status()
+
+    def _enable(self, msg: Enable, fid: int) -> None:
+        session = self._session()
+        if session is None or msg.client_id != self.holder_id:
+            code = ErrorCode.NO_SESSION if session is None else ErrorCode.NOT_HOLDER
+            self._refuse(msg.client_id, code, fid)
+            return
+        if msg.on:
+            session.enable()
+            self._cause = None
+            self.heartbeat_lost = False
+            self._last_hb_s, self._last_hb_plant_s = self._clock(), session.plant.time_s
+        else:
+            session.disable("disabled by the controller")
+            self._cause = None
+        self.send_status()
+
+    # -- time ------------------------------------------------------------------------------
+    def tick(self) -> None:
+        """Real-time heartbeat check and the cyclic NODE_STATUS (call often, e.g. every 5 ms)."""
+        now = self._clock()
+        with self.core.lock:
+            session = self.core.realtime_session
+            if session is not None and self.holder_id is not None:
+                silent_s = now - self._last_hb_s
+                if silent_s > self.consumer_timeout_s and not self.heartbeat_lost:
+                    self._heartbeat_stop(session, silent_s)
+        if now >= self._next_status_s:
+            self._next_status_s = now + self.status_period_s
+            self.send_status()
+
+    def _holder_silent_s(self) -> float:
+        return self._clock() - self._last_hb_s
+
+    def _heartbeat_stop(self, session: ServoSession, silent_s: float) -> None:
+        self.heartbeat_lost = True
+        if session.enabled:
+            session.disable(
+                f"heartbeat lost: no CTRL_HEARTBEAT from controller {self.holder_id} for "
+                f"{silent_s * 1e3:.0f} ms (ConsumerTimeoutMs {self.consumer_timeout_s * 1e3:.0f}"
+                " from the DBC)")
+            self._cause = StopReason.HEARTBEAT
+        self.send_status()
+
+    # -- frames out ------------------------------------------------------------------------
+    def publish_state(self, state: ServerState, step: int = 0) -> None:
+        """Send the five STATE frames of ``state`` (the servo loop's publish callback)."""
+        heartbeat = self._cause is StopReason.HEARTBEAT
+        code = stop_reason_code(state.stop_reason, heartbeat, self._cause is StopReason.STOP_FRAME)
+        extra = RobotStatus.WATCHDOG_STOP if heartbeat and state.stop_reason else RobotStatus.NONE
+        counter = self._state_counter.next()
+        for part in state_frames(state, counter=counter, step=step, stop_reason=code,
+                                 extra_status=extra):
+            self._emit(part)
+
+    def send_status(self) -> None:
+        """Send NODE_STATUS now."""
+        session = self._session() if self.holder_id is not None else None
+        mode = NodeMode.IDLE
+        if session is not None:
+            mode = NodeMode.LOCKSTEP if self.core.options.lockstep else NodeMode.REALTIME
+        reason = session.stop_reason if session is not None else ""
+        self._emit(NodeStatus(
+            holder=self.holder_id or 0, mode=mode,
+            enabled=bool(session is not None and session.enabled),
+            heartbeat_lost=self.heartbeat_lost,
+            stop_reason=stop_reason_code(reason, self._cause is StopReason.HEARTBEAT,
+                                         self._cause is StopReason.STOP_FRAME),
+            bad_frames=min(self.bad_frames, 65535),
+            counter_errors=min(self.counters.errors, 65535),
+            refused=min(self.core.refused_sessions, 255), counter=self._status_counter.next()))
+
+    def _refuse(self, client_id: int, code: ErrorCode, ref_id: int, ref_seq: int = _NO_SEQ) -> None:
+        self.bad_frames += 1
+        self._emit(ErrorFrame(client_id=client_id, code=code, ref_id=min(ref_id, 2047),
+                              ref_seq=ref_seq, count=min(self.bad_frames, 65535)))
+
+    def _emit(self, msg: CanMessage) -> None:
+        self._send(encode(msg))
+
+
+def client_name(client_id: int) -> str:
+    """The session holder's name in :class:`PlantServerCore` for a CAN client id."""
+    return f"can-client-{client_id}"

@@ -1,0 +1,251 @@
+"""The plant node's rules, frame by frame, with no bus and no threads (a fake clock)."""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+import can
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drivers.can.codec import consumer_timeout_s, database, decode, encode, session_timeout_s
+from drivers.can.messages import (
+    Enable,
+    ErrorCode,
+    ErrorFrame,
+    Heartbeat,
+    Hello,
+    HelloAck,
+    HelloMode,
+    NodeStatus,
+    StatePose,
+    StateStatus,
+    Step,
+    Stop,
+    StopReason,
+    VelocityCommand,
+)
+from drivers.can.node import CanPlantNode
+from hil_bench.scenarios import load_scenario
+from hil_bench.server import PlantServerCore
+
+PERIOD_S = 0.02
+SCENARIO, _ = load_scenario("paper-static", ["plant.noise.clip_px=0", "plant.noise.sigma_px=0"])
+DB = database()
+_M = TypeVar("_M")
+
+
+class Harness:
+    """A node whose frames go to a list, on a clock the test moves."""
+
+    def __init__(self, **core_kwargs: Any) -> None:
+        self.now_s = 100.0
+        self.core = PlantServerCore(SCENARIO, **core_kwargs)
+        self.sent: list[can.Message] = []
+        self.node = CanPlantNode(self.core, self.sent.append, clock=lambda: self.now_s)
+        self._seq = 0
+        self._steps = 0
+
+    def send(self, msg: Any) -> None:
+        self.node.handle(encode(msg))
+
+    def out(self, kind: type[_M]) -> list[_M]:
+        return [m for m in (decode(f) for f in self.sent) if isinstance(m, kind)]
+
+    def open(self, client_id: int = 1, lockstep: bool = True, enable: bool = True) -> None:
+        mode = HelloMode.LOCKSTEP if lockstep else HelloMode.REALTIME
+        self.send(Hello(client_id, 1, mode, round(PERIOD_S * 1e6) if lockstep else 0))
+        if enable:
+            self.send(Enable(client_id, True))
+
+    def command(self, v_mm_s: tuple[float, float, float]) -> None:
+        self._seq += 1
+        self.send(VelocityCommand(*v_mm_s, counter=self._seq % 16, seq=self._seq % 4096))
+
+    def step(self, client_id: int = 1, heartbeat: bool = True) -> StatePose:
+        if heartbeat:
+            self.send(Heartbeat(client_id, self._steps % 16))
+        self._steps += 1
+        self.send(Step(client_id, self._steps % 256))
+        return self.out(StatePose)[-1]
+
+    def hand_mm(self) -> np.ndarray:
+        return np.asarray(self.core.session("can-client-1").plant.hand_position_mm())
+
+
+def test_hello_is_acknowledged_with_the_first_state_and_a_second_controller_gets_busy() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    ack = h.out(HelloAck)
+    assert [a.client_id for a in ack] == [1]
+    assert ack[0].lockstep
+    assert len(h.out(StateStatus)) == 1
+    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    errors = h.out(ErrorFrame)
+    assert [(e.client_id, e.code) for e in errors] == [(2, ErrorCode.BUSY)]
+    assert h.core.holder == "can-client-1"
+    assert h.core.refused_sessions == 1
+    h.send(Step(2, 1))  # nor may it step the robot
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.NOT_HOLDER
+    h.send(Hello(1, 1, HelloMode.BYE))
+    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    assert h.core.holder == "can-client-2"
+
+
+def test_a_dead_holder_is_replaced_only_after_the_dbc_session_timeout() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    h.now_s += session_timeout_s() * 0.5
+    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    assert h.core.holder == "can-client-1"
+    h.now_s += session_timeout_s()
+    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    assert h.core.holder == "can-client-2"
+
+
+def test_lockstep_heartbeat_silence_stops_the_robot_within_the_consumer_timeout() -> None:
+    h = Harness()
+    h.open()
+    limit_steps = round(consumer_timeout_s() / PERIOD_S)
+    for _ in range(limit_steps + 2):
+        h.command((50.0, 0.0, 0.0))
+        h.step(heartbeat=False)
+    session = h.core.session("can-client-1")
+    assert not session.enabled
+    assert "heartbeat lost" in session.stop_reason
+    status = h.out(StateStatus)[-1]
+    assert status.stop_reason is StopReason.HEARTBEAT
+    assert status.watchdog_stop
+    assert not status.enabled
+    h.command((50.0, 0.0, 0.0))
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.NOT_ENABLED  # later commands refused
+    before = h.hand_mm()
+    for _ in range(3):
+        h.step()
+    np.testing.assert_allclose(h.hand_mm(), before, atol=1e-6)  # ramped to zero, stays put
+    h.send(Enable(1, True))
+    assert h.core.session("can-client-1").enabled
+    assert h.out(NodeStatus)[-1].enabled
+
+
+def test_real_time_heartbeat_silence_stops_the_robot_and_the_status_says_why() -> None:
+    h = Harness(servo_period_s=0.016)
+    h.open(lockstep=False)
+    session = h.core.session("can-client-1")
+    h.send(Heartbeat(1, 0))
+    h.now_s += consumer_timeout_s() * 0.9
+    h.node.tick()
+    assert session.enabled
+    h.now_s += consumer_timeout_s() * 0.2
+    h.node.tick()
+    assert not session.enabled
+    assert "ConsumerTimeoutMs" in session.stop_reason
+    node_status = h.out(NodeStatus)[-1]
+    assert node_status.heartbeat_lost
+    assert node_status.stop_reason is StopReason.HEARTBEAT
+    h.node.publish_state(session.state())
+    assert h.out(StateStatus)[-1].stop_reason is StopReason.HEARTBEAT
+
+
+def test_a_stop_frame_from_any_node_stops_the_robot_until_it_is_reenabled() -> None:
+    h = Harness()
+    h.open()
+    h.command((30.0, 0.0, 0.0))
+    h.step()
+    h.send(Stop(0, 0))
+    assert not h.core.session("can-client-1").enabled
+    h.step()
+    assert h.out(StateStatus)[-1].stop_reason is StopReason.STOP_FRAME
+    h.command((30.0, 0.0, 0.0))
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.NOT_ENABLED
+
+
+def test_ten_times_the_velocity_limit_moves_the_hand_at_the_limit() -> None:
+    h = Harness()
+    h.open()
+    session = h.core.session("can-client-1")
+    limit_mm_s = session.max_speed_mm_s
+    poses = []
+    for _ in range(12):
+        h.command((10.0 * limit_mm_s, 0.0, 0.0))
+        pose = h.step()
+        poses.append((pose.x_mm, pose.y_mm, pose.z_mm))
+    speed_mm_s = np.linalg.norm(np.diff(poses, axis=0)[-4:], axis=1) / PERIOD_S
+    # measured over the bus; 2 %: the plant's resolved-rate step and Pose's 0.05 mm resolution
+    np.testing.assert_allclose(speed_mm_s, limit_mm_s, rtol=0.02)
+    assert h.out(StateStatus)[-1].limit_active
+
+
+def test_rolling_counter_skips_are_counted_but_valid_commands_still_apply() -> None:
+    h = Harness()
+    h.open()
+    h.send(VelocityCommand(10.0, 0.0, 0.0, counter=0, seq=1))
+    h.send(VelocityCommand(10.0, 0.0, 0.0, counter=5, seq=2))
+    assert h.node.counters.errors == 1
+    h.step()
+    assert h.core.session("can-client-1").state().last_applied_seq == 2
+
+
+# -- malformed frames ------------------------------------------------------------------------
+_NODE_BOUND = [DB.get_message_by_name(n) for n in
+               ("STOP", "ENABLE", "COMMAND", "ALTER", "STEP", "HELLO", "CTRL_HEARTBEAT")]
+
+
+@st.composite
+def malformed_frame(draw: st.DrawFn) -> can.Message:
+    spec = draw(st.sampled_from(_NODE_BOUND))
+    kind = draw(st.sampled_from(["length", "range", "extended", "remote"]))
+    if kind == "length":
+        size = draw(st.integers(0, 8).filter(lambda n: n != spec.length))
+        return can.Message(arbitration_id=spec.frame_id, data=draw(st.binary(min_size=size,
+                           max_size=size)), is_extended_id=False)
+    if kind in ("extended", "remote"):
+        return can.Message(arbitration_id=spec.frame_id, is_extended_id=kind == "extended",
+                           is_remote_frame=kind == "remote", dlc=spec.length,
+                           data=None if kind == "remote" else bytes(spec.length))
+    spec = draw(st.sampled_from([DB.get_message_by_name("COMMAND"),
+                                 DB.get_message_by_name("ALTER")]))
+    values: dict[str, float] = {s.name: 0 for s in spec.signals}
+    signal = draw(st.sampled_from([s for s in spec.signals if s.is_signed]))
+    top = (2 ** (signal.length - 1) - 1) * signal.scale
+    bound = float(signal.maximum)
+    magnitude = draw(st.floats(bound + signal.scale, top))
+    values[signal.name] = draw(st.sampled_from([1.0, -1.0])) * magnitude
+    data = spec.encode(values, strict=False)
+    return can.Message(arbitration_id=spec.frame_id, data=data, is_extended_id=False)
+
+
+def test_malformed_or_out_of_range_frames_get_errors_and_never_move_the_robot() -> None:
+    h = Harness()
+    h.open()
+    start = h.hand_mm()
+
+    @settings(max_examples=150, deadline=None)
+    @given(st.lists(malformed_frame(), min_size=1, max_size=6))
+    def prop(frames: list[can.Message]) -> None:
+        h.send(Enable(1, True))  # keeps the command watchdog from disabling the robot
+        bad_before, errors_before = h.node.bad_frames, len(h.out(ErrorFrame))
+        for frame in frames:
+            h.node.handle(frame)
+        assert h.node.bad_frames == bad_before + len(frames)
+        assert len(h.out(ErrorFrame)) == errors_before + len(frames)
+        h.step()
+        state = h.core.session("can-client-1").state()
+        assert state.last_applied_seq == -1
+        np.testing.assert_allclose(h.hand_mm(), start, atol=1e-6)
+
+    prop()
+
+
+def test_random_frames_never_crash_the_node() -> None:
+    h = Harness()
+    h.open()
+
+    @settings(max_examples=400, deadline=None)
+    @given(st.sampled_from([m.frame_id for m in DB.messages]) | st.integers(0, 0x7FF),
+           st.binary(max_size=8))
+    def prop(fid: int, data: bytes) -> None:
+        h.node.handle(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+
+    prop()
