@@ -1,0 +1,271 @@
+"""The socket driver: the controller's side of ``hilbench/1`` (``socket://HOST:PORT``).
+
+Lifecycle -> protocol: ``configure`` connects (TCP_NODELAY) and says HELLO
+(WELCOME gives the servo period and watchdog); ``activate`` sends ENABLE,
+``deactivate`` DISABLE, ``close`` BYE and closes. ``write`` sends VEL (or ALTER,
+the displacement ``v * servo_period_s`` per trajectory cycle, with
+``?command=alter``) and waits for its ACK, so a refusal raises at once: the
+server's ``ERR`` codes map onto the error tree (``nonfinite``/``range`` ->
+LimitError, ``not_enabled``/``lifecycle`` -> LifecycleError, ``busy`` ->
+BusyError, the rest -> ProtocolError).
+
+Time modes:
+
+* ``lockstep`` -- ``advance(period_s)`` sends STEP; the plant moves exactly one
+  period and the reply STATE is the next ``read``. A read with no fresh STEP
+  reply asks ``STATE?``. Deterministic for a seed.
+* ``realtime`` -- the server pushes a STATE every servo cycle; ``read`` returns
+  the newest one it has not returned yet, waiting up to ``read_timeout_s``
+  (default four servo cycles, at least 0.1 s) and raising DeadlineError if the
+  link stays silent longer.
+
+Latency: each command's send time (monotonic) is kept by ``seq``; the first
+STATE showing it applied settles ``latency_s = arrival - send``. The newest is
+:attr:`SocketDriver.last_latency_s`; :meth:`SocketDriver.latency_of` gives it
+per seq, :attr:`SocketDriver.latencies` all of them.
+
+Observations: ``seq`` counts this driver's reads, ``stamp_s`` is the plant
+time of the STATE, ``hand_px``/``target_px`` are the server's camera features
+(the smart-camera mode: the camera measures, the link carries pixels), and
+``truth`` is filled only when the server sent ground truth (a simulation).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from hil_bench.errors import BusyError, ConfigError, LifecycleError, LimitError, ProtocolError
+from hil_bench.scenarios.schema import Scenario
+
+from ..base import Driver
+from ..registry import DriverSpec
+from ..types import Command, Observation, RobotState, RobotStatus, Truth
+from .link import ClientLink, Received
+from .messages import (
+    Alter,
+    Bye,
+    Disable,
+    Enable,
+    Err,
+    Hello,
+    Request,
+    State,
+    StateRequest,
+    Step,
+    Vel,
+    Welcome,
+)
+from .protocol import VERSION
+
+__all__ = ["SocketDriver"]
+
+_ERRORS: Mapping[str, type[Exception]] = {
+    "nonfinite": LimitError, "range": LimitError, "not_enabled": LifecycleError,
+    "lifecycle": LifecycleError, "busy": BusyError}
+
+
+class SocketDriver(Driver):
+    """A plant behind a ``hilbench/1`` server (the simulation's or a real cell's).
+
+    Args:
+        host, port: the server.
+        time_mode: ``"lockstep"`` or ``"realtime"``.
+        period_s: the lockstep period, s (the controller's sampling period).
+        command: ``"vel"`` (velocity set-points) or ``"alter"`` (ALTER displacements).
+        reply_timeout_s: longest wait for a reply, s.
+        read_timeout_s: real time: longest wait for a new pushed STATE, s.
+    """
+
+    name = "socket"
+
+    def __init__(self, host: str, port: int, *, time_mode: str = "lockstep",
+                 period_s: float = 0.02, command: str = "vel", reply_timeout_s: float = 5.0,
+                 read_timeout_s: float | None = None) -> None:
+        super().__init__()
+        if time_mode not in ("lockstep", "realtime"):
+            raise ConfigError(f"time_mode = {time_mode!r}: must be 'lockstep' or 'realtime'")
+        if not (math.isfinite(period_s) and period_s > 0.0):
+            raise ConfigError(f"period_s = {period_s!r}: must be finite and > 0")
+        if command not in ("vel", "alter"):
+            raise ConfigError(f"command = {command!r}: must be 'vel' or 'alter'")
+        self.host, self.port = host, port
+        self.time_mode, self.period_s, self.command = time_mode, period_s, command
+        self.reply_timeout_s = reply_timeout_s
+        self.read_timeout_s = read_timeout_s
+        self.welcome: Welcome | None = None
+        self._link: ClientLink | None = None
+        self._msg_seq = 0
+        self._fresh: State | None = None  # lockstep: the STEP reply not yet read
+        self._push_count = 0
+        self._obs_seq = -1
+        #: the newest STATE read (its ``reason`` says why a stopped robot stopped)
+        self.last_state: State | None = None
+        #: server errors replied to this driver's requests, by code
+        self.server_errors: dict[str, int] = {}
+
+    @classmethod
+    def from_spec(cls, spec: DriverSpec, *, scenario: Scenario | None = None,
+                  base_dir: Path | None = None, gui: bool = False,
+                  **kwargs: Any) -> SocketDriver:
+        """``socket://HOST:PORT?time_mode=..&period_s=..&command=vel|alter&timeout_s=..``.
+
+        Without options the time mode and the lockstep period come from the
+        scenario's ``run.time_mode`` and ``controller.period_s``.
+        """
+        if spec.host is None or spec.port is None:
+            raise ConfigError(f"driver URI {spec.uri!r}: expected socket://HOST:PORT")
+        if gui:
+            raise ConfigError("--gui is not available over a socket: the plant is a server")
+        if scenario is not None:
+            kwargs.setdefault("time_mode", scenario.run.time_mode)
+            kwargs.setdefault("period_s", scenario.controller.period_s)
+        for key, value in spec.options.items():
+            try:
+                if key in ("time_mode", "command"):
+                    kwargs[key] = value
+                elif key == "period_s":
+                    kwargs[key] = float(value)
+                elif key == "timeout_s":
+                    kwargs["reply_timeout_s"] = float(value)
+                else:
+                    raise ConfigError(f"driver URI {spec.uri!r}: unknown option {key!r}")
+            except ValueError as exc:
+                raise ConfigError(f"driver URI {spec.uri!r}: option {key}: {exc}") from exc
+        return cls(spec.host, spec.port, **kwargs)
+
+    # -- introspection -----------------------------------------------------------------
+    @property
+    def lockstep(self) -> bool:
+        """True in lockstep mode."""
+        return self.time_mode == "lockstep"
+
+    @property
+    def last_latency_s(self) -> float | None:
+        """Command-to-application latency of the newest command seen applied, s."""
+        return self._link.last_latency_s if self._link is not None else None
+
+    def latency_of(self, seq: int) -> float | None:
+        """The latency of command ``seq``, s, once a STATE showed it applied."""
+        return self._link.latency_of(seq) if self._link is not None else None
+
+    @property
+    def latencies(self) -> list[tuple[int, float]]:
+        """``(seq, latency_s)`` of every command seen applied."""
+        return list(self._link.latencies) if self._link is not None else []
+
+    # -- requests ----------------------------------------------------------------------
+    def _next_seq(self) -> int:
+        self._msg_seq += 1
+        return self._msg_seq
+
+    def _request(self, message: Request, *, command: bool = False) -> Received:
+        link = self._require_link()
+        link.send(message, command=command)
+        received = link.reply(self.reply_timeout_s)
+        reply = received.message
+        if isinstance(reply, Err):
+            self.server_errors[reply.code] = self.server_errors.get(reply.code, 0) + 1
+            raise _ERRORS.get(reply.code, ProtocolError)(
+                f"plant server refused {message.verb} {message.seq}: {reply.code}: {reply.text}")
+        if getattr(reply, "re", None) != message.seq:
+            raise ProtocolError(f"reply {reply.verb} answers {getattr(reply, 're', None)}, "
+                                f"not {message.verb} {message.seq}")
+        return received
+
+    def _require_link(self) -> ClientLink:
+        if self._link is None:
+            raise LifecycleError("the socket driver is not connected")
+        return self._link
+
+    # -- hooks -------------------------------------------------------------------------
+    def _configure(self) -> None:
+        self._link = ClientLink(self.host, self.port, connect_timeout_s=self.reply_timeout_s)
+        try:
+            period_s = self.period_s if self.lockstep else 0.0
+            hello = Hello(self._next_seq(), self._link.clock(), VERSION, self.time_mode, period_s)
+            reply = self._request(hello).message
+            if not isinstance(reply, Welcome):
+                raise ProtocolError(f"HELLO answered by {reply.verb}, expected WELCOME")
+            self.welcome = reply
+        except BaseException:
+            self._link.close()
+            self._link = None
+            raise
+
+    def _activate(self) -> None:
+        self._request(Enable(self._next_seq(), self._require_link().clock()))
+
+    def _deactivate(self) -> None:
+        self._request(Disable(self._next_seq(), self._require_link().clock()))
+
+    def _close(self) -> None:
+        link = self._link
+        if link is None:
+            return
+        self._link = None
+        try:
+            link.send(Bye(self._next_seq(), link.clock()))
+            link.reply(min(self.reply_timeout_s, 1.0))
+        except (ProtocolError, TimeoutError):
+            pass  # the server closes the session on a dropped link anyway
+        finally:
+            link.close()
+
+    def _write(self, cmd: Command) -> None:
+        link = self._require_link()
+        message: Request
+        if self.command == "alter":
+            servo_s = self.welcome.servo_period_s if self.welcome is not None else 0.016
+            dx, dy, dz = (v * servo_s for v in cmd.velocity_mm_s)
+            message = Alter(cmd.seq, link.clock(), (dx, dy, dz))
+        else:
+            message = Vel(cmd.seq, link.clock(), cmd.velocity_mm_s)
+        self._request(message, command=True)
+
+    def _advance(self, period_s: float) -> None:
+        if not self.lockstep:
+            return
+        if abs(period_s - self.period_s) > 1e-12 * max(1.0, self.period_s):
+            raise ConfigError(f"advance({period_s} s): this session steps {self.period_s} s")
+        reply = self._request(Step(self._next_seq(), self._require_link().clock())).message
+        if not isinstance(reply, State):
+            raise ProtocolError(f"STEP answered by {reply.verb}, expected STATE")
+        self._fresh = reply
+
+    def _read(self) -> Observation:
+        link = self._require_link()
+        if self.lockstep:
+            state, self._fresh = self._fresh, None
+            if state is None:
+                reply = self._request(StateRequest(self._next_seq(), link.clock())).message
+                if not isinstance(reply, State):
+                    raise ProtocolError(f"STATE? answered by {reply.verb}, expected STATE")
+                state = reply
+        else:
+            servo_s = self.welcome.servo_period_s if self.welcome is not None else 0.016
+            timeout_s = self.read_timeout_s or max(4.0 * servo_s, 0.1)
+            self._push_count, received = link.next_push(self._push_count, timeout_s)
+            assert isinstance(received.message, State)
+            state = received.message
+        self._obs_seq += 1
+        self.last_state = state
+        return _observation(self._obs_seq, state)
+
+
+def _observation(seq: int, state: State) -> Observation:
+    truth = None
+    if state.truth is not None:
+        t = state.truth
+        truth = Truth(t.hand_px_true, t.jacobian_px_per_mm, t.applied_velocity_mm_s)
+    robot = RobotState(
+        hand_mm=state.hand_mm,
+        joints_rad=state.joints,
+        status=RobotStatus(state.status),
+        last_applied_seq=state.applied_seq,
+        last_applied_stamp_s=state.applied_time_s,
+    )
+    return Observation(seq=seq, stamp_s=state.plant_time_s, hand_px=state.hand_px,
+                       target_px=state.target_px, robot_state=robot, truth=truth)

@@ -1,0 +1,90 @@
+"""The socket server's small parts: its counters, one connection, address and error mapping."""
+
+from __future__ import annotations
+
+import contextlib
+import ipaddress
+import itertools
+import socket
+import threading
+from dataclasses import dataclass, field
+
+from hil_bench.errors import (
+    BusyError,
+    ConfigError,
+    HilBenchError,
+    LifecycleError,
+    LimitError,
+    ProtocolError,
+)
+
+from . import protocol as p
+from .messages import Message
+
+__all__ = ["Connection", "ServerStats", "code_of", "is_loopback"]
+
+
+@dataclass
+class ServerStats:
+    """The server's counters (read them after the threads settle)."""
+
+    connections: int = 0
+    refused_busy: int = 0
+    dropped_links: int = 0
+    errors: dict[str, int] = field(default_factory=dict)  # ERR replies (and losses) by code
+
+
+class Connection:
+    """One controller's TCP connection: its socket, its mode, a send lock, message seqs."""
+
+    def __init__(self, sock: socket.socket, name: str) -> None:
+        self.sock, self.name = sock, name
+        self.lockstep = False
+        self.period_s = 0.0
+        self._seq = itertools.count()
+        self._lock = threading.Lock()
+
+    def next_seq(self) -> int:
+        """The next server message seq on this connection."""
+        return next(self._seq) % (p.MAX_SEQ + 1)
+
+    def send(self, message: Message) -> bool:
+        """Send one message; on failure drop the link (the handler closes the session)."""
+        data = p.encode(message)
+        try:
+            with self._lock:
+                self.sock.sendall(data)
+        except OSError:
+            self.kill()
+            return False
+        return True
+
+    def kill(self) -> None:
+        """Shut the socket down; the connection thread then sees EOF and closes the session."""
+        with contextlib.suppress(OSError):
+            self.sock.shutdown(socket.SHUT_RDWR)
+
+
+def is_loopback(host: str) -> bool:
+    """True for localhost and loopback IP literals (a host name other than localhost is not)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def code_of(exc: HilBenchError) -> str:
+    """The ERR code for an error raised by the core or the session."""
+    if isinstance(exc, BusyError):
+        return p.BUSY
+    if isinstance(exc, LimitError):
+        return p.NONFINITE if "finite" in str(exc) else p.RANGE
+    if isinstance(exc, LifecycleError):
+        return p.NOT_ENABLED if "not enabled" in str(exc) else p.LIFECYCLE
+    if isinstance(exc, ProtocolError):
+        return p.STALE if "seq must increase" in str(exc) else p.MALFORMED
+    if isinstance(exc, ConfigError):
+        return p.RANGE
+    return p.INTERNAL

@@ -1,0 +1,314 @@
+"""The plant server's socket transport: ``hilbench/1`` over TCP, one controller at a time.
+
+:func:`serve_socket` is what ``hil-bench plant --transport socket`` runs. It
+listens on 127.0.0.1 (any other address needs ``allow_remote`` and prints a
+warning), one thread per connection plus the core's
+:class:`~hil_bench.server.servo.ServoLoop`:
+
+* the first controller that connects holds the robot; a second connection is
+  answered ``ERR ... busy ...`` and closed, the first keeps the robot;
+* every request gets exactly one reply, in order: WELCOME, ACK, STATE (to STEP
+  and ``STATE?``) or ERR with a code (malformed, truncated, oversized, unknown,
+  range, nonfinite, stale, not_enabled, lifecycle, busy, version, internal) --
+  nothing refused is applied, nothing is dropped silently;
+* real time: a STATE is pushed (``re -1``) after every servo cycle; lockstep:
+  the plant moves only on STEP;
+* a dropped link (or BYE) closes the session: the robot is stopped and freed;
+  a silent client trips the session's watchdog (category-2 stop);
+* every bad message is counted in :attr:`SocketPlantServer.stats`; no message
+  can crash the server.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Callable
+
+from hil_bench.clock import MonotonicClock
+from hil_bench.errors import (
+    ConfigError,
+    HilBenchError,
+)
+from hil_bench.server import PlantServerCore, ServerState, ServoSession, SessionOptions
+from hil_bench.server.servo import ServoLoop
+
+from . import protocol as p
+from .connection import Connection, ServerStats, code_of, is_loopback
+from .messages import (
+    Ack,
+    Alter,
+    Bye,
+    Disable,
+    Enable,
+    Err,
+    Hello,
+    Message,
+    State,
+    StateRequest,
+    StateTruth,
+    Step,
+    Vel,
+    Welcome,
+)
+
+__all__ = ["ServerStats", "SocketPlantServer", "serve_socket"]
+
+_RECV_POLL_S = 0.1  # how often a connection thread looks at the stop flag
+_SEND_TIMEOUT_S = 1.0  # a client that does not read for this long is dropped
+
+
+class SocketPlantServer:
+    """The listening socket, its connections and the servo loop around one core.
+
+    Args:
+        core: the robot.
+        host, port: where to listen (``port=0`` picks a free one; see :attr:`address`).
+        allow_remote: allow a non-loopback ``host`` (prints a warning).
+        announce: prints one line for the user (listening, connections, warnings).
+        clock: monotonic seconds, for message timestamps.
+    """
+
+    def __init__(self, core: PlantServerCore, *, host: str = "127.0.0.1", port: int = 0,
+                 allow_remote: bool = False, announce: Callable[[str], None] = print,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if not is_loopback(host):
+            if not allow_remote:
+                raise ConfigError(f"refusing to listen on {host!r}: not a loopback address "
+                                  "(pass --allow-remote to expose the robot on the network)")
+            announce(f"hil-bench plant: WARNING: listening on {host}, reachable from other "
+                     "machines; anyone who connects first commands the robot")
+        self.core, self.announce, self._clock = core, announce, clock
+        self._t0 = clock()
+        self.stats = ServerStats()
+        try:
+            self._listener = socket.create_server((host, port), backlog=4)
+        except OSError as exc:
+            raise ConfigError(f"cannot listen on {host}:{port}: {exc}") from exc
+        self._listener.settimeout(_RECV_POLL_S)
+        self.address: tuple[str, int] = self._listener.getsockname()[:2]
+        self._active: Connection | None = None
+        self._realtime: Connection | None = None
+        self._idle = threading.Condition()
+        self._threads: list[threading.Thread] = []
+        self._stop = threading.Event()
+        # sleep, never spin, between cycles: a spinning servo thread would hold the GIL
+        # and delay the connection thread's replies by up to the switch interval (5 ms)
+        self.servo = ServoLoop(core, self._publish, clock=MonotonicClock(spin_s=0.0))
+
+    # -- the accept loop ---------------------------------------------------------------
+    def serve(self, stop: threading.Event) -> None:
+        """Accept controllers until ``stop`` is set; then stop the robot and close."""
+        host, port = self.address
+        self.announce(f"hil-bench plant: socket {p.VERSION} listening on {host}:{port}")
+        self.servo.start()
+        try:
+            while not stop.is_set() and not self._stop.is_set():
+                try:
+                    sock, peer = self._listener.accept()
+                except TimeoutError:
+                    continue
+                self._admit(sock, f"{peer[0]}:{peer[1]}")
+        finally:
+            self._stop.set()
+            self.servo.stop()
+            with self._idle:
+                active = self._active
+            if active is not None:
+                active.kill()
+            for thread in self._threads:
+                thread.join(timeout=2.0)
+            with self.core.lock:
+                self.core.close()
+            self._listener.close()
+
+    def shutdown(self) -> None:
+        """Ask :meth:`serve` to return (from any thread)."""
+        self._stop.set()
+
+    def wait_idle(self, timeout_s: float) -> bool:
+        """Wait until no controller is connected; True if none is."""
+        with self._idle:
+            return self._idle.wait_for(lambda: self._active is None, timeout_s)
+
+    def _admit(self, sock: socket.socket, name: str) -> None:
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        sock.settimeout(_RECV_POLL_S)
+        conn = Connection(sock, name)
+        with self._idle:
+            holder = self._active
+            if holder is None:
+                self._active = conn
+        if holder is not None:
+            self.stats.refused_busy += 1
+            self._count(p.BUSY)
+            conn.send(Err(conn.next_seq(), self._now(), -1, p.BUSY,
+                          f"the robot is held by another controller ({holder.name}); "
+                          "only one controller may command it at a time"))
+            sock.close()
+            return
+        self.stats.connections += 1
+        self.announce(f"hil-bench plant: controller {name} connected")
+        thread = threading.Thread(target=self._serve_connection, args=(conn,),
+                                  name=f"socket {name}", daemon=True)
+        self._threads = [t for t in self._threads if t.is_alive()] + [thread]
+        thread.start()
+
+    # -- one connection ----------------------------------------------------------------
+    def _serve_connection(self, conn: Connection) -> None:
+        splitter = p.LineSplitter()
+        said_bye = False
+        try:
+            while not self._stop.is_set() and not said_bye:
+                try:
+                    data = conn.sock.recv(65536)
+                except TimeoutError:
+                    continue
+                except OSError:
+                    break
+                if not data:
+                    break
+                for line in splitter.feed(data):
+                    said_bye = self._handle(conn, line)
+                    if said_bye:
+                        break
+        finally:
+            if splitter.pending_bytes and not said_bye:
+                self._count(p.TRUNCATED)  # the link dropped in the middle of a line
+            if not said_bye:
+                self.stats.dropped_links += 1
+            self._release(conn)
+            how = "said goodbye" if said_bye else "link closed"
+            self.announce(f"hil-bench plant: controller {conn.name}: {how}; robot stopped")
+            conn.sock.close()
+
+    def _release(self, conn: Connection) -> None:
+        """Stop the robot and free it for the next controller (idempotent)."""
+        with self.core.lock:
+            self.core.close_session(conn.name)
+        with self._idle:
+            if self._realtime is conn:
+                self._realtime = None
+            if self._active is conn:
+                self._active = None
+            self._idle.notify_all()
+
+    def _handle(self, conn: Connection, line: bytes | p.MessageError) -> bool:
+        """Answer one line; True if it was BYE."""
+        re_, bye = -1, False
+        try:
+            if isinstance(line, p.MessageError):
+                raise line
+            message = p.decode(line)
+            re_, bye = message.seq, isinstance(message, Bye)
+            with self.core.lock:
+                reply = self._dispatch(conn, message)
+        except p.MessageError as exc:
+            reply = self._error(conn, exc.re if exc.re >= 0 else re_, exc.code, exc.text)
+        except HilBenchError as exc:
+            reply = self._error(conn, re_, code_of(exc), str(exc))
+        except Exception as exc:  # never let one message take the server down
+            reply = self._error(conn, re_, p.INTERNAL, f"{type(exc).__name__}: {exc}")
+        if bye and isinstance(reply, Ack):
+            self._release(conn)  # before the ACK: a client that saw it may reconnect at once
+        try:
+            conn.send(reply)
+        except p.MessageError as exc:  # a reply that cannot be encoded (NaN in the plant)
+            conn.send(self._error(conn, re_, p.INTERNAL, f"cannot send {reply.verb}: {exc}"))
+        return bye and isinstance(reply, Ack)
+
+    def _dispatch(self, conn: Connection, message: Message) -> Message:
+        now, seq = self._now(), message.seq
+        if isinstance(message, Hello):
+            return self._hello(conn, message)
+        if not isinstance(message, Enable | Disable | Vel | Alter | Step | StateRequest | Bye):
+            raise p.MessageError(p.UNKNOWN_VERB, f"{message.verb} is a server's message", seq)
+        session = self.core.session(conn.name)
+        if isinstance(message, Enable):
+            session.enable()
+        elif isinstance(message, Disable):
+            session.disable()
+        elif isinstance(message, Vel):
+            session.set_velocity(seq, message.velocity_mm_s)
+        elif isinstance(message, Alter):
+            session.set_alter(seq, message.displacement_mm)
+        elif isinstance(message, Step):
+            if not conn.lockstep:
+                raise p.MessageError(p.LIFECYCLE, "STEP in a real-time session", seq)
+            session.advance(conn.period_s)
+            return self._state(conn, session.state(), session, seq)
+        elif isinstance(message, StateRequest):
+            return self._state(conn, session.state(), session, seq)
+        return Ack(conn.next_seq(), now, seq)
+
+    def _hello(self, conn: Connection, hello: Hello) -> Message:
+        if hello.version != p.VERSION:
+            raise p.MessageError(p.VERSION_MISMATCH, f"this server speaks {p.VERSION}, "
+                                 f"not {hello.version[:40]}", hello.seq)
+        if self.core.holder == conn.name:
+            raise p.MessageError(p.LIFECYCLE, "HELLO twice in one connection", hello.seq)
+        lockstep = hello.mode == "lockstep"
+        session = self.core.open_session(
+            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None))
+        conn.lockstep, conn.period_s = lockstep, hello.period_s
+        if not lockstep:
+            with self._idle:
+                self._realtime = conn
+        return Welcome(conn.next_seq(), self._now(), hello.seq, p.VERSION,
+                       self.core.servo_period_s, session.watchdog_s, session.max_speed_mm_s)
+
+    # -- replies -------------------------------------------------------------------------
+    def _now(self) -> float:
+        return self._clock() - self._t0
+
+    def _count(self, code: str) -> None:
+        self.stats.errors[code] = self.stats.errors.get(code, 0) + 1
+
+    def _error(self, conn: Connection, re_: int, code: str, text: str) -> Err:
+        self._count(code)
+        return Err(conn.next_seq(), self._now(), re_, code, text)
+
+    def _state(self, conn: Connection, s: ServerState, session: ServoSession, re_: int) -> State:
+        plant = session.plant
+        true_px = plant.hand_image_px()
+        jac = plant.true_image_jacobian_px_per_mm()
+        v = s.applied_velocity_mm_s
+        truth = StateTruth(
+            (float(true_px[0]), float(true_px[1])),
+            ((float(jac[0][0]), float(jac[0][1]), float(jac[0][2])),
+             (float(jac[1][0]), float(jac[1][1]), float(jac[1][2]))),
+            (v[0], v[1], v[2]))
+        return State(conn.next_seq(), self._now(), re_, s.plant_time_s, s.hand_mm, s.joints,
+                     int(s.status), s.last_applied_seq, s.last_applied_time_s, s.hand_px,
+                     s.target_px, s.capture_time_s, s.stop_reason, truth)
+
+    def _publish(self, state: ServerState) -> None:
+        """Servo thread: push the cycle's STATE to the real-time controller."""
+        try:
+            with self._idle:
+                conn = self._realtime
+            if conn is None:
+                return
+            with self.core.lock:
+                session = self.core.realtime_session
+                if session is None or self.core.holder != conn.name:
+                    return
+                message = self._state(conn, state, session, -1)
+            conn.send(message)
+        except Exception:  # the servo thread must keep running
+            self._count(p.INTERNAL)
+
+
+def serve_socket(core: PlantServerCore, *, host: str, port: int, allow_remote: bool,
+                 announce: Callable[[str], None], stop: threading.Event) -> None:
+    """Serve ``core`` over ``hilbench/1`` on ``host:port`` until ``stop`` is set.
+
+    Announces ``listening on HOST:PORT`` (the real port when ``port`` is 0).
+
+    Raises:
+        ConfigError: ``host`` is not loopback and ``allow_remote`` is False, or
+            the address cannot be bound.
+    """
+    SocketPlantServer(core, host=host, port=port, allow_remote=allow_remote,
+                      announce=announce).serve(stop)
