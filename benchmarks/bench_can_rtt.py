@@ -29,16 +29,12 @@ from __future__ import annotations
 import argparse
 import platform
 import random
-import re
-import subprocess
-import sys
-import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import IO
 
 import numpy as np
+from _servers import can_plant, can_remote_server
 
 from drivers.can import CanDriver
 from drivers.can.bus import CanLink, open_bus
@@ -48,49 +44,11 @@ from drivers.types import Command
 from hil_bench.errors import ProtocolError
 
 
-def _drain(stream: IO[str]) -> None:
-    for _ in stream:
-        pass
-
-
-def _start(args: list[str], pattern: str) -> tuple[subprocess.Popen[str], re.Match[str]]:
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    assert proc.stdout is not None
-    for line in proc.stdout:
-        match = re.search(pattern, line)
-        if match:  # keep draining, so that the child never blocks on a full pipe
-            threading.Thread(target=_drain, args=(proc.stdout,), daemon=True).start()
-            return proc, match
-    raise RuntimeError(f"{args[:4]} exited before printing {pattern!r}")
-
-
-def _stop(proc: subprocess.Popen[str]) -> None:
-    proc.terminate()
-    proc.wait(timeout=10)
-
-
-@contextmanager
-def can_remote_server() -> Iterator[str]:
-    """A can_remote server on 127.0.0.1 with a virtual bus behind it; yields its URL."""
-    proc, match = _start([sys.executable, "-m", "can_remote", "-i", "virtual", "-c", "bench",
-                          "-H", "127.0.0.1", "-p", "0"], r"ws://localhost:(\d+)/")
-    try:
-        yield f"ws://127.0.0.1:{match.group(1)}"
-    finally:
-        _stop(proc)
-
-
 @contextmanager
 def plant_node(url: str, rate_hz: float) -> Iterator[None]:
     """``hil-bench plant --transport can`` on the remote bus (watchdog 1 s for the benchmark)."""
-    proc, _ = _start([sys.executable, "-m", "hil_bench.cli", "plant", "--transport", "can",
-                      "--can-interface", "remote", "--can-channel", url,
-                      "--servo-rate-hz", str(rate_hz), "--watchdog-ms", "1000"],
-                     r"CAN node on remote")
-    try:
+    with can_plant(url, "--servo-rate-hz", str(rate_hz), "--watchdog-ms", "1000"):
         yield
-    finally:
-        _stop(proc)
 
 
 def stats_us(values_s: list[float]) -> str:
