@@ -184,7 +184,9 @@ def _cmd_plant(args: argparse.Namespace) -> int:
             from drivers.socket.server import serve_socket
 
             serve_socket(core, host=args.host, port=args.port, allow_remote=args.allow_remote,
-                         announce=announce, stop=stop)
+                         announce=announce, stop=stop, camera_port=args.camera_port,
+                         camera_rate_hz=args.camera_rate_hz,
+                         camera_encoding=args.camera_encoding)
         else:
             from drivers.can.node import serve_can
 
@@ -263,6 +265,13 @@ def build_parser() -> argparse.ArgumentParser:
     plant.add_argument("--port", type=int, default=0, help="socket: port (0 picks a free one)")
     plant.add_argument("--allow-remote", action="store_true",
                        help="socket: allow listening on an address other than loopback")
+    plant.add_argument("--camera-port", type=int,
+                       help="socket: also stream the camera's rendered frames on this port "
+                            "(0 picks a free one; default: no stream, features in STATE)")
+    plant.add_argument("--camera-rate-hz", type=float,
+                       help="socket: real-time camera frame rate (default: every servo cycle)")
+    plant.add_argument("--camera-encoding", choices=("raw", "png"), default="raw",
+                       help="socket: camera stream payload (default raw RGB)")
     plant.add_argument("--servo-rate-hz", type=float,
                        help="servo cycle rate (default the scenario's, 62.5 Hz = 16 ms)")
     plant.add_argument("--watchdog-ms", type=float, help="watchdog time (default 3 cycles)")

@@ -28,10 +28,20 @@ Observations: ``seq`` counts this driver's reads, ``stamp_s`` is the plant
 time of the STATE, ``hand_px``/``target_px`` are the server's camera features
 (the smart-camera mode: the camera measures, the link carries pixels), and
 ``truth`` is filled only when the server sent ground truth (a simulation).
+
+Camera (``?camera=...``, :mod:`drivers.camera.feed`): with ``stream`` (the
+plant server's rendered frames over a second TCP stream) or ``video:...`` (a
+``cv2.VideoCapture`` camera) the observation carries the frame and
+``hand_px``/``target_px`` are None, so the loop's detect stage finds the
+markers; in lockstep it is the frame of the step just made. ``stamp_s`` is then
+the frame's capture time (stream: plant time) or, for a video camera, the
+STATE's plant time. :attr:`SocketDriver.camera_mode` names the mode for the
+run log.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -41,6 +51,7 @@ from hil_bench.errors import BusyError, ConfigError, LifecycleError, LimitError,
 from hil_bench.scenarios.schema import Scenario
 
 from ..base import Driver
+from ..camera.feed import CAMERA_MODES, CameraFeed, CameraOption, parse_camera_option
 from ..registry import DriverSpec
 from ..types import Command, Observation, RobotState, RobotStatus, Truth
 from .link import ClientLink, Received
@@ -77,13 +88,15 @@ class SocketDriver(Driver):
         command: ``"vel"`` (velocity set-points) or ``"alter"`` (ALTER displacements).
         reply_timeout_s: longest wait for a reply, s.
         read_timeout_s: real time: longest wait for a new pushed STATE, s.
+        camera: ``"stream"``, ``"stream:PORT"``, ``"video:INDEX|PATH"``, or None (the
+            server's features, a smart camera).
     """
 
     name = "socket"
 
     def __init__(self, host: str, port: int, *, time_mode: str = "lockstep",
                  period_s: float = 0.02, command: str = "vel", reply_timeout_s: float = 5.0,
-                 read_timeout_s: float | None = None) -> None:
+                 read_timeout_s: float | None = None, camera: str | None = None) -> None:
         super().__init__()
         if time_mode not in ("lockstep", "realtime"):
             raise ConfigError(f"time_mode = {time_mode!r}: must be 'lockstep' or 'realtime'")
@@ -95,6 +108,11 @@ class SocketDriver(Driver):
         self.time_mode, self.period_s, self.command = time_mode, period_s, command
         self.reply_timeout_s = reply_timeout_s
         self.read_timeout_s = read_timeout_s
+        self.camera: CameraOption | None = None if camera is None else parse_camera_option(camera)
+        #: the camera (after ``configure``, with a ``camera`` option)
+        self.feed: CameraFeed | None = None
+        #: the camera seq and capture time (s) of the newest frame delivered
+        self.last_frame: tuple[int, float] | None = None
         self.welcome: Welcome | None = None
         self._link: ClientLink | None = None
         self._msg_seq = 0
@@ -124,7 +142,7 @@ class SocketDriver(Driver):
             kwargs.setdefault("period_s", scenario.controller.period_s)
         for key, value in spec.options.items():
             try:
-                if key in ("time_mode", "command"):
+                if key in ("time_mode", "command", "camera"):
                     kwargs[key] = value
                 elif key == "period_s":
                     kwargs[key] = float(value)
@@ -137,6 +155,11 @@ class SocketDriver(Driver):
         return cls(spec.host, spec.port, **kwargs)
 
     # -- introspection -----------------------------------------------------------------
+    @property
+    def camera_mode(self) -> str:
+        """How this driver sees: "features (smart camera)", "frames over TCP", "video capture"."""
+        return CAMERA_MODES[None] if self.camera is None else self.camera.mode
+
     @property
     def lockstep(self) -> bool:
         """True in lockstep mode."""
@@ -190,7 +213,11 @@ class SocketDriver(Driver):
             if not isinstance(reply, Welcome):
                 raise ProtocolError(f"HELLO answered by {reply.verb}, expected WELCOME")
             self.welcome = reply
+            if self.camera is not None:
+                self.feed = CameraFeed(self.camera, self.host, self.port,
+                                       timeout_s=self.reply_timeout_s)
         except BaseException:
+            self._close_feed()
             self._link.close()
             self._link = None
             raise
@@ -201,7 +228,13 @@ class SocketDriver(Driver):
     def _deactivate(self) -> None:
         self._request(Disable(self._next_seq(), self._require_link().clock()))
 
+    def _close_feed(self) -> None:
+        feed, self.feed = self.feed, None
+        if feed is not None:
+            feed.close()
+
     def _close(self) -> None:
+        self._close_feed()
         link = self._link
         if link is None:
             return
@@ -252,7 +285,17 @@ class SocketDriver(Driver):
             state = received.message
         self._obs_seq += 1
         self.last_state = state
-        return _observation(self._obs_seq, state)
+        obs = _observation(self._obs_seq, state)
+        if self.feed is None:
+            return obs
+        got = self.feed.frame_for(state.plant_time_s, lockstep=self.lockstep)
+        stamp_s = state.plant_time_s
+        if got is not None:
+            self.last_frame = got[0], got[1]
+            if self.feed.option.kind == "stream":
+                stamp_s = got[1]
+        return dataclasses.replace(obs, stamp_s=stamp_s, hand_px=None, target_px=None,
+                                   frame=None if got is None else got[2])
 
 
 def _observation(seq: int, state: State) -> Observation:

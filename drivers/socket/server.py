@@ -31,9 +31,11 @@ from hil_bench.errors import (
     ConfigError,
     HilBenchError,
 )
+from hil_bench.plant.config import RenderMode
 from hil_bench.server import PlantServerCore, ServerState, ServoSession, SessionOptions
 from hil_bench.server.servo import ServoLoop
 
+from ..camera.plant_camera import PlantCamera
 from . import protocol as p
 from .connection import Connection, ServerStats, code_of, is_loopback
 from .messages import (
@@ -68,11 +70,16 @@ class SocketPlantServer:
         allow_remote: allow a non-loopback ``host`` (prints a warning).
         announce: prints one line for the user (listening, connections, warnings).
         clock: monotonic seconds, for message timestamps.
+        camera_port: serve the camera's rendered frames on this port (0: a free one; None:
+            no camera stream, STATE carries features only); see :attr:`camera`.
+        camera_rate_hz: real time: frames per second on the stream (None: every servo cycle).
+        camera_encoding: ``"raw"`` RGB or ``"png"``.
     """
 
     def __init__(self, core: PlantServerCore, *, host: str = "127.0.0.1", port: int = 0,
                  allow_remote: bool = False, announce: Callable[[str], None] = print,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, camera_port: int | None = None,
+                 camera_rate_hz: float | None = None, camera_encoding: str = "raw") -> None:
         if not is_loopback(host):
             if not allow_remote:
                 raise ConfigError(f"refusing to listen on {host!r}: not a loopback address "
@@ -96,12 +103,26 @@ class SocketPlantServer:
         # sleep, never spin, between cycles: a spinning servo thread would hold the GIL
         # and delay the connection thread's replies by up to the switch interval (5 ms)
         self.servo = ServoLoop(core, self._publish, clock=MonotonicClock(spin_s=0.0))
+        #: the camera stream (``HBCF`` frames, docs/protocol.md), if one was asked for
+        self.camera: PlantCamera | None = None
+        if camera_port is not None:
+            try:
+                self.camera = PlantCamera(self._open_session, core.lock, host=host,
+                                          port=camera_port, allow_remote=allow_remote,
+                                          rate_hz=camera_rate_hz, encoding=camera_encoding)
+            except BaseException:
+                self._listener.close()
+                raise
 
     # -- the accept loop ---------------------------------------------------------------
     def serve(self, stop: threading.Event) -> None:
         """Accept controllers until ``stop`` is set; then stop the robot and close."""
         host, port = self.address
         self.announce(f"hil-bench plant: socket {p.VERSION} listening on {host}:{port}")
+        if self.camera is not None:
+            chost, cport = self.camera.address
+            self.announce(f"hil-bench plant: camera stream HBCF/1 listening on {chost}:{cport}")
+            self.camera.start()
         self.servo.start()
         try:
             while not stop.is_set() and not self._stop.is_set():
@@ -121,6 +142,8 @@ class SocketPlantServer:
                 thread.join(timeout=2.0)
             with self.core.lock:
                 self.core.close()
+            if self.camera is not None:
+                self.camera.close()
             self._listener.close()
 
     def shutdown(self) -> None:
@@ -183,9 +206,16 @@ class SocketPlantServer:
             self.announce(f"hil-bench plant: controller {conn.name}: {how}; robot stopped")
             conn.sock.close()
 
+    def _open_session(self) -> ServoSession | None:
+        """The open session, if any (the core's lock held)."""
+        holder = self.core.holder
+        return None if holder is None else self.core.session(holder)
+
     def _release(self, conn: Connection) -> None:
         """Stop the robot and free it for the next controller (idempotent)."""
         with self.core.lock:
+            if self.camera is not None and self.core.holder == conn.name:
+                self.camera.session_ended()
             self.core.close_session(conn.name)
         with self._idle:
             if self._realtime is conn:
@@ -237,9 +267,9 @@ class SocketPlantServer:
             if not conn.lockstep:
                 raise p.MessageError(p.LIFECYCLE, "STEP in a real-time session", seq)
             session.advance(conn.period_s)
-            return self._state(conn, session.state(), session, seq)
+            return self._report(conn, session, seq)
         elif isinstance(message, StateRequest):
-            return self._state(conn, session.state(), session, seq)
+            return self._report(conn, session, seq)
         return Ack(conn.next_seq(), now, seq)
 
     def _hello(self, conn: Connection, hello: Hello) -> Message:
@@ -249,8 +279,9 @@ class SocketPlantServer:
         if self.core.holder == conn.name:
             raise p.MessageError(p.LIFECYCLE, "HELLO twice in one connection", hello.seq)
         lockstep = hello.mode == "lockstep"
+        render: RenderMode = "analytic" if self.camera is None else "rendered"
         session = self.core.open_session(
-            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None))
+            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None, render))
         conn.lockstep, conn.period_s = lockstep, hello.period_s
         if not lockstep:
             with self._idle:
@@ -268,6 +299,13 @@ class SocketPlantServer:
     def _error(self, conn: Connection, re_: int, code: str, text: str) -> Err:
         self._count(code)
         return Err(conn.next_seq(), self._now(), re_, code, text)
+
+    def _report(self, conn: Connection, session: ServoSession, re_: int) -> State:
+        """A STATE reply, its frame sent first on the camera stream (if a client is on it)."""
+        state = self._state(conn, session.state(), session, re_)
+        if self.camera is not None:
+            self.camera.report(session)
+        return state
 
     def _state(self, conn: Connection, s: ServerState, session: ServoSession, re_: int) -> State:
         plant = session.plant
@@ -295,20 +333,26 @@ class SocketPlantServer:
                 if session is None or self.core.holder != conn.name:
                     return
                 message = self._state(conn, state, session, -1)
+                if self.camera is not None:
+                    self.camera.report(session, periodic=True)
             conn.send(message)
         except Exception:  # the servo thread must keep running
             self._count(p.INTERNAL)
 
 
 def serve_socket(core: PlantServerCore, *, host: str, port: int, allow_remote: bool,
-                 announce: Callable[[str], None], stop: threading.Event) -> None:
+                 announce: Callable[[str], None], stop: threading.Event,
+                 camera_port: int | None = None, camera_rate_hz: float | None = None,
+                 camera_encoding: str = "raw") -> None:
     """Serve ``core`` over ``hilbench/1`` on ``host:port`` until ``stop`` is set.
 
-    Announces ``listening on HOST:PORT`` (the real port when ``port`` is 0).
+    Announces ``listening on HOST:PORT`` (the real port when ``port`` is 0), and
+    ``camera stream HBCF/1 listening on HOST:CPORT`` with a ``camera_port``.
 
     Raises:
         ConfigError: ``host`` is not loopback and ``allow_remote`` is False, or
             the address cannot be bound.
     """
-    SocketPlantServer(core, host=host, port=port, allow_remote=allow_remote,
-                      announce=announce).serve(stop)
+    SocketPlantServer(core, host=host, port=port, allow_remote=allow_remote, announce=announce,
+                      camera_port=camera_port, camera_rate_hz=camera_rate_hz,
+                      camera_encoding=camera_encoding).serve(stop)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers.base import Driver
+from drivers.camera.markers import marker_features
 from drivers.faults import FaultyDriver
 from drivers.registry import create_driver
 from drivers.types import Observation
@@ -149,6 +150,7 @@ def run_scenario(
         "controller_params": params.to_dict(),
         "pairing": list(controller.pairing.names()),
         "observation_mode": run.mode,
+        "camera_mode": _camera_mode(driver, run.mode),
         "time_mode": mode.value,
         "driver": run.driver,
         "seed": run.seed,
@@ -174,7 +176,7 @@ def run_scenario(
             with driver:
                 loop = FixedPeriodLoop(
                     driver, controller.control, period_s=scenario.controller.period_s,
-                    mode=mode, detect=FrameDetector(),
+                    mode=mode, detect=FrameDetector(*marker_features(scenario)),
                     stop=_threshold_stop(run.threshold_px) if run.stop_on_threshold else None,
                     on_tick=on_tick, duration_s=run.duration_s,
                 )
@@ -190,6 +192,15 @@ def run_scenario(
             result.loop = loop_result
             result.counts = meta["counts"]
     return result
+
+
+def _camera_mode(driver: Driver, observation_mode: str) -> str:
+    """How the run saw: the driver's ``camera_mode``, else the in-process plant's mode."""
+    inner = getattr(driver, "inner", driver)  # a FaultyDriver wraps the real one
+    mode = getattr(inner, "camera_mode", None)
+    if isinstance(mode, str):
+        return mode
+    return "in-process render" if observation_mode == "rendered" else "analytic projection"
 
 
 def _counts(driver: Driver, controller: EyeHandController, rows: RowBuilder) -> dict[str, Any]:

@@ -93,6 +93,28 @@ class NoiseSpec(_Strict):
     clip_px: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] = 5.0
 
 
+Channel = Annotated[int, Field(ge=0, le=255)]
+
+
+class MarkerSpec(_Strict):
+    """A marker's colour for the detector: RGB 0-255, per-channel tolerance, smallest blob."""
+
+    rgb: tuple[Channel, Channel, Channel]
+    tolerance: Channel = 40
+    min_area_px: PositiveFloat = 4.0
+
+
+class CameraSpec(_Strict):
+    """``[camera]`` (optional): the colours the controller's detector looks for in frames.
+
+    The defaults are the simulation's markers (``hil_bench.vision.detect``'s
+    HAND_MARKER and TARGET); a real cell sets its own (``docs/real-cell.md``).
+    """
+
+    hand: MarkerSpec = MarkerSpec(rgb=(255, 0, 0))
+    target: MarkerSpec = MarkerSpec(rgb=(0, 200, 0))
+
+
 class PlantSpec(_Strict):
     """The plant half."""
 
@@ -263,3 +285,4 @@ class Scenario(_Strict):
     controller: ControllerSpec = ControllerSpec()
     run: RunSpec = RunSpec()
     faults: FaultsSpec = FaultsSpec()
+    camera: CameraSpec = CameraSpec()

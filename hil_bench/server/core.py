@@ -24,6 +24,7 @@ from pathlib import Path
 from drivers.sim import physics_step_for, plant_config_from_scenario
 from hil_bench.errors import BusyError, ConfigError, LifecycleError
 from hil_bench.plant import Plant
+from hil_bench.plant.config import RenderMode
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.server.session import ServoSession
 
@@ -35,10 +36,13 @@ class SessionOptions:
     Attributes:
         lockstep: plant time moves only when the client steps it.
         period_s: the lockstep period, s (required in lockstep).
+        render_mode: the plant's observation mode: "analytic" (features projected, the
+            default) or "rendered" (the server streams rendered frames to a camera client).
     """
 
     lockstep: bool = False
     period_s: float | None = None
+    render_mode: RenderMode = "analytic"
 
 
 class PlantServerCore:
@@ -95,7 +99,7 @@ class PlantServerCore:
         config = plant_config_from_scenario(self.scenario, self.base_dir)
         config = dataclasses.replace(
             config, physics_step_s=physics_step_for(period_s, self.scenario.plant.physics_step_s),
-            render_mode="analytic")
+            render_mode=options.render_mode)
         plant = Plant(config)
         plant.reset_hand_px(self.scenario.plant.hand_start_px)
         self._session = ServoSession(

@@ -1,0 +1,164 @@
+"""Camera sources for the controller process: the plant server's frame stream, or a real camera.
+
+A :class:`CameraSource` hands out the newest frame as ``(seq, capture_s,
+frame)``: ``seq`` the camera's frame number, ``capture_s`` its capture time, s
+(the plant's time for :class:`FrameStreamSource`; the controller's monotonic
+clock for :class:`~drivers.camera.video.VideoCaptureSource`), ``frame`` an
+(H, W, 3) uint8 RGB array. ``read`` never blocks for long (``timeout_s``, 0 by
+default) and returns None when there is no frame yet.
+
+:class:`FrameStreamSource` connects to the plant server's camera port (see
+``docs/protocol.md``, "The camera stream"); a reader thread decodes frames and
+keeps only the newest. A bad frame (garbled or truncated header, payload that
+does not decode) is never handed out: it is counted in :attr:`errors` (and
+:attr:`last_error` says why), and the reader resynchronises on the next frame.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import socket
+import threading
+import time
+from collections.abc import Callable
+from typing import Protocol, runtime_checkable
+
+from hil_bench.errors import ProtocolError
+
+from ..types import FrameU8
+from .stream import Frame, FrameError, FrameSplitter
+
+__all__ = ["CameraSource", "FrameStreamSource", "SourceFrame"]
+
+SourceFrame = tuple[int, float, FrameU8]
+"""``(seq, capture_s, frame)``: frame number, capture time (s), (H, W, 3) uint8 RGB."""
+
+
+@runtime_checkable
+class CameraSource(Protocol):
+    """The newest camera frame, or None; :meth:`close` releases the camera."""
+
+    def read(self, timeout_s: float = 0.0) -> SourceFrame | None:
+        """The newest frame not yet returned, waiting up to ``timeout_s``; None if none."""
+        ...
+
+    def close(self) -> None:
+        """Release the camera (idempotent)."""
+        ...
+
+
+class FrameStreamSource:
+    """The plant server's camera stream (``HBCF`` frames over TCP).
+
+    Args:
+        host, port: the server's camera port.
+        connect_timeout_s: how long to try to connect, s.
+        clock: monotonic seconds (for the wait deadlines).
+    """
+
+    def __init__(self, host: str, port: int, *, connect_timeout_s: float = 5.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self._clock = clock
+        try:
+            self._sock = socket.create_connection((host, port), timeout=connect_timeout_s)
+        except OSError as exc:
+            raise ProtocolError(
+                f"cannot connect to the camera stream {host}:{port}: {exc}") from exc
+        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._sock.settimeout(None)
+        self._cond = threading.Condition()
+        self._newest: Frame | None = None
+        self._returned_seq: int | None = None
+        self._refused_pending = 0  # frames refused since read_at last returned
+        self._closed = False
+        #: bad frames refused, by what was wrong ("header", "payload", "truncated")
+        self.errors: dict[str, int] = {}
+        self.last_error: str = ""
+        self.frames = 0  # good frames received
+        #: why the stream ended (EOF, reset), "" while it runs
+        self.ended = ""
+        self._reader = threading.Thread(target=self._read_loop, name="camera-stream", daemon=True)
+        self._reader.start()
+
+    # -- the reader thread -------------------------------------------------------------
+    def _refuse(self, kind: str, text: str) -> None:
+        self.errors[kind] = self.errors.get(kind, 0) + 1
+        self.last_error = text
+        self._refused_pending += 1
+
+    def _read_loop(self) -> None:
+        splitter = FrameSplitter()
+        why = "the camera stream closed"
+        try:
+            while True:
+                data = self._sock.recv(1 << 20)
+                if not data:
+                    break
+                for item in splitter.feed(data):
+                    with self._cond:
+                        if isinstance(item, ProtocolError):
+                            part = item.part if isinstance(item, FrameError) else "header"
+                            self._refuse(part, str(item))
+                        else:
+                            self._newest = item
+                            self.frames += 1
+                        self._cond.notify_all()
+        except OSError as exc:
+            why = f"the camera stream failed: {exc}"
+        with self._cond:
+            if splitter.pending_bytes:
+                self._refuse("truncated", f"the stream ended inside a frame "
+                                          f"({splitter.pending_bytes} bytes held)")
+            self.ended = why
+            self._cond.notify_all()
+
+    # -- reading -----------------------------------------------------------------------
+    def _wait(self, ready: Callable[[Frame | None], bool], timeout_s: float) -> Frame | None:
+        deadline = self._clock() + timeout_s
+        with self._cond:
+            while not ready(self._newest):
+                left_s = deadline - self._clock()
+                if left_s <= 0.0 or self.ended:
+                    return None
+                self._cond.wait(left_s)
+            return self._newest
+
+    def read(self, timeout_s: float = 0.0) -> SourceFrame | None:
+        """The newest frame not yet returned, waiting up to ``timeout_s``; None if none."""
+        def fresh(f: Frame | None) -> bool:
+            return f is not None and f.header.seq != self._returned_seq
+
+        return self._hand_out(self._wait(fresh, timeout_s))
+
+    def read_at(self, capture_s: float, timeout_s: float) -> SourceFrame | None:
+        """The newest frame captured at ``capture_s`` or later (lockstep: this step's frame).
+
+        Waits up to ``timeout_s``; None if no such frame came, the stream ended, or a
+        bad frame was refused since the last ``read_at`` (it was this step's: the server
+        sends one frame per step), so a lockstep read never waits out its timeout for it.
+        """
+        def due(f: Frame | None) -> bool:  # or give up: the step's frame was refused
+            return (f is not None and f.header.capture_s >= capture_s) or self._refused_pending > 0
+
+        frame = self._wait(due, timeout_s)
+        with self._cond:
+            self._refused_pending = 0
+        if frame is None or frame.header.capture_s < capture_s:
+            return None
+        return self._hand_out(frame)
+
+    def _hand_out(self, frame: Frame | None) -> SourceFrame | None:
+        if frame is None:
+            return None
+        self._returned_seq = frame.header.seq
+        return frame.header.seq, frame.header.capture_s, frame.pixels
+
+    def close(self) -> None:
+        """Close the stream and stop the reader (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        with contextlib.suppress(OSError):
+            self._sock.shutdown(socket.SHUT_RDWR)
+        self._sock.close()
+        self._reader.join(timeout=2.0)

@@ -1,0 +1,245 @@
+"""The camera stream's wire format ``HBCF`` v1: a 28-byte header, then the payload.
+
+Every frame on the stream is one header followed by ``payload_bytes`` of
+payload. The header, big-endian (network order), byte by byte::
+
+    offset size type     field
+     0      4   bytes    magic          b"HBCF"
+     4      1   uint8    version        1
+     5      1   uint8    encoding       0 raw RGB (H*W*3 bytes, row 0 at the top), 1 PNG
+     6      2   uint16   reserved       0 (a receiver refuses anything else)
+     8      4   uint32   seq            frame number, 0, 1, 2, ... per camera connection
+    12      8   float64  capture_s      capture time, s (the plant's time for the simulation)
+    20      2   uint16   width_px       1 .. 8192
+    22      2   uint16   height_px      1 .. 8192
+    24      4   uint32   payload_bytes  raw: exactly W*H*3; PNG: 1 .. W*H*3 + 64 KiB
+
+Everything here is a pure function; whatever the bytes, decoding raises nothing
+but :class:`~hil_bench.errors.ProtocolError`, whose message says what was wrong
+and where (``offset``/``frame``). :class:`FrameSplitter` cuts a byte stream into
+frames, skipping bad ones (it resynchronises on the next magic) and saying why.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from hil_bench.errors import ProtocolError
+
+from ..types import FrameU8
+
+__all__ = [
+    "ENCODINGS",
+    "HEADER",
+    "HEADER_BYTES",
+    "MAGIC",
+    "MAX_SIDE_PX",
+    "PNG",
+    "RAW",
+    "VERSION",
+    "FrameError",
+    "FrameHeader",
+    "FrameSplitter",
+    "decode_header",
+    "decode_payload",
+    "encode_frame",
+    "encode_header",
+]
+
+MAGIC = b"HBCF"
+VERSION = 1
+RAW, PNG = 0, 1
+ENCODINGS = {"raw": RAW, "png": PNG}
+HEADER = struct.Struct("!4sBBHIdHHI")
+HEADER_BYTES = HEADER.size  # 28
+MAX_SIDE_PX = 8192
+PNG_SLACK_BYTES = 65536  # a PNG may be a little larger than the raw pixels
+MAX_SEQ = 2**32 - 1
+
+
+class FrameError(ProtocolError):
+    """A bad frame; ``part`` says which part was wrong: ``"header"`` or ``"payload"``."""
+
+    def __init__(self, part: str, text: str) -> None:
+        super().__init__(text)
+        self.part = part
+
+
+def _bad_header(text: str) -> FrameError:
+    return FrameError("header", text)
+
+
+def _bad_payload(text: str) -> FrameError:
+    return FrameError("payload", text)
+
+
+@dataclass(frozen=True, slots=True)
+class FrameHeader:
+    """One frame's header (see the module docstring for the bytes)."""
+
+    seq: int
+    capture_s: float
+    width_px: int
+    height_px: int
+    encoding: int
+    payload_bytes: int
+
+    @property
+    def raw_bytes(self) -> int:
+        """Size of the decoded RGB pixels, bytes."""
+        return self.width_px * self.height_px * 3
+
+
+def _check(header: FrameHeader, where: str) -> FrameHeader:
+    if header.encoding not in (RAW, PNG):
+        raise _bad_header(f"camera frame {where}: unknown encoding {header.encoding}")
+    for name, side in (("width", header.width_px), ("height", header.height_px)):
+        if not 1 <= side <= MAX_SIDE_PX:
+            raise _bad_header(f"camera frame {where}: impossible {name} {side} px "
+                                f"(1..{MAX_SIDE_PX})")
+    if not 0 <= header.seq <= MAX_SEQ:
+        raise _bad_header(f"camera frame {where}: seq {header.seq} outside 0..{MAX_SEQ}")
+    if not math.isfinite(header.capture_s):
+        raise _bad_header(f"camera frame {where}: capture time {header.capture_s!r} s "
+                            "is not finite")
+    raw = header.raw_bytes
+    if header.encoding == RAW and header.payload_bytes != raw:
+        raise _bad_header(f"camera frame {where}: raw payload of {header.payload_bytes} bytes "
+                            f"for {header.width_px}x{header.height_px} px (needs {raw})")
+    if header.encoding == PNG and not 1 <= header.payload_bytes <= raw + PNG_SLACK_BYTES:
+        raise _bad_header(f"camera frame {where}: PNG payload of {header.payload_bytes} bytes "
+                            f"is impossible for {header.width_px}x{header.height_px} px")
+    return header
+
+
+def encode_header(header: FrameHeader) -> bytes:
+    """The 28 header bytes; ProtocolError if a field is out of range."""
+    _check(header, f"seq {header.seq}")
+    return HEADER.pack(MAGIC, VERSION, header.encoding, 0, header.seq, header.capture_s,
+                       header.width_px, header.height_px, header.payload_bytes)
+
+
+def decode_header(data: bytes, *, offset: int = 0) -> FrameHeader:
+    """The header at the start of ``data``; ``offset`` (of ``data`` in the stream) names where.
+
+    Raises:
+        ProtocolError: fewer than 28 bytes (truncated), a wrong magic, version or
+            reserved field, or a field out of range.
+    """
+    where = f"at offset {offset}"
+    if len(data) < HEADER_BYTES:
+        raise _bad_header(f"camera frame {where}: truncated header "
+                            f"({len(data)} of {HEADER_BYTES} bytes)")
+    magic, version, encoding, reserved, seq, capture_s, width, height, size = HEADER.unpack_from(
+        data)
+    if magic != MAGIC:
+        raise _bad_header(f"camera frame {where}: bad magic {magic!r} (expected {MAGIC!r})")
+    if version != VERSION:
+        raise _bad_header(f"camera frame {where}: version {version} (this reader speaks "
+                            f"{VERSION})")
+    if reserved != 0:
+        raise _bad_header(f"camera frame {where}: reserved field is {reserved}, not 0")
+    return _check(FrameHeader(seq, capture_s, width, height, encoding, size), where)
+
+
+def encode_frame(seq: int, capture_s: float, frame: FrameU8, encoding: int = RAW) -> bytes:
+    """Header + payload of an (H, W, 3) uint8 RGB frame."""
+    if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+        raise ProtocolError(f"camera frame seq {seq}: expected (H, W, 3) uint8, got "
+                            f"{frame.shape} {frame.dtype}")
+    height, width = int(frame.shape[0]), int(frame.shape[1])
+    if encoding == PNG:
+        ok, buffer = cv2.imencode(".png", np.ascontiguousarray(frame[:, :, ::-1]))
+        if not ok:
+            raise ProtocolError(f"camera frame seq {seq}: PNG encoding failed")
+        payload = buffer.tobytes()
+    else:
+        payload = np.ascontiguousarray(frame).tobytes()
+    header = FrameHeader(seq, float(capture_s), width, height, encoding, len(payload))
+    return encode_header(header) + payload
+
+
+def decode_payload(header: FrameHeader, payload: bytes) -> FrameU8:
+    """The (H, W, 3) uint8 RGB frame of ``payload``; ProtocolError if it does not fit the header."""
+    where = f"seq {header.seq}"
+    if len(payload) != header.payload_bytes:
+        raise _bad_payload(f"camera frame {where}: truncated payload "
+                            f"({len(payload)} of {header.payload_bytes} bytes)")
+    shape = (header.height_px, header.width_px, 3)
+    if header.encoding == RAW:
+        raw: FrameU8 = np.frombuffer(payload, dtype=np.uint8).reshape(shape).copy()
+        return raw
+    decoded = cv2.imdecode(np.frombuffer(payload, dtype=np.uint8), cv2.IMREAD_COLOR)
+    if decoded is None:
+        raise _bad_payload(f"camera frame {where}: the PNG payload does not decode")
+    if decoded.shape != shape:
+        raise _bad_payload(f"camera frame {where}: PNG of {decoded.shape[1]}x{decoded.shape[0]}"
+                            f" px, header says {header.width_px}x{header.height_px}")
+    rgb: FrameU8 = np.ascontiguousarray(np.asarray(decoded, dtype=np.uint8)[:, :, ::-1])
+    return rgb
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """A decoded frame: its header and the (H, W, 3) uint8 RGB pixels."""
+
+    header: FrameHeader
+    pixels: FrameU8
+
+
+class FrameSplitter:
+    """Cuts a byte stream into frames; a bad frame becomes a ProtocolError in the output.
+
+    After a bad header the splitter drops one byte and searches for the next
+    magic (resynchronisation: one error per bad header or run of garbage); after
+    a bad payload (the header was fine) it skips that payload.
+    :attr:`pending_bytes` left at the end of a stream are a truncated frame.
+    """
+
+    def __init__(self) -> None:
+        self._buffer = bytearray()
+        self._offset = 0  # stream offset of the buffer's first byte
+        self._lost = False  # searching for the next magic after a bad header
+
+    @property
+    def pending_bytes(self) -> int:
+        """Bytes held that do not yet make a whole frame."""
+        return len(self._buffer)
+
+    def feed(self, data: bytes) -> list[Frame | ProtocolError]:
+        """Add ``data``; the frames (and errors) it completes, in order."""
+        self._buffer += data
+        out: list[Frame | ProtocolError] = []
+        buf = self._buffer
+        while len(buf) >= HEADER_BYTES:
+            try:
+                header = decode_header(bytes(buf[:HEADER_BYTES]), offset=self._offset)
+            except ProtocolError as exc:
+                if not self._lost or buf[:4] == MAGIC:  # not one error per garbage byte
+                    out.append(exc)
+                self._lost = True
+                self._resync()
+                continue
+            self._lost = False
+            end = HEADER_BYTES + header.payload_bytes
+            if len(buf) < end:
+                break
+            try:
+                out.append(Frame(header, decode_payload(header, bytes(buf[HEADER_BYTES:end]))))
+            except ProtocolError as exc:
+                out.append(exc)
+            self._drop(end)
+        return out
+
+    def _drop(self, count: int) -> None:
+        del self._buffer[:count]
+        self._offset += count
+
+    def _resync(self) -> None:
+        found = self._buffer.find(MAGIC, 1)
+        self._drop(found if found > 0 else max(1, len(self._buffer) - len(MAGIC) + 1))

@@ -1,0 +1,130 @@
+"""Rendered frames across processes: the socket driver with ``?camera=stream``."""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from drivers.socket import SocketDriver
+from drivers.socket.server import SocketPlantServer
+from drivers.types import Command
+from hil_bench.runner import run_scenario
+from hil_bench.scenarios import load_scenario
+from hil_bench.server import PlantServerCore
+from tests.drivers.socket.test_plant_process import PlantProcess
+
+TIMEOUT_S = 5.0
+RENDERED = ["run.mode=rendered"]
+
+
+@contextmanager
+def camera_server(overrides: list[str]) -> Iterator[SocketPlantServer]:
+    """A plant server with a camera stream on a free port, serving in a thread."""
+    scenario, path = load_scenario("paper-static", overrides)
+    core = PlantServerCore(scenario, base_dir=path.parent, servo_period_s=0.016)
+    server = SocketPlantServer(core, announce=lambda _: None, camera_port=0)
+    stop = threading.Event()
+    thread = threading.Thread(target=server.serve, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        yield server
+    finally:
+        stop.set()
+        thread.join(TIMEOUT_S)
+        assert not thread.is_alive(), "the server did not stop"
+
+
+def _uri(server: SocketPlantServer) -> str:
+    assert server.camera is not None
+    return (f"socket://127.0.0.1:{server.address[1]}?camera=stream:"
+            f"{server.camera.address[1]}")
+
+
+def test_in_lockstep_each_read_carries_the_frame_of_that_step() -> None:
+    with camera_server(RENDERED) as server:
+        assert server.camera is not None
+        for _ in range(2):  # a second session gets the camera again
+            driver = SocketDriver("127.0.0.1", server.address[1],
+                                  camera=f"stream:{server.camera.address[1]}")
+            with driver:
+                assert driver.camera_mode == "frames over TCP"
+                first = driver.read()
+                frames = []
+                for k in range(3):
+                    driver.write(Command(k, (40.0, 0.0, 0.0), 0.0))
+                    driver.advance(0.02)
+                    obs = driver.read()
+                    assert obs.hand_px is None
+                    assert obs.target_px is None
+                    assert obs.frame is not None
+                    assert obs.frame.shape == (512, 582, 3)
+                    assert driver.last_frame is not None
+                    assert driver.last_frame[1] == obs.stamp_s == driver.last_state.plant_time_s
+                    frames.append(obs.frame)
+                assert first.stamp_s == 0.0
+                assert first.frame is not None
+                assert not np.array_equal(frames[0], frames[-1])  # the hand moved
+                assert driver.feed is not None
+                assert driver.feed.misses == 0
+                assert driver.feed.errors == {}
+            assert server.wait_idle(TIMEOUT_S)
+
+
+def test_paper_static_over_the_camera_stream_converges_like_the_in_process_render(
+        tmp_path: Path) -> None:
+    overrides = ["run.duration_s=6.0", *RENDERED]
+    local, path = load_scenario("paper-static", overrides)
+    sim = run_scenario(local, tmp_path / "sim", base_dir=path.parent, figures=False)
+    with camera_server(RENDERED) as server:
+        remote, _ = load_scenario("paper-static", [*overrides, f"run.driver={_uri(server)}"])
+        over = run_scenario(remote, tmp_path / "socket", base_dir=path.parent, figures=False)
+        assert server.camera is not None
+        assert server.camera.errors == 0
+    # The two differ only in where the frame is detected: in-process the plant adds
+    # its seeded image noise to the detected hand; over the stream the controller
+    # detects the noise-free rendered frame. Tolerance: +-10 samples to threshold,
+    # both final errors under the threshold and within 2 px of each other.
+    a, b = sim.summary, over.summary
+    assert a.samples_to_threshold is not None
+    assert b.samples_to_threshold is not None
+    assert abs(a.samples_to_threshold - b.samples_to_threshold) <= 10
+    assert a.final_error_px < 10.0
+    assert b.final_error_px < 10.0
+    assert abs(a.final_error_px - b.final_error_px) < 2.0
+    meta = json.loads((tmp_path / "socket" / "meta.json").read_text())
+    assert meta["camera_mode"] == "frames over TCP"
+    assert meta["observation_mode"] == "rendered"
+    local_meta = json.loads((tmp_path / "sim" / "meta.json").read_text())
+    assert local_meta["camera_mode"] == "in-process render"
+
+
+def test_without_a_camera_option_the_socket_run_is_logged_as_a_smart_camera(
+        tmp_path: Path) -> None:
+    with camera_server([]) as server:
+        scenario, path = load_scenario("paper-static", [
+            "run.duration_s=0.2", f"run.driver=socket://127.0.0.1:{server.address[1]}"])
+        run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
+        assert server.camera is not None
+        assert server.camera.rendered == 0
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["camera_mode"] == "features (smart camera)"
+
+
+def test_the_plant_process_announces_and_serves_its_camera_stream() -> None:
+    process = PlantProcess("--camera-port", "0", "--camera-encoding", "png")
+    try:
+        port = int(process.wait_for(r"socket hilbench/1 listening on [\d.]+:(\d+)").group(1))
+        cport = int(process.wait_for(r"camera stream HBCF/1 listening on [\d.]+:(\d+)").group(1))
+        with SocketDriver("127.0.0.1", port, camera=f"stream:{cport}") as driver:
+            obs = driver.read()
+            assert obs.frame is not None
+            assert obs.frame.shape == (512, 582, 3)
+            assert driver.last_frame is not None
+            assert driver.last_frame[1] == 0.0
+    finally:
+        assert process.stop() == 0

@@ -1,0 +1,131 @@
+"""The HBCF camera-frame codec: round trips, and nothing but ProtocolError for bad bytes."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import struct
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drivers.camera.stream import (
+    HEADER,
+    HEADER_BYTES,
+    MAGIC,
+    PNG,
+    RAW,
+    Frame,
+    FrameHeader,
+    FrameSplitter,
+    decode_header,
+    decode_payload,
+    encode_frame,
+    encode_header,
+)
+from hil_bench.errors import ProtocolError
+
+frames = st.builds(
+    lambda h, w, seed: np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8),
+    st.integers(1, 12), st.integers(1, 12), st.integers(0, 2**32 - 1))
+seqs = st.integers(0, 2**32 - 1)
+times = st.floats(allow_nan=False, allow_infinity=False)
+
+
+def _split(data: bytes) -> tuple[FrameHeader, bytes]:
+    return decode_header(data), data[HEADER_BYTES:]
+
+
+@given(frames, seqs, times, st.sampled_from([RAW, PNG]))
+def test_every_frame_round_trips_exactly(frame: np.ndarray, seq: int, t: float,
+                                         encoding: int) -> None:
+    header, payload = _split(encode_frame(seq, t, frame, encoding))
+    assert (header.seq, header.capture_s, header.encoding) == (seq, t, encoding)
+    assert (header.height_px, header.width_px) == frame.shape[:2]
+    assert np.array_equal(decode_payload(header, payload), frame)
+
+
+def test_the_header_is_28_bytes_big_endian() -> None:
+    data = encode_header(FrameHeader(7, 0.5, 4, 2, RAW, 24))
+    assert len(data) == HEADER_BYTES == 28
+    assert data[:4] == MAGIC
+    assert data[4] == 1
+    assert data[5] == RAW
+    assert struct.unpack(">I", data[8:12]) == (7,)
+    assert struct.unpack(">d", data[12:20]) == (0.5,)
+    assert struct.unpack(">HHI", data[20:28]) == (4, 2, 24)
+
+
+def _header(**fields: object) -> bytes:
+    values = {"magic": MAGIC, "version": 1, "encoding": RAW, "reserved": 0, "seq": 0,
+              "capture_s": 0.0, "width": 4, "height": 2, "size": 24, **fields}
+    return HEADER.pack(*values.values())
+
+
+@pytest.mark.parametrize(("fields", "says"), [
+    ({"magic": b"HBCX"}, "bad magic"),
+    ({"version": 2}, "version 2"),
+    ({"reserved": 1}, "reserved"),
+    ({"encoding": 9}, "unknown encoding 9"),
+    ({"width": 0, "size": 0}, "impossible width 0"),
+    ({"height": 9000}, "impossible height 9000"),
+    ({"size": 23}, "raw payload of 23 bytes"),
+    ({"encoding": PNG, "size": 0}, "PNG payload of 0 bytes"),
+    ({"capture_s": math.nan}, "not finite"),
+])
+def test_a_bad_header_is_refused_saying_what_and_where(fields: dict[str, object],
+                                                       says: str) -> None:
+    with pytest.raises(ProtocolError, match=says) as info:
+        decode_header(_header(**fields), offset=1234)
+    assert "offset 1234" in str(info.value)
+
+
+def test_a_truncated_header_or_payload_is_refused() -> None:
+    data = encode_frame(3, 1.0, np.zeros((2, 4, 3), np.uint8))
+    with pytest.raises(ProtocolError, match="truncated header \\(27 of 28 bytes\\)"):
+        decode_header(data[:27])
+    header = decode_header(data)
+    with pytest.raises(ProtocolError, match="seq 3: truncated payload \\(23 of 24 bytes\\)"):
+        decode_payload(header, data[HEADER_BYTES:-1])
+
+
+def test_a_png_payload_that_does_not_decode_is_refused() -> None:
+    header = FrameHeader(0, 0.0, 4, 2, PNG, 10)
+    with pytest.raises(ProtocolError, match="does not decode"):
+        decode_payload(header, b"\x89PNG-junk!")
+
+
+@settings(max_examples=300)
+@given(st.binary(max_size=200), st.integers(0, 10**6))
+def test_arbitrary_bytes_raise_only_protocol_error(data: bytes, offset: int) -> None:
+    try:
+        header = decode_header(data, offset=offset)
+    except ProtocolError:
+        return
+    with contextlib.suppress(ProtocolError):
+        decode_payload(header, data[HEADER_BYTES:])
+
+
+@settings(max_examples=200)
+@given(frames, st.binary(max_size=64), st.integers(0, 10**4), st.integers(1, 50))
+def test_the_splitter_refuses_garbage_and_resynchronises_on_the_next_frame(
+        frame: np.ndarray, garbage: bytes, flip: int, chunk: int) -> None:
+    good = encode_frame(1, 0.25, frame)
+    corrupt = bytearray(encode_frame(0, 0.0, frame))
+    corrupt[flip % HEADER_BYTES] ^= 0xFF  # one header byte garbled
+    stream = garbage + bytes(corrupt) + good
+    splitter = FrameSplitter()
+    out: list[Frame | ProtocolError] = []
+    for i in range(0, len(stream), chunk):
+        out += splitter.feed(stream[i:i + chunk])
+    decoded = [item for item in out if isinstance(item, Frame)]
+    assert all(isinstance(item, Frame | ProtocolError) for item in out)
+    # the good frame always comes through intact; a garbled one never does unless the
+    # flipped byte left its header valid (a flipped seq, time or reserved-free field)
+    assert decoded
+    assert np.array_equal(decoded[-1].pixels, frame)
+    assert decoded[-1].header.seq == 1
+    assert decoded[-1].header.capture_s == 0.25
+    assert splitter.pending_bytes < HEADER_BYTES + frame.size
