@@ -1,23 +1,30 @@
-"""The controller's end of a ``hilbench/1`` TCP link: send lines, receive in a thread.
+"""The controller's end of a ``hilbench/1`` TCP link: send lines, receive on demand.
 
-A reader thread decodes every line the server sends, stamps its arrival on the
-monotonic clock and sorts it: pushed STATE reports (``re == -1``) replace the
+Single-threaded: the caller's own thread sends, and reads the socket while it
+waits for a reply or a state (``select`` then non-blocking reads), so a reply
+costs one wake-up of the waiting thread and no hand-off between threads (a
+reader thread cost ~0.3 ms per round trip on a 2-vCPU VM). Every line the server
+sends is decoded and sorted: pushed STATE reports (``re == -1``) replace the
 newest one (a real-time client wants the freshest state, not a queue); every
-other message is a reply and is queued in order (one reply per request, the
-server answers in order). Each STATE also settles the command-to-application
-latency of every command it shows applied: ``arrival - send time`` of that
-command's ``seq``.
+other message is a reply, queued in order (the server answers in order). Each
+STATE also settles the command-to-application latency of every command it shows
+applied: ``arrival - send time`` of that command's ``seq``.
 
-Any failure of the link (closed, reset, undecodable line) is kept and raised
-to the waiting caller as :class:`ProtocolError` / :class:`DeadlineError`.
+Arrival times come from the kernel (``SO_TIMESTAMPNS``, Linux), converted to the
+link's monotonic clock, so a STATE that waited in the socket buffer while the
+loop slept is still stamped when it arrived; where the option is not available
+the time of reading is used (and latencies then include the wait).
+
+Any failure of the link (closed, reset, undecodable line) is kept and raised to
+the waiting caller as :class:`ProtocolError` / :class:`DeadlineError`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import queue
+import select
 import socket
-import threading
+import struct
 import time
 from collections import OrderedDict, deque
 from collections.abc import Callable
@@ -32,6 +39,9 @@ __all__ = ["ClientLink", "Received"]
 
 _MAX_PENDING = 4096  # command send times kept for latency matching
 _MAX_LATENCIES = 100_000  # latencies kept (about half an hour at 50 Hz)
+_SO_TIMESTAMPNS = 35  # Linux <asm-generic/socket.h>; SCM_TIMESTAMPNS has the same value
+_TIMESPEC = struct.Struct("@qq")
+_ANCILLARY_BYTES = socket.CMSG_SPACE(_TIMESPEC.size)
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,7 +53,7 @@ class Received:
 
 
 class ClientLink:
-    """A TCP connection to a plant server.
+    """A TCP connection to a plant server (used from one thread: the driver's).
 
     Args:
         host, port: the server.
@@ -59,18 +69,22 @@ class ClientLink:
         except OSError as exc:
             raise ProtocolError(f"cannot connect to the plant server {host}:{port}: {exc}") from exc
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self._sock.settimeout(None)
-        self._send_lock = threading.Lock()
-        self._replies: queue.Queue[Received] = queue.Queue()
-        self._cond = threading.Condition()
+        self._sock.setblocking(False)
+        #: whether arrival times are the kernel's (SO_TIMESTAMPNS) or the time of reading
+        self.kernel_timestamps = True
+        try:
+            self._sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+        except OSError:
+            self.kernel_timestamps = False
+        self._splitter = LineSplitter()
+        self._replies: deque[Received] = deque()
         self._latest: Received | None = None
         self._pushes = 0
         self._error: BaseException | None = None
+        self._closed = False
         self._sent_s: OrderedDict[int, float] = OrderedDict()
         #: (seq, latency_s) of every command seen applied, in order
         self.latencies: deque[tuple[int, float]] = deque(maxlen=_MAX_LATENCIES)
-        self._reader = threading.Thread(target=self._read_loop, name="socket-link", daemon=True)
-        self._reader.start()
 
     # -- sending -----------------------------------------------------------------------
     def send(self, message: Request, *, command: bool = False) -> float:
@@ -80,109 +94,119 @@ class ClientLink:
         before closing, and :meth:`reply` returns that answer first.
         """
         data = encode(message)
-        with self._send_lock:
-            t = self.clock()
-            if command:
-                with self._cond:
-                    self._sent_s[message.seq] = t
-                    while len(self._sent_s) > _MAX_PENDING:
-                        self._sent_s.popitem(last=False)
-            try:
-                self._sock.sendall(data)
-            except OSError as exc:  # raised by reply(), after any reply already received
-                with self._cond:
-                    self._error = self._error or exc
-                    self._cond.notify_all()
+        t = self.clock()
+        if command:
+            self._sent_s[message.seq] = t
+            while len(self._sent_s) > _MAX_PENDING:
+                self._sent_s.popitem(last=False)
+        try:
+            self._sock.setblocking(True)
+            self._sock.sendall(data)
+        except OSError as exc:  # raised by reply(), after any reply already received
+            self._error = self._error or exc
+        finally:
+            with contextlib.suppress(OSError):
+                self._sock.setblocking(False)
         return t
 
     # -- receiving ---------------------------------------------------------------------
     def reply(self, timeout_s: float) -> Received:
         """The next reply (not a pushed STATE), waiting up to ``timeout_s``."""
         deadline = self.clock() + timeout_s
-        while True:
-            try:
-                return self._replies.get(timeout=min(0.05, max(0.0, deadline - self.clock())))
-            except queue.Empty:
-                self._raise_if_failed()
-                if self.clock() >= deadline:
-                    raise DeadlineError(
-                        f"no reply from the plant server in {timeout_s} s") from None
+        while not self._replies:
+            self._raise_if_failed()
+            left_s = deadline - self.clock()
+            if left_s <= 0.0:
+                raise DeadlineError(f"no reply from the plant server in {timeout_s} s")
+            self._pump(left_s)
+        return self._replies.popleft()
 
     def next_push(self, after: int, timeout_s: float) -> tuple[int, Received]:
         """The newest pushed STATE whose count is above ``after``; waits up to ``timeout_s``."""
         deadline = self.clock() + timeout_s
-        with self._cond:
-            while self._pushes <= after or self._latest is None:
-                if self._error is not None:
-                    raise ProtocolError(f"the link to the plant server failed: {self._error}")
-                left_s = deadline - self.clock()
-                if left_s <= 0.0:
-                    raise DeadlineError(
-                        f"the plant server sent no state for {timeout_s * 1e3:.0f} ms")
-                self._cond.wait(left_s)
-            return self._pushes, self._latest
+        self._pump(0.0)  # whatever arrived while the caller was busy
+        while self._pushes <= after or self._latest is None:
+            self._raise_if_failed()
+            left_s = deadline - self.clock()
+            if left_s <= 0.0:
+                raise DeadlineError(f"the plant server sent no state for {timeout_s * 1e3:.0f} ms")
+            self._pump(left_s)
+        return self._pushes, self._latest
 
     def latency_of(self, seq: int) -> float | None:
         """The measured command-to-application latency of command ``seq``, s, if seen."""
-        with self._cond:
-            for s, latency_s in reversed(self.latencies):
-                if s == seq:
-                    return latency_s
+        for s, latency_s in reversed(self.latencies):
+            if s == seq:
+                return latency_s
         return None
 
     @property
     def last_latency_s(self) -> float | None:
         """The latency of the newest command seen applied, s; None before any."""
-        with self._cond:
-            return self.latencies[-1][1] if self.latencies else None
+        return self.latencies[-1][1] if self.latencies else None
 
     def close(self) -> None:
-        """Close the socket and stop the reader (idempotent)."""
+        """Close the socket (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
         with contextlib.suppress(OSError):
             self._sock.shutdown(socket.SHUT_RDWR)
         self._sock.close()
-        self._reader.join(timeout=2.0)
 
-    # -- the reader thread -------------------------------------------------------------
+    # -- reading the socket ------------------------------------------------------------
     def _raise_if_failed(self) -> None:
         if self._error is not None:
             raise ProtocolError(f"the link to the plant server failed: {self._error}")
 
-    def _read_loop(self) -> None:
-        splitter = LineSplitter()
+    def _pump(self, timeout_s: float) -> None:
+        """Wait up to ``timeout_s`` for data, then read and sort all that is there."""
+        if self._error is not None or self._closed:
+            return
         try:
+            readable, _, _ = select.select([self._sock], [], [], max(0.0, timeout_s))
+            if not readable:
+                return
             while True:
-                data = self._sock.recv(65536)
+                try:
+                    data, ancillary, _, _ = self._sock.recvmsg(65536, _ANCILLARY_BYTES)
+                except BlockingIOError:
+                    return
                 if not data:
                     raise ConnectionError("the plant server closed the connection")
-                arrival_s = self.clock()
-                for line in splitter.feed(data):
+                arrival_s = self._arrival_s(ancillary)
+                for line in self._splitter.feed(data):
                     if isinstance(line, MessageError):
                         raise line
                     self._dispatch(Received(decode(line), arrival_s))
-        except (OSError, ProtocolError) as exc:
-            with self._cond:
-                self._error = exc
-                self._cond.notify_all()
+        except (OSError, ProtocolError, ValueError) as exc:
+            self._error = self._error or exc
+
+    def _arrival_s(self, ancillary: list[tuple[int, int, bytes]]) -> float:
+        now_s = self.clock()
+        for level, kind, payload in ancillary:
+            if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and (
+                    len(payload) >= _TIMESPEC.size):
+                seconds, nanoseconds = _TIMESPEC.unpack(payload[:_TIMESPEC.size])
+                waited_s = time.time() - (seconds + nanoseconds * 1e-9)
+                return float(now_s - max(0.0, waited_s))
+        return now_s
 
     def _dispatch(self, received: Received) -> None:
         message = received.message
         if isinstance(message, State):
             self._settle(message.applied_seq, received.arrival_s)
             if message.re == -1:
-                with self._cond:
-                    self._latest = received
-                    self._pushes += 1
-                    self._cond.notify_all()
+                self._latest = received
+                self._pushes += 1
                 return
-        self._replies.put(received)
+        self._replies.append(received)
 
     def _settle(self, applied_seq: int, arrival_s: float) -> None:
-        with self._cond:
-            while self._sent_s:
-                seq, sent_s = next(iter(self._sent_s.items()))
-                if seq > applied_seq:
-                    break
-                del self._sent_s[seq]
-                if seq == applied_seq:
-                    self.latencies.append((seq, arrival_s - sent_s))
+        while self._sent_s:
+            seq, sent_s = next(iter(self._sent_s.items()))
+            if seq > applied_seq:
+                break
+            del self._sent_s[seq]
+            if seq == applied_seq:
+                self.latencies.append((seq, arrival_s - sent_s))
