@@ -20,6 +20,7 @@ is not visible gives ``hand_px`` and ``target_px`` of ``None``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -133,7 +134,8 @@ class SimDriver(Driver):
             raise ConfigError(f"time_mode = {mode!r}: must be 'lockstep' or 'realtime'")
         self.time_mode = mode
         if gui:
-            raise ConfigError("--gui is not available: this build runs PyBullet in DIRECT mode")
+            plant_config = dataclasses.replace(plant_config, gui=True)
+            self.plant_config = plant_config
         self._clock = clock
         self._deliver_frames = deliver_frames
         self._plant: Plant | None = None

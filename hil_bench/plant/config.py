@@ -35,6 +35,8 @@ class PlantConfig:
     work_plane_z_mm: float = 0.0
     target: TargetPath = field(default_factory=lambda: StaticTarget((0.0, 0.0)))
     gravity: bool = True
+    gui: bool = False
+    """Open PyBullet's GUI window (needs a display) instead of DIRECT mode."""
 
     def __post_init__(self) -> None:
         if not self.physics_step_s > 0:

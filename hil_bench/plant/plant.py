@@ -59,7 +59,7 @@ class Plant:
             raise ConfigError("workspace_min_mm must be below workspace_max_mm on every axis")
         self.max_speed_mm_s = cfg.max_speed_mm_s or self.robot.max_speed_mm_s
         self.target_path: TargetPath = cfg.target
-        self._world = RobotWorld(self.robot, cfg.physics_step_s, cfg.gravity)
+        self._world = RobotWorld(self.robot, cfg.physics_step_s, cfg.gravity, gui=cfg.gui)
         if not cfg.render_robot:
             self._world.hide_robot()
         self._renderer = Renderer(self.camera, self._world.client_id)

@@ -6,6 +6,7 @@ Positions in this module's public methods are mm in the work frame.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,11 +40,23 @@ class JointInfo:
 
 
 class RobotWorld:
-    """Owns a DIRECT physics client with one robot, a hand marker and a target object."""
+    """Owns a physics client (DIRECT, or GUI on request) with one robot, marker and target.
 
-    def __init__(self, desc: RobotDescription, physics_step_s: float, gravity: bool) -> None:
+    ``gui=True`` opens PyBullet's GUI window instead (one per process, and only where
+    a display exists: ``ConfigError`` otherwise); frames are still rendered with the
+    TinyRenderer, so what the controller sees does not change.
+    """
+
+    def __init__(
+        self, desc: RobotDescription, physics_step_s: float, gravity: bool, gui: bool = False
+    ) -> None:
         self.desc = desc
-        self.client_id: int = p.connect(p.DIRECT)
+        if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ConfigError("PyBullet's GUI needs a display, and DISPLAY is not set here; "
+                              "run without --gui (DIRECT mode)")
+        self.client_id: int = p.connect(p.GUI if gui else p.DIRECT)
+        if self.client_id < 0:
+            raise ConfigError("PyBullet could not open its GUI (only one GUI per process)")
         cid = self.client_id
         p.setTimeStep(physics_step_s, physicsClientId=cid)
         p.setGravity(0.0, 0.0, -9.81 if gravity else 0.0, physicsClientId=cid)

@@ -99,3 +99,14 @@ def test_the_plant_config_follows_the_scenario() -> None:
 def test_an_unknown_time_mode_is_refused() -> None:
     with pytest.raises(ConfigError, match="time_mode"):
         SimDriver(scenario=SCENARIO, time_mode="fast")
+
+
+def test_the_gui_without_a_display_is_refused_with_a_clear_error(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    driver = SimDriver(scenario=SCENARIO, gui=True)
+    with pytest.raises(ConfigError, match="needs a display"):
+        driver.configure()
+    driver.close()
