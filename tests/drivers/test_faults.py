@@ -99,3 +99,40 @@ def test_the_same_seed_injects_the_same_faults() -> None:
     first = _run(_faulty(frame_drop_rate=0.2, camera_jitter=2), 50)
     second = _run(_faulty(frame_drop_rate=0.2, camera_jitter=2), 50)
     assert [o.seq for o in first] == [o.seq for o in second]
+
+
+class _WallClock:
+    """A fake monotonic clock, advanced by hand (no sleeping)."""
+
+    def __init__(self) -> None:
+        self.now_s = 50.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+def test_in_real_time_delays_are_milliseconds_on_the_clock() -> None:
+    from drivers.sim import SimDriver
+    from hil_bench.scenarios import load_scenario
+
+    clock = _WallClock()
+    scenario, _ = load_scenario("paper-static")
+    inner = SimDriver(scenario=scenario, time_mode="realtime", clock=clock)
+    driver = FaultyDriver(inner, FaultsSpec(camera_latency="30ms", command_latency="10ms"),
+                          period_s=PERIOD_S, clock=clock)
+    seen, applied = [], []
+    with driver:
+        assert not driver.lockstep
+        for k in range(10):  # ticks 20 ms apart on the fake clock
+            obs = driver.read()
+            seen.append((obs.seq, obs.stamp_s))
+            applied.append(obs.robot_state.last_applied_seq)
+            driver.write(Command(k, (10.0, 0.0, 0.0), k * PERIOD_S))
+            clock.now_s += PERIOD_S
+    # a frame captured at t is delivered at the first read at or after t + 30 ms,
+    # i.e. two ticks later (40 ms); nothing has arrived before that
+    assert [s for s, _ in seen[:2]] == [-1, -1]
+    assert [s for s, _ in seen[2:]] == list(range(8))
+    # a command written at t reaches the robot at the first call at or after t + 10 ms:
+    # the next read, which then reports the one before it applied
+    assert applied[3] == 1
