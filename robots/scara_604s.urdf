@@ -36,7 +36,19 @@
   <link name="inner_link">
     <inertial><origin xyz="0.1625 0 0.03"/><mass value="8"/>
       <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.09" iyz="0" izz="0.09"/></inertial>
-    <visual><origin xyz="0.1625 0 0.03"/><geometry><box size="0.385 0.04 0.03"/></geometry>
+    <!-- the arm's visual is split in 6 segments: TinyRenderer's cost follows each triangle's
+         screen-space bounding box, and a long box seen at an angle has a large one -->
+    <visual><origin xyz="0.00208 0 0.03"/><geometry><box size="0.06417 0.04 0.03"/></geometry>
+      <material name="arm_grey"/></visual>
+    <visual><origin xyz="0.06625 0 0.03"/><geometry><box size="0.06417 0.04 0.03"/></geometry>
+      <material name="arm_grey"/></visual>
+    <visual><origin xyz="0.13042 0 0.03"/><geometry><box size="0.06417 0.04 0.03"/></geometry>
+      <material name="arm_grey"/></visual>
+    <visual><origin xyz="0.19458 0 0.03"/><geometry><box size="0.06417 0.04 0.03"/></geometry>
+      <material name="arm_grey"/></visual>
+    <visual><origin xyz="0.25875 0 0.03"/><geometry><box size="0.06417 0.04 0.03"/></geometry>
+      <material name="arm_grey"/></visual>
+    <visual><origin xyz="0.32292 0 0.03"/><geometry><box size="0.06417 0.04 0.03"/></geometry>
       <material name="arm_grey"/></visual>
     <collision><origin xyz="0.1625 0 0.03"/><geometry><box size="0.325 0.12 0.06"/></geometry></collision>
   </link>
@@ -50,7 +62,17 @@
   <link name="outer_link">
     <inertial><origin xyz="0.1375 0 0.03"/><mass value="5"/>
       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.04"/></inertial>
-    <visual><origin xyz="0.1375 0 0.03"/><geometry><box size="0.325 0.035 0.03"/></geometry>
+    <visual><origin xyz="0.00208 0 0.03"/><geometry><box size="0.05417 0.035 0.03"/></geometry>
+      <material name="arm_dark"/></visual>
+    <visual><origin xyz="0.05625 0 0.03"/><geometry><box size="0.05417 0.035 0.03"/></geometry>
+      <material name="arm_dark"/></visual>
+    <visual><origin xyz="0.11042 0 0.03"/><geometry><box size="0.05417 0.035 0.03"/></geometry>
+      <material name="arm_dark"/></visual>
+    <visual><origin xyz="0.16458 0 0.03"/><geometry><box size="0.05417 0.035 0.03"/></geometry>
+      <material name="arm_dark"/></visual>
+    <visual><origin xyz="0.21875 0 0.03"/><geometry><box size="0.05417 0.035 0.03"/></geometry>
+      <material name="arm_dark"/></visual>
+    <visual><origin xyz="0.27292 0 0.03"/><geometry><box size="0.05417 0.035 0.03"/></geometry>
       <material name="arm_dark"/></visual>
     <collision><origin xyz="0.1375 0 0.03"/><geometry><box size="0.275 0.10 0.06"/></geometry></collision>
   </link>
