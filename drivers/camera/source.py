@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
+from drivers.socket.link import connect_tcp
 from hil_bench.errors import ProtocolError
 
 from ..types import FrameU8
@@ -59,12 +60,7 @@ class FrameStreamSource:
     def __init__(self, host: str, port: int, *, connect_timeout_s: float = 5.0,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self._clock = clock
-        try:
-            self._sock = socket.create_connection((host, port), timeout=connect_timeout_s)
-        except OSError as exc:
-            raise ProtocolError(
-                f"cannot connect to the camera stream {host}:{port}: {exc}") from exc
-        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._sock = connect_tcp(host, port, connect_timeout_s, "camera stream")
         self._sock.settimeout(None)
         self._cond = threading.Condition()
         self._newest: Frame | None = None

@@ -35,7 +35,7 @@ from hil_bench.errors import DeadlineError, ProtocolError
 from .messages import Message, Request, State
 from .protocol import LineSplitter, MessageError, decode, encode
 
-__all__ = ["ClientLink", "Received"]
+__all__ = ["ClientLink", "Received", "connect_tcp"]
 
 _MAX_PENDING = 4096  # command send times kept for latency matching
 _MAX_LATENCIES = 100_000  # latencies kept (about half an hour at 50 Hz)
@@ -52,6 +52,16 @@ class Received:
     arrival_s: float
 
 
+def connect_tcp(host: str, port: int, timeout_s: float, what: str) -> socket.socket:
+    """A TCP connection with TCP_NODELAY; :class:`ProtocolError` naming ``what`` if it fails."""
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout_s)
+    except OSError as exc:
+        raise ProtocolError(f"cannot connect to the {what} {host}:{port}: {exc}") from exc
+    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    return sock
+
+
 class ClientLink:
     """A TCP connection to a plant server (used from one thread: the driver's).
 
@@ -64,11 +74,7 @@ class ClientLink:
     def __init__(self, host: str, port: int, *, connect_timeout_s: float = 2.0,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.clock = clock
-        try:
-            self._sock = socket.create_connection((host, port), timeout=connect_timeout_s)
-        except OSError as exc:
-            raise ProtocolError(f"cannot connect to the plant server {host}:{port}: {exc}") from exc
-        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._sock = connect_tcp(host, port, connect_timeout_s, "plant server")
         self._sock.setblocking(False)
         #: whether arrival times are the kernel's (SO_TIMESTAMPNS) or the time of reading
         self.kernel_timestamps = True
