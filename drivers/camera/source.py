@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
-from drivers.socket.link import connect_tcp
+from drivers.tcp import connect_tcp
 from hil_bench.errors import ProtocolError
 
 from ..types import FrameU8

@@ -30,12 +30,13 @@ from collections import OrderedDict, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from drivers.tcp import connect_tcp
 from hil_bench.errors import DeadlineError, ProtocolError
 
 from .messages import Message, Request, State
 from .protocol import LineSplitter, MessageError, decode, encode
 
-__all__ = ["ClientLink", "Received", "connect_tcp"]
+__all__ = ["ClientLink", "Received"]
 
 _MAX_PENDING = 4096  # command send times kept for latency matching
 _MAX_LATENCIES = 100_000  # latencies kept (about half an hour at 50 Hz)
@@ -50,16 +51,6 @@ class Received:
 
     message: Message
     arrival_s: float
-
-
-def connect_tcp(host: str, port: int, timeout_s: float, what: str) -> socket.socket:
-    """A TCP connection with TCP_NODELAY; :class:`ProtocolError` naming ``what`` if it fails."""
-    try:
-        sock = socket.create_connection((host, port), timeout=timeout_s)
-    except OSError as exc:
-        raise ProtocolError(f"cannot connect to the {what} {host}:{port}: {exc}") from exc
-    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-    return sock
 
 
 class ClientLink:
