@@ -148,23 +148,21 @@ class ServoSession:
 
     def set_velocity(self, seq: int, velocity_mm_s: object) -> None:
         """A hand velocity set-point (mm/s, base frame), held until the next one."""
-        try:
-            vector = _vector(velocity_mm_s, "velocity_mm_s")
-        except LimitError:
-            self.refused += 1
-            raise
-        self._accept(seq)
-        self._store(seq, vector)
+        self._command(seq, velocity_mm_s, "velocity_mm_s", 1.0)
 
     def set_alter(self, seq: int, displacement_mm: object) -> None:
         """An ALTER-style displacement (mm) for the next servo cycle -> velocity set-point."""
+        self._command(seq, displacement_mm, "displacement_mm", 1.0 / self.servo_period_s)
+
+    def _command(self, seq: int, values: object, name: str, to_mm_s: float) -> None:
+        """Check ``values``, then ``seq`` and the state; store ``values * to_mm_s`` (mm/s)."""
         try:
-            vector = _vector(displacement_mm, "displacement_mm")
+            vector = _vector(values, name)
         except LimitError:
             self.refused += 1
             raise
         self._accept(seq)
-        self._store(seq, vector / self.servo_period_s)
+        self._store(seq, vector * to_mm_s)
 
     def _store(self, seq: int, velocity_mm_s: np.ndarray) -> None:
         speed = float(np.linalg.norm(velocity_mm_s))
