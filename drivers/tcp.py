@@ -1,10 +1,10 @@
-"""A TCP connection as the drivers open them: with a timeout, TCP_NODELAY, a clear error."""
+"""TCP as the drivers and plant servers open it: timeouts, TCP_NODELAY, clear errors."""
 
 from __future__ import annotations
 
 import socket
 
-from hil_bench.errors import ProtocolError
+from hil_bench.errors import ConfigError, ProtocolError
 
 
 def connect_tcp(host: str, port: int, timeout_s: float, what: str) -> socket.socket:
@@ -15,3 +15,14 @@ def connect_tcp(host: str, port: int, timeout_s: float, what: str) -> socket.soc
         raise ProtocolError(f"cannot connect to the {what} {host}:{port}: {exc}") from exc
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     return sock
+
+
+def listen_tcp(host: str, port: int, backlog: int, poll_s: float, what: str) -> socket.socket:
+    """A listening socket whose ``accept`` times out every ``poll_s`` (to look at a stop
+    flag); :class:`ConfigError` naming ``what`` if the address cannot be bound."""
+    try:
+        listener = socket.create_server((host, port), backlog=backlog)
+    except OSError as exc:
+        raise ConfigError(f"cannot listen for the {what} on {host}:{port}: {exc}") from exc
+    listener.settimeout(poll_s)
+    return listener

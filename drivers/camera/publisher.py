@@ -18,6 +18,7 @@ import socket
 import threading
 from collections.abc import Callable
 
+from drivers.tcp import listen_tcp
 from hil_bench.errors import ConfigError
 
 from ..socket.connection import is_loopback
@@ -46,11 +47,7 @@ class FrameStreamServer:
         if not is_loopback(host) and not allow_remote:
             raise ConfigError(f"refusing to serve the camera on {host!r}: not a loopback "
                               "address (pass --allow-remote)")
-        try:
-            self._listener = socket.create_server((host, port), backlog=2)
-        except OSError as exc:
-            raise ConfigError(f"cannot listen for the camera on {host}:{port}: {exc}") from exc
-        self._listener.settimeout(_ACCEPT_POLL_S)
+        self._listener = listen_tcp(host, port, 2, _ACCEPT_POLL_S, "camera")
         self.address: tuple[str, int] = self._listener.getsockname()[:2]
         self.encoding = encoding
         self.on_connect = on_connect

@@ -26,6 +26,7 @@ import threading
 import time
 from collections.abc import Callable
 
+from drivers.tcp import listen_tcp
 from hil_bench.clock import MonotonicClock
 from hil_bench.errors import (
     ConfigError,
@@ -89,11 +90,7 @@ class SocketPlantServer:
         self.core, self.announce, self._clock = core, announce, clock
         self._t0 = clock()
         self.stats = ServerStats()
-        try:
-            self._listener = socket.create_server((host, port), backlog=4)
-        except OSError as exc:
-            raise ConfigError(f"cannot listen on {host}:{port}: {exc}") from exc
-        self._listener.settimeout(_RECV_POLL_S)
+        self._listener = listen_tcp(host, port, 4, _RECV_POLL_S, "controller")
         self.address: tuple[str, int] = self._listener.getsockname()[:2]
         self._active: Connection | None = None
         self._realtime: Connection | None = None
