@@ -1,8 +1,9 @@
 """Lockstep throughput of ``paper-static`` as a multiple of real time.
 
 Runs the whole controller process (sim driver, loop, ADRC, run log; no figures)
-on ``paper-static`` in lockstep, analytic and rendered (robot drawn, and markers
-only), several times each, interleaved, and prints for each mode the median of
+on ``paper-static`` in lockstep, analytic (with the default kinematic plant
+dynamics and with PyBullet's physics stepped) and rendered (robot drawn, and
+markers only), several times each, interleaved, and prints for each mode the median of
 ``simulated seconds / wall seconds`` (wall time of the run from driver start to
 the last log row) with the per-tick median.
 
@@ -23,6 +24,7 @@ from hil_bench.scenarios import load_scenario
 
 MODES = {
     "analytic": ["run.mode=analytic"],
+    "analytic, physics": ["run.mode=analytic", "plant.dynamics=physics"],
     "rendered (robot drawn)": ["run.mode=rendered"],
     "rendered (markers only)": ["run.mode=rendered", "plant.render_robot=false"],
 }
@@ -49,7 +51,7 @@ def main() -> None:
     print(f"paper-static, lockstep, {args.duration_s} s simulated at h = 20 ms, "
           f"{args.repeats} interleaved repeats; medians:")
     for mode in MODES:
-        print(f"  {mode:24s} {statistics.median(ratios[mode]):8.1f} x real time   "
+        print(f"  {mode:26s} {statistics.median(ratios[mode]):8.1f} x real time   "
               f"({statistics.median(ticks_ms[mode]):.3f} ms per tick)")
     print("targets: analytic >= 200 x, rendered >= 2 x")
 

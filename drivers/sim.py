@@ -86,6 +86,7 @@ def plant_config_from_scenario(scenario: Scenario, base_dir: Path | None = None)
         seed=scenario.run.seed,
         render_mode=scenario.run.mode,
         render_robot=plant.render_robot,
+        dynamics=plant.dynamics,
         target=target_path_from_spec(plant, base_dir),
     )
 
@@ -197,7 +198,7 @@ class SimDriver(Driver):
         if self._held_seq != self._applied_seq:
             self._applied_seq = self._held_seq
             self._applied_stamp_s = plant.time_s
-        plant.apply_velocity(self._held_mm_s, period_s)
+        plant.apply_velocity3(self._held_mm_s, period_s)
 
     def _catch_up(self) -> None:
         """Real time: advance the plant by the physics steps elapsed on the wall clock."""
@@ -233,20 +234,18 @@ class SimDriver(Driver):
             hand_true = _pair(plant.hand_image_px())
         if self._deliver_frames and self.plant_config.render_mode == "rendered":
             frame = plant.render_frame()
-        jac = plant.true_image_jacobian_px_per_mm()
-        hand_mm = plant.hand_position_mm()
-        applied = plant.last_applied_velocity_mm_s()
+        jac = plant.true_image_jacobian_rows()
         state = RobotState(
-            hand_mm=_triple(hand_mm),
-            joints_rad=tuple(float(q) for q in plant.joint_positions_rad()),
+            hand_mm=plant.hand_point_mm(),
+            joints_rad=tuple(plant.joint_position_list()),
             status=self._status,
             last_applied_seq=self._applied_seq,
             last_applied_stamp_s=self._applied_stamp_s,
         )
         truth = Truth(
             hand_px_true=hand_true,
-            jacobian_px_per_mm=(_triple(jac[0]), _triple(jac[1])),
-            applied_velocity_mm_s=_triple(applied),
+            jacobian_px_per_mm=jac,
+            applied_velocity_mm_s=plant.last_applied_velocity3,
         )
         return Observation(
             seq=self._seq,

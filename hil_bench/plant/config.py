@@ -9,6 +9,7 @@ from hil_bench.errors import ConfigError
 from hil_bench.plant.targets import StaticTarget, TargetPath
 
 RenderMode = Literal["analytic", "rendered"]
+Dynamics = Literal["kinematic", "physics"]
 
 
 @dataclass(frozen=True)
@@ -19,6 +20,10 @@ class PlantConfig:
     ``noise_sigma_px`` / ``noise_clip_px``: the seeded normal image noise on the
     measured hand position, per axis (default 5/3 px clipped to +-5 px).
     ``render_mode`` is what :meth:`Plant.observe` uses when called without a mode.
+    ``dynamics``: ``"kinematic"`` integrates the resolved joint rates exactly (a stiff
+    position-servoed arm, as an industrial controller's joint servos are);
+    ``"physics"`` hands them to PyBullet's joint velocity motors and steps its
+    dynamics (gravity, motor force limits). See docs/plant.md.
     """
 
     robot: str = "scara_604s"
@@ -35,6 +40,7 @@ class PlantConfig:
     work_plane_z_mm: float = 0.0
     target: TargetPath = field(default_factory=lambda: StaticTarget((0.0, 0.0)))
     gravity: bool = True
+    dynamics: Dynamics = "kinematic"
     gui: bool = False
     """Open PyBullet's GUI window (needs a display) instead of DIRECT mode."""
 
@@ -46,6 +52,10 @@ class PlantConfig:
         if self.render_mode not in ("analytic", "rendered"):
             raise ConfigError(
                 f"render_mode must be 'analytic' or 'rendered', not {self.render_mode!r}"
+            )
+        if self.dynamics not in ("kinematic", "physics"):
+            raise ConfigError(
+                f"dynamics must be 'kinematic' or 'physics', not {self.dynamics!r}"
             )
         if self.max_speed_mm_s is not None and not self.max_speed_mm_s > 0:
             raise ConfigError("max_speed_mm_s must be > 0")

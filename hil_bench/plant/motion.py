@@ -1,48 +1,157 @@
-"""Resolved-rate motion: Cartesian hand velocity -> joint velocities (pure numpy).
+"""Resolved-rate motion: Cartesian hand velocity -> joint velocities.
 
 Damped least squares, ``qdot = J^T (J J^T + lambda^2 I)^-1 v``, then joints that would
 cross a position limit are frozen and the rest re-solved, and the whole vector is
 scaled down if any joint exceeds its velocity limit (so the direction is kept).
 Units: metres, radians (prismatic joints in m), seconds.
+
+The solver works on plain Python floats: for a 3 x n Jacobian (n <= 7) that is
+several times faster than numpy, whose per-call overhead dominates arrays this
+small, and this runs every control period. The numpy-typed functions wrap it.
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+Vector3 = tuple[float, float, float]
 
 DEFAULT_DAMPING = 0.01
+
+
+def dls_rates(
+    jacobian_rows: Sequence[Sequence[float]],
+    velocity_m_s: Sequence[float],
+    damping: float = DEFAULT_DAMPING,
+) -> list[float]:
+    """Joint rates (n,) for a linear hand velocity (3,) through a Jacobian of 3 rows of n.
+
+    ``J J^T + lambda^2 I`` is symmetric positive definite for ``damping`` > 0 and is
+    solved by its adjugate.
+    """
+    if len(jacobian_rows) != 3:
+        raise ValueError(f"the Jacobian must have 3 rows, not {len(jacobian_rows)}")
+    lam2 = damping * damping
+    a00 = a11 = a22 = lam2
+    a01 = a02 = a12 = 0.0
+    for a, b, c in zip(*jacobian_rows, strict=True):  # the columns of J
+        a00 += a * a
+        a11 += b * b
+        a22 += c * c
+        a01 += a * b
+        a02 += a * c
+        a12 += b * c
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    v0, v1, v2 = velocity_m_s
+    s0 = (c00 * v0 + c01 * v1 + c02 * v2) / det
+    s1 = (c01 * v0 + c11 * v1 + c12 * v2) / det
+    s2 = (c02 * v0 + c12 * v1 + c22 * v2) / det
+    return [a * s0 + b * s1 + c * s2 for a, b, c in zip(*jacobian_rows, strict=True)]
 
 
 def dls_joint_velocity(
     jacobian: FloatArray, velocity_m_s: FloatArray, damping: float = DEFAULT_DAMPING
 ) -> FloatArray:
     """Joint rates (n,) for a linear hand velocity (3,) through a (3, n) Jacobian."""
-    jjt = jacobian @ jacobian.T
-    solved = np.linalg.solve(jjt + (damping * damping) * np.eye(jjt.shape[0]), velocity_m_s)
-    return np.asarray(jacobian.T @ solved, dtype=np.float64)
+    rows = np.asarray(jacobian, dtype=np.float64).tolist()
+    return np.array(dls_rates(rows, np.asarray(velocity_m_s, dtype=np.float64).tolist(), damping))
+
+
+def clamp_speed3(velocity: Vector3, max_speed: float) -> Vector3:
+    """Scale ``velocity`` down to norm ``max_speed`` if it is faster (plain floats)."""
+    speed = math.hypot(*velocity)
+    if speed > max_speed:
+        k = max_speed / speed
+        return velocity[0] * k, velocity[1] * k, velocity[2] * k
+    return velocity
 
 
 def clamp_speed(velocity: FloatArray, max_speed: float) -> FloatArray:
     """Scale ``velocity`` (3,) down to norm ``max_speed`` if it is faster."""
-    speed = float(np.linalg.norm(velocity))
-    if speed > max_speed:
-        return velocity * (max_speed / speed)
-    return velocity
+    v = np.asarray(velocity, dtype=np.float64)
+    return np.array(clamp_speed3((float(v[0]), float(v[1]), float(v[2])), max_speed))
+
+
+def clamp_to_box3(
+    velocity: Sequence[float],
+    position: Sequence[float],
+    lower: Sequence[float],
+    upper: Sequence[float],
+    dt_s: float,
+) -> Vector3:
+    """Per axis, limit ``velocity`` so that ``position + velocity * dt_s`` stays in the box.
+
+    An axis already outside the box may only move back towards it. Plain floats.
+    """
+    out = []
+    for v, x, lo, hi in zip(velocity, position, lower, upper, strict=True):
+        v_max = max((hi - x) / dt_s, 0.0)
+        v_min = min((lo - x) / dt_s, 0.0)
+        out.append(min(max(v, v_min), v_max))
+    return out[0], out[1], out[2]
 
 
 def clamp_to_box(
     velocity: FloatArray, position: FloatArray, lower: FloatArray, upper: FloatArray, dt_s: float
 ) -> FloatArray:
-    """Per axis, limit ``velocity`` so that ``position + velocity * dt_s`` stays in the box.
+    """:func:`clamp_to_box3` on (3,) arrays."""
+    return np.array(clamp_to_box3(
+        np.asarray(velocity, dtype=np.float64).tolist(),
+        np.asarray(position, dtype=np.float64).tolist(),
+        np.asarray(lower, dtype=np.float64).tolist(),
+        np.asarray(upper, dtype=np.float64).tolist(),
+        dt_s,
+    ))
 
-    An axis already outside the box may only move back towards it.
+
+def resolve_joint_rates(
+    jacobian_rows: Sequence[Sequence[float]],
+    velocity_m_s: Sequence[float],
+    q: Sequence[float],
+    lower: Sequence[float],
+    upper: Sequence[float],
+    max_rate: Sequence[float],
+    dt_s: float,
+    damping: float = DEFAULT_DAMPING,
+) -> list[float]:
+    """Joint rates (n,) within position and velocity limits for hand velocity (3,).
+
+    Plain floats in and out; ``jacobian_rows`` is 3 rows of n.
     """
-    v_max = np.maximum((upper - position) / dt_s, 0.0)
-    v_min = np.minimum((lower - position) / dt_s, 0.0)
-    return np.clip(velocity, v_min, v_max)
+    n = len(q)
+    active = [True] * n
+    qdot = [0.0] * n
+    rows = [list(r) for r in jacobian_rows]
+    for _ in range(n):
+        qdot = dls_rates(rows, velocity_m_s, damping)
+        crossing = False
+        for i, rate in enumerate(qdot):
+            if not active[i]:
+                qdot[i] = 0.0
+            elif (rate > 0.0 and q[i] + rate * dt_s > upper[i]) or (
+                    rate < 0.0 and q[i] + rate * dt_s < lower[i]):
+                crossing = True
+                active[i] = False
+                qdot[i] = 0.0
+                for row in rows:
+                    row[i] = 0.0
+        if not crossing:
+            break
+    ratio = max((abs(v) / r for v, r in zip(qdot, max_rate, strict=True)), default=0.0)
+    if ratio > 1.0:
+        qdot = [v / ratio for v in qdot]
+    return qdot
 
 
 def resolve_rates(
@@ -55,19 +164,14 @@ def resolve_rates(
     dt_s: float,
     damping: float = DEFAULT_DAMPING,
 ) -> FloatArray:
-    """Joint rates (n,) within position and velocity limits for hand velocity (3,)."""
-    active = np.ones(q.shape[0], dtype=bool)
-    qdot = np.zeros_like(q)
-    for _ in range(q.shape[0]):
-        j_active = jacobian * active
-        qdot = dls_joint_velocity(j_active, velocity_m_s, damping) * active
-        q_next = q + qdot * dt_s
-        crossing = active & (((q_next > upper) & (qdot > 0)) | ((q_next < lower) & (qdot < 0)))
-        if not crossing.any():
-            break
-        active &= ~crossing
-        qdot = qdot * active
-    ratio = float(np.max(np.abs(qdot) / max_rate)) if qdot.size else 0.0
-    if ratio > 1.0:
-        qdot = qdot / ratio
-    return qdot
+    """:func:`resolve_joint_rates` on numpy arrays: ``jacobian`` (3, n), the rest (n,)."""
+    return np.array(resolve_joint_rates(
+        np.asarray(jacobian, dtype=np.float64).tolist(),
+        np.asarray(velocity_m_s, dtype=np.float64).tolist(),
+        np.asarray(q, dtype=np.float64).tolist(),
+        np.asarray(lower, dtype=np.float64).tolist(),
+        np.asarray(upper, dtype=np.float64).tolist(),
+        np.asarray(max_rate, dtype=np.float64).tolist(),
+        dt_s,
+        damping,
+    ))

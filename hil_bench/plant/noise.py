@@ -23,7 +23,12 @@ class ImageNoise:
 
     def sample_px(self) -> FloatArray:
         """One noise vector (2,) px."""
+        return np.array(self.sample_pair_px())
+
+    def sample_pair_px(self) -> tuple[float, float]:
+        """One noise vector as two plain floats, px (the same draws as :meth:`sample_px`)."""
         if self.sigma_px == 0.0:
-            return np.zeros(2)
-        draw = self._rng.normal(0.0, self.sigma_px, size=2)
-        return np.clip(draw, -self.clip_px, self.clip_px)
+            return 0.0, 0.0
+        x, y = self._rng.normal(0.0, self.sigma_px, size=2).tolist()
+        clip = self.clip_px
+        return min(max(x, -clip), clip), min(max(y, -clip), clip)

@@ -62,14 +62,19 @@ class AxisPairing:
 
     def to_robot_velocity_mm_s(self, u_x: float, u_y: float) -> FloatArray:
         """Controller outputs (mm/s) -> Cartesian hand velocity U (3,) mm/s."""
-        velocity = np.zeros(3)
-        velocity[self.x_axis] = self.x_sign * u_x
-        velocity[self.y_axis] = self.y_sign * u_y
-        return velocity
+        return np.array(self.to_robot_velocity3(u_x, u_y))
+
+    def to_robot_velocity3(self, u_x: float, u_y: float) -> tuple[float, float, float]:
+        """:meth:`to_robot_velocity_mm_s` as three plain floats (the per-tick path)."""
+        velocity = [0.0, 0.0, 0.0]
+        velocity[self.x_axis] = float(self.x_sign * u_x)
+        velocity[self.y_axis] = float(self.y_sign * u_y)
+        return velocity[0], velocity[1], velocity[2]
 
     def to_controller_mm_s(self, velocity_mm_s: npt.ArrayLike) -> tuple[float, float]:
         """Cartesian U (3,) mm/s -> the (u_x, u_y) that the pairing would have sent."""
-        v = np.asarray(velocity_mm_s, dtype=np.float64)
+        v = velocity_mm_s if isinstance(velocity_mm_s, tuple) else np.asarray(
+            velocity_mm_s, dtype=np.float64)
         return float(self.x_sign * v[self.x_axis]), float(self.y_sign * v[self.y_axis])
 
     def effective_gains_px_per_mm(self, jacobian_px_per_mm: npt.ArrayLike) -> tuple[float, float]:

@@ -7,6 +7,8 @@ points are centred px (x right, y up), velocities mm/s, times s.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +16,13 @@ import numpy.typing as npt
 
 from hil_bench.errors import ConfigError, FeatureNotFoundError, LimitError
 from hil_bench.plant.config import PlantConfig, RenderMode
-from hil_bench.plant.motion import clamp_speed, clamp_to_box, dls_joint_velocity, resolve_rates
+from hil_bench.plant.motion import (
+    Vector3,
+    clamp_speed3,
+    clamp_to_box3,
+    dls_joint_velocity,
+    resolve_joint_rates,
+)
 from hil_bench.plant.noise import ImageNoise
 from hil_bench.plant.pairing import AxisPairing
 from hil_bench.plant.targets import TargetPath
@@ -45,6 +53,12 @@ class Observation:
     time_s: float
 
 
+def _vector3(values: Sequence[float] | FloatArray) -> Vector3:
+    """Three plain floats from a (3,) sequence or array; ValueError if not 3."""
+    x, y, z = (float(v) for v in values)
+    return x, y, z
+
+
 class Plant:
     """A robot, a camera and a target in its own PyBullet DIRECT client."""
 
@@ -66,11 +80,20 @@ class Plant:
         self._noise = ImageNoise(cfg.noise_sigma_px, cfg.noise_clip_px, cfg.seed)
         self.time_s = 0.0
         self.sample_index = 0
-        self._last_velocity_mm_s = np.zeros(3)
+        self._last_velocity_mm_s: Vector3 = (0.0, 0.0, 0.0)
         self._last_period_s = cfg.physics_step_s
-        self._noise_px = np.zeros(2)
-        self._previous_noise_px = np.zeros(2)
+        self._noise_px: tuple[float, float] = (0.0, 0.0)
+        self._previous_noise_px: tuple[float, float] = (0.0, 0.0)
         self._target_mm = np.zeros(3)
+        self._target_point_mm: Vector3 = (0.0, 0.0, 0.0)
+        self._target_key_px: tuple[float, float] | None = None
+        self._kinematic = cfg.dynamics == "kinematic"
+        joints = self._world.joints
+        self._joint_lower = [float(v) for v in joints.lower]
+        self._joint_upper = [float(v) for v in joints.upper]
+        self._joint_max_rate = [float(v) for v in joints.max_rate]
+        self._box_min = _vector3(self.box_min_mm)
+        self._box_max = _vector3(self.box_max_mm)
         q_rest = np.asarray(self.robot.rest_positions, dtype=np.float64)
         self._world.set_joint_positions(q_rest)
         self._restart_clock()
@@ -83,7 +106,12 @@ class Plant:
 
     def hand_position_mm(self) -> FloatArray:
         """The hand point W (3,) mm in the work frame."""
-        return self._world.hand_position_m() * 1000.0
+        return np.array(self.hand_point_mm())
+
+    def hand_point_mm(self) -> Vector3:
+        """The hand point W in mm as plain floats."""
+        x, y, z = self._world.hand_point_m()
+        return x * 1000.0, y * 1000.0, z * 1000.0
 
     def joint_positions_rad(self) -> FloatArray:
         """Driven joint positions (n,): rad for revolute joints, m for prismatic ones."""
@@ -95,11 +123,11 @@ class Plant:
 
     def hand_image_px(self) -> FloatArray:
         """The true (noise-free) image of the hand point (2,) px."""
-        return np.asarray(self.camera.project_mm(self.hand_position_mm()), dtype=np.float64)
+        return np.array(self.camera.project_point_mm(self.hand_point_mm()))
 
     def target_image_px(self) -> FloatArray:
         """The true image of the target (2,) px (the path's value at this sample)."""
-        return self.camera.project_mm(self._target_mm)
+        return np.array(self.camera.project_point_mm(self._target_point_mm))
 
     def substeps_for(self, period_s: float) -> int:
         """Physics steps per control period: ``round(period_s / physics_step_s)``, at least 1."""
@@ -110,20 +138,26 @@ class Plant:
         self.time_s = 0.0
         self.sample_index = 0
         self._noise.reset()
-        self._noise_px = np.zeros(2)
-        self._previous_noise_px = np.zeros(2)
-        self._last_velocity_mm_s = np.zeros(3)
+        self._noise_px = (0.0, 0.0)
+        self._previous_noise_px = (0.0, 0.0)
+        self._last_velocity_mm_s = (0.0, 0.0, 0.0)
         self._world.command_joint_rates(np.zeros(len(self._world.joints.indices)))
         self._place_target()
 
     def set_target_path(self, path: TargetPath) -> None:
         """Follow a new target path from the current sample on."""
         self.target_path = path
+        self._target_key_px = None
         self._place_target()
 
     def _place_target(self) -> None:
         p_px = self.target_path.image_px(self.time_s, self.sample_index)
+        key = (float(p_px[0]), float(p_px[1]))
+        if key == self._target_key_px:  # a target that did not move is not placed again
+            return
+        self._target_key_px = key
         self._target_mm = self.camera.backproject_px(p_px, self.config.work_plane_z_mm)
+        self._target_point_mm = _vector3(self._target_mm)
         self._world.place_target_mm(self._target_mm)
 
     def reset_hand_mm(self, xyz_mm: npt.ArrayLike) -> FloatArray:
@@ -185,45 +219,64 @@ class Plant:
         hand velocity (3,) mm/s over the period. Raises :class:`LimitError` if U or
         ``period_s`` is not finite.
         """
-        command = np.asarray(velocity_mm_s, dtype=np.float64)
-        if command.shape != (3,) or not np.all(np.isfinite(command)):
+        return np.array(self.apply_velocity3(velocity_mm_s, period_s))
+
+    def apply_velocity3(self, velocity_mm_s: npt.ArrayLike, period_s: float) -> Vector3:
+        """:meth:`apply_velocity`, returning the realised velocity as plain floats."""
+        try:
+            command = _vector3(velocity_mm_s)  # type: ignore[arg-type]  # checked here
+        except (TypeError, ValueError):
+            command = (math.nan, math.nan, math.nan)
+        if not all(math.isfinite(v) for v in command):
             raise LimitError(f"velocity must be 3 finite numbers in mm/s, got {velocity_mm_s!r}")
-        if not (np.isfinite(period_s) and period_s > 0):
+        if not (math.isfinite(period_s) and period_s > 0):
             raise LimitError(f"period_s must be finite and > 0, got {period_s!r}")
-        world, joints = self._world, self._world.joints
+        world = self._world
         dt_s = self.config.physics_step_s
         n_steps = self.substeps_for(period_s)
-        command = clamp_speed(command, self.max_speed_mm_s)
-        start_mm = self.hand_position_mm()
-        reference_mm = start_mm.copy()
+        command = clamp_speed3(command, self.max_speed_mm_s)
+        start_mm = hand_mm = self.hand_point_mm()
+        reference_mm = start_mm
         # joint rates are resolved once per chunk of at most _RESOLVE_PERIOD_S and held
-        # over its physics steps by the joint velocity motors (a robot's servo cycle)
+        # over it: integrated exactly (kinematic) or by the joint velocity motors over
+        # its physics steps (physics), as a robot's servo holds them over its cycle
         chunk_steps = max(1, min(n_steps, round(_RESOLVE_PERIOD_S / dt_s)))
         done = 0
         while done < n_steps:
             steps = min(chunk_steps, n_steps - done)
             chunk_s = steps * dt_s
-            q = world.joint_positions()
-            hand_mm = start_mm if done == 0 else self.hand_position_mm()
-            v_mm_s = clamp_to_box(command, reference_mm, self.box_min_mm, self.box_max_mm, chunk_s)
-            lag_mm_s = _DRIFT_GAIN_PER_CHUNK * (reference_mm - hand_mm) / chunk_s
-            reference_mm = reference_mm + v_mm_s * chunk_s
-            qdot = resolve_rates(
-                world.hand_jacobian(q),
-                (v_mm_s + lag_mm_s) / 1000.0,
-                q,
-                joints.lower,
-                joints.upper,
-                joints.max_rate,
-                chunk_s,
+            q = world.joint_position_list()
+            v_mm_s = clamp_to_box3(command, reference_mm, self._box_min, self._box_max, chunk_s)
+            gain = _DRIFT_GAIN_PER_CHUNK / chunk_s
+            hand_velocity_m_s = [  # the command plus a pull back onto the reference path
+                (v + gain * (r - h)) / 1000.0
+                for v, r, h in zip(v_mm_s, reference_mm, hand_mm, strict=True)
+            ]
+            reference_mm = (reference_mm[0] + v_mm_s[0] * chunk_s,
+                            reference_mm[1] + v_mm_s[1] * chunk_s,
+                            reference_mm[2] + v_mm_s[2] * chunk_s)
+            qdot = resolve_joint_rates(
+                world.hand_jacobian_rows(q), hand_velocity_m_s, q,
+                self._joint_lower, self._joint_upper, self._joint_max_rate, chunk_s,
             )
-            world.command_joint_rates(qdot)
-            for _ in range(steps):
-                world.step()
+            if self._kinematic:
+                world.set_joint_positions([
+                    min(max(qi + rate * chunk_s, lo), hi)
+                    for qi, rate, lo, hi in zip(
+                        q, qdot, self._joint_lower, self._joint_upper, strict=True)
+                ])
+            else:
+                world.command_joint_rates(qdot)
+                for _ in range(steps):
+                    world.step()
             done += steps
-        world.command_joint_rates(np.zeros(len(joints.indices)))
+            hand_mm = self.hand_point_mm()
+        if not self._kinematic:
+            world.command_joint_rates([0.0] * len(qdot))
         elapsed_s = n_steps * dt_s
-        applied = (self.hand_position_mm() - start_mm) / elapsed_s
+        applied = ((hand_mm[0] - start_mm[0]) / elapsed_s,
+                   (hand_mm[1] - start_mm[1]) / elapsed_s,
+                   (hand_mm[2] - start_mm[2]) / elapsed_s)
         self.time_s += elapsed_s
         self.sample_index += 1
         self._last_velocity_mm_s = applied
@@ -245,25 +298,26 @@ class Plant:
         feature that is outside the image or not detected.
         """
         mode = mode or self.config.render_mode
-        hand_true = self.hand_image_px()
+        hand_true = self.camera.project_point_mm(self.hand_point_mm())
         if mode == "analytic":
-            target = self.target_image_px()
+            target = self.camera.project_point_mm(self._target_point_mm)
             for name, point in (("hand", hand_true), ("target", target)):
                 if not self.camera.in_image(point):
                     raise FeatureNotFoundError(f"{name} is outside the image at {point} px")
             hand_measured = hand_true
         elif mode == "rendered":
             detection = detect_hand_and_target(self.render_frame())
-            hand_measured, target = detection.hand_px, detection.target_px
+            hand_measured = (float(detection.hand_px[0]), float(detection.hand_px[1]))
+            target = (float(detection.target_px[0]), float(detection.target_px[1]))
         else:
             raise ConfigError(f"unknown observation mode {mode!r}")
         self._previous_noise_px = self._noise_px
-        self._noise_px = self._noise.sample_px()
+        self._noise_px = noise = self._noise.sample_pair_px()
         return Observation(
-            hand_px=hand_measured + self._noise_px,
-            target_px=target,
-            hand_true_px=hand_true,
-            noise_px=self._noise_px.copy(),
+            hand_px=np.array((hand_measured[0] + noise[0], hand_measured[1] + noise[1])),
+            target_px=np.array(target),
+            hand_true_px=np.array(hand_true),
+            noise_px=np.array(noise),
             sample_index=self.sample_index,
             time_s=self.time_s,
         )
@@ -271,11 +325,24 @@ class Plant:
     # ----- ground truth ------------------------------------------------------------
     def true_image_jacobian_px_per_mm(self) -> FloatArray:
         """J(W) of eq. (19) at the current hand position, (2, 3) px/mm."""
-        return np.asarray(self.camera.jacobian_px_per_mm(self.hand_position_mm()), dtype=np.float64)
+        return np.array(self.true_image_jacobian_rows())
+
+    def true_image_jacobian_rows(self) -> tuple[Vector3, Vector3]:
+        """:meth:`true_image_jacobian_px_per_mm` as two rows of plain floats."""
+        return self.camera.jacobian_rows_px_per_mm(self.hand_point_mm())
+
+    def joint_position_list(self) -> list[float]:
+        """Driven joint positions (n,) as plain floats: rad, or m for prismatic joints."""
+        return self._world.joint_position_list()
 
     def last_applied_velocity_mm_s(self) -> FloatArray:
         """The realised hand velocity (3,) mm/s of the last :meth:`apply_velocity`."""
         return np.array(self._last_velocity_mm_s, dtype=np.float64)
+
+    @property
+    def last_applied_velocity3(self) -> Vector3:
+        """:meth:`last_applied_velocity_mm_s` as plain floats."""
+        return self._last_velocity_mm_s
 
     def true_disturbance_px_s(
         self, pairing: AxisPairing, j_hat_px_per_mm: tuple[float, float]
@@ -285,10 +352,11 @@ class Plant:
         The noise part is the change of the injected noise between the last two
         observations divided by the last control period.
         """
-        noise_rate = (self._noise_px - self._previous_noise_px) / self._last_period_s
+        noise_rate = (np.array(self._noise_px) - np.array(self._previous_noise_px)) \
+            / self._last_period_s
         return total_disturbance_px_s(
             self.true_image_jacobian_px_per_mm(),
-            self._last_velocity_mm_s,
+            np.array(self._last_velocity_mm_s),
             pairing,
             j_hat_px_per_mm,
             noise_rate,

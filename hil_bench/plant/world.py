@@ -7,6 +7,7 @@ Positions in this module's public methods are mm in the work frame.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +68,18 @@ class RobotWorld:
         self.joints = self._read_joints()
         self.marker_link = self._link_index(desc.marker_link)
         self.marker_offset_m = np.asarray(desc.marker_offset_mm, dtype=np.float64) / 1000.0
+        self._marker_offset = tuple(float(v) for v in self.marker_offset_m) \
+            if self.marker_offset_m.any() else None
+        self._masked_columns = [  # (dof column, 1.0 for translation joints else 0.0)
+            (c, float(m)) for c, m in zip(self.joints.dof_columns, self.joints.translation_mask,
+                                          strict=True)
+        ]
+        self._zero_dofs = [0.0] * self.joints.n_dof
+        self._q_cache: list[float] | None = None
+        self._joint_index_list = list(self.joints.indices)
+        self._zero_rates = [[0.0] for _ in self.joints.indices]
+        self._hand_cache: tuple[float, float, float] | None = None
+        self._hand_local_m = self._hand_in_com_frame_m()
         self.marker_body: int | None = None
         if not desc.marker_in_urdf:
             self.marker_body = self._visual_body(
@@ -126,64 +139,88 @@ class RobotWorld:
 
     def joint_positions(self) -> FloatArray:
         """Driven joint positions (n,) in rad or m."""
-        states = p.getJointStates(
-            self.robot_id, self.joints.indices, physicsClientId=self.client_id
-        )
-        return np.array([s[0] for s in states])
+        return np.array(self.joint_position_list())
 
-    def set_joint_positions(self, q: FloatArray) -> None:
-        """Teleport the driven joints to ``q`` (n,) with zero velocity."""
-        for index, value in zip(self.joints.indices, q, strict=True):
-            p.resetJointState(
-                self.robot_id, index, float(value), 0.0, physicsClientId=self.client_id
+    def joint_position_list(self) -> list[float]:
+        """Driven joint positions (n,) in rad or m, as plain floats (cached until they change)."""
+        if self._q_cache is None:
+            states = p.getJointStates(
+                self.robot_id, self.joints.indices, physicsClientId=self.client_id
             )
+            self._q_cache = [float(s[0]) for s in states]
+        return list(self._q_cache)
+
+    def set_joint_positions(self, q: Sequence[float] | FloatArray) -> None:
+        """Teleport the driven joints to ``q`` (n,) with zero velocity."""
+        values = [float(v) for v in q]
+        if len(values) != len(self.joints.indices):
+            raise ValueError(f"{len(values)} joint positions for {len(self.joints.indices)} joints")
+        p.resetJointStatesMultiDof(
+            self.robot_id, self._joint_index_list, [[v] for v in values],
+            targetVelocities=self._zero_rates, physicsClientId=self.client_id,
+        )
+        self._q_cache = values
+        self._hand_cache = None
 
     def hand_position_m(self) -> FloatArray:
         """The hand point W (3,) in metres (marker link origin plus the marker offset)."""
-        state = p.getLinkState(
-            self.robot_id,
-            self.marker_link,
-            computeForwardKinematics=True,
-            physicsClientId=self.client_id,
-        )
-        origin = np.asarray(state[4], dtype=np.float64)
-        if not self.marker_offset_m.any():
-            return origin
-        rot = np.asarray(p.getMatrixFromQuaternion(state[5]), dtype=np.float64).reshape(3, 3)
-        return np.asarray(origin + rot @ self.marker_offset_m, dtype=np.float64)
+        return np.array(self.hand_point_m())
 
-    def hand_jacobian(self, q: FloatArray) -> FloatArray:
-        """Linear Jacobian (3, n) of the hand point w.r.t. the driven joints (m/rad, m/m)."""
-        cid = self.client_id
+    def hand_point_m(self) -> tuple[float, float, float]:
+        """The hand point W in metres as plain floats (cached until the joints move)."""
+        if self._hand_cache is None:
+            state = p.getLinkState(
+                self.robot_id,
+                self.marker_link,
+                computeForwardKinematics=True,
+                physicsClientId=self.client_id,
+            )
+            x, y, z = state[4]
+            if self._marker_offset:
+                ox, oy, oz = self._marker_offset
+                m = p.getMatrixFromQuaternion(state[5])
+                x += m[0] * ox + m[1] * oy + m[2] * oz
+                y += m[3] * ox + m[4] * oy + m[5] * oz
+                z += m[6] * ox + m[7] * oy + m[8] * oz
+            self._hand_cache = (float(x), float(y), float(z))
+        return self._hand_cache
+
+    def _hand_in_com_frame_m(self) -> list[float]:
+        """The hand point in the marker link's centre-of-mass frame (constant: both are
+        fixed to the link), the local position ``calculateJacobian`` needs."""
         state = p.getLinkState(
-            self.robot_id, self.marker_link, computeForwardKinematics=True, physicsClientId=cid
+            self.robot_id, self.marker_link, computeForwardKinematics=True,
+            physicsClientId=self.client_id,
         )
         com = np.asarray(state[0], dtype=np.float64)
         com_rot = np.asarray(p.getMatrixFromQuaternion(state[1]), dtype=np.float64).reshape(3, 3)
-        local = com_rot.T @ (self.hand_position_m() - com)
-        all_q = [0.0] * self.joints.n_dof
-        for column, value in zip(self.joints.dof_columns, q, strict=True):
-            all_q[column] = float(value)
-        zeros = [0.0] * self.joints.n_dof
-        linear, _ = p.calculateJacobian(
-            self.robot_id,
-            self.marker_link,
-            local.tolist(),
-            all_q,
-            zeros,
-            zeros,
-            physicsClientId=cid,
-        )
-        full = np.asarray(linear, dtype=np.float64)
-        return full[:, list(self.joints.dof_columns)] * self.joints.translation_mask
+        return [float(v) for v in com_rot.T @ (self.hand_position_m() - com)]
 
-    def command_joint_rates(self, qdot: FloatArray) -> None:
+    def hand_jacobian(self, q: FloatArray | Sequence[float]) -> FloatArray:
+        """Linear Jacobian (3, n) of the hand point w.r.t. the driven joints (m/rad, m/m)."""
+        return np.array(self.hand_jacobian_rows(q))
+
+    def hand_jacobian_rows(self, q: FloatArray | Sequence[float]) -> list[list[float]]:
+        """:meth:`hand_jacobian` as 3 rows of n plain floats; columns of joints that are
+        not translation joints are zero."""
+        joints = self.joints
+        all_q = [0.0] * joints.n_dof
+        for column, value in zip(joints.dof_columns, q, strict=True):
+            all_q[column] = float(value)
+        linear, _ = p.calculateJacobian(
+            self.robot_id, self.marker_link, self._hand_local_m, all_q,
+            self._zero_dofs, self._zero_dofs, physicsClientId=self.client_id,
+        )
+        columns = self._masked_columns
+        return [[row[c] * m for c, m in columns] for row in linear]
+
+    def command_joint_rates(self, qdot: FloatArray | Sequence[float]) -> None:
         """Velocity-control the driven joints at ``qdot`` (n,) for the next steps."""
         p.setJointMotorControlArray(
             self.robot_id,
             list(self.joints.indices),
             p.VELOCITY_CONTROL,
-            targetVelocities=qdot.tolist(),
+            targetVelocities=[float(v) for v in qdot],
             forces=self.joints.max_force.tolist(),
             physicsClientId=self.client_id,
         )
@@ -191,6 +228,8 @@ class RobotWorld:
     def step(self) -> None:
         """One physics step."""
         p.stepSimulation(physicsClientId=self.client_id)
+        self._q_cache = None
+        self._hand_cache = None
 
     def place_target_mm(self, point_mm: FloatArray) -> None:
         """Put the target tile so its top face's centre is at ``point_mm`` (3,)."""
@@ -205,7 +244,7 @@ class RobotWorld:
         if self.marker_body is not None:
             p.resetBasePositionAndOrientation(
                 self.marker_body,
-                self.hand_position_m().tolist(),
+                list(self.hand_point_m()),
                 [0, 0, 0, 1],
                 physicsClientId=self.client_id,
             )

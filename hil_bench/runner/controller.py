@@ -83,6 +83,5 @@ class EyeHandController:
         self.held = False
         u_x, u_y = self.adrc.step(target, hand)
         self.u_mm_s = (u_x, u_y)
-        v = self.pairing.to_robot_velocity_mm_s(u_x, u_y)
-        self.last_velocity_mm_s = (float(v[0]), float(v[1]), float(v[2]))
+        self.last_velocity_mm_s = self.pairing.to_robot_velocity3(u_x, u_y)
         return self.last_velocity_mm_s

@@ -129,6 +129,9 @@ class PlantSpec(_Strict):
     """A plant server's own servo rate (the Adept V+ trajectory cycle is 16 ms)."""
     render_robot: bool = True
     """Rendered mode: draw the robot's links (False draws only the markers: faster)."""
+    dynamics: Literal["kinematic", "physics"] = "kinematic"
+    """``kinematic``: joint rates integrated exactly (a stiff position-servoed arm);
+    ``physics``: PyBullet's joint velocity motors and dynamics (docs/plant.md)."""
 
 
 AxisName = Literal["+x", "-x", "+y", "-y", "+z", "-z"]

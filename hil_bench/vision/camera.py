@@ -15,6 +15,7 @@ Convention (see docs/camera.md):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,6 +68,8 @@ class CameraModel:
     pitch_y_mm: float = PAPER_PITCH_Y_MM
     rotation: FloatArray = field(init=False, repr=False, compare=False)
     translation_mm: FloatArray = field(init=False, repr=False, compare=False)
+    _rows: tuple[tuple[float, float, float], ...] = field(init=False, repr=False, compare=False)
+    """The rotation's rows as plain floats, for the per-point (scalar) methods."""
 
     def __post_init__(self) -> None:
         if self.f_mm <= 0 or self.pitch_x_mm <= 0 or self.pitch_y_mm <= 0:
@@ -76,6 +79,8 @@ class CameraModel:
         rot = rotation_zyx_deg(self.psi_deg, self.theta_deg, self.phi_deg)
         object.__setattr__(self, "rotation", rot)
         object.__setattr__(self, "translation_mm", np.asarray(self.t_mm, dtype=np.float64))
+        rows = tuple((float(r[0]), float(r[1]), float(r[2])) for r in rot)
+        object.__setattr__(self, "_rows", rows)
 
     @classmethod
     def from_preset(cls, name: str) -> CameraModel:
@@ -117,12 +122,29 @@ class CameraModel:
             y_px = np.where(z > 0, -self.fy_px * pc[..., 1] / z, np.nan)
         return np.stack([x_px, y_px], axis=-1)
 
-    def in_image(self, p_px: npt.ArrayLike, margin_px: float = 0.0) -> bool:
+    def _camera_point_mm(self, point_mm: Sequence[float]) -> tuple[float, float, float]:
+        """One work-frame point (3,) mm -> camera frame, in plain floats."""
+        x, y, z = float(point_mm[0]), float(point_mm[1]), float(point_mm[2])
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._rows
+        tx, ty, tz = self.t_mm
+        return (r00 * x + r01 * y + r02 * z + tx,
+                r10 * x + r11 * y + r12 * z + ty,
+                r20 * x + r21 * y + r22 * z + tz)
+
+    def project_point_mm(self, point_mm: Sequence[float]) -> tuple[float, float]:
+        """One work-frame point (3,) mm -> centred image px (x, y); NaN at or behind the camera.
+
+        The same as :meth:`project_mm` for one point, without numpy (the per-sample path).
+        """
+        xc, yc, zc = self._camera_point_mm(point_mm)
+        if not zc > 0.0:
+            return math.nan, math.nan
+        return self.fx_px * xc / zc, -self.fy_px * yc / zc
+
+    def in_image(self, p_px: Sequence[float], margin_px: float = 0.0) -> bool:
         """Whether a centred image point (2,) lies inside the image, ``margin_px`` from its edge."""
-        p = np.asarray(p_px, dtype=np.float64)
-        half_w = self.width_px / 2 - margin_px
-        half_h = self.height_px / 2 - margin_px
-        return bool(np.all(np.isfinite(p)) and abs(p[0]) < half_w and abs(p[1]) < half_h)
+        x, y = float(p_px[0]), float(p_px[1])
+        return abs(x) < self.width_px / 2 - margin_px and abs(y) < self.height_px / 2 - margin_px
 
     def ray_mm(self, p_px: npt.ArrayLike) -> FloatArray:
         """Direction (3,) in the work frame of the viewing ray through centred px (2,)."""
@@ -145,11 +167,19 @@ class CameraModel:
             raise ConfigError(f"plane z = {plane_z_mm} mm is behind the camera at {p_px!r} px")
         return np.asarray(c + s * d, dtype=np.float64)
 
+    def jacobian_rows_px_per_mm(
+        self, point_mm: Sequence[float]
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """The image Jacobian d(p_px)/d(W_mm) at a work-frame point (3,), as two rows of 3."""
+        xc, yc, zc = self._camera_point_mm(point_mm)
+        r0, r1, r2 = self._rows
+        gx = self.fx_px / (zc * zc)
+        gy = -self.fy_px / (zc * zc)
+        row_x = tuple(gx * (a * zc - xc * c) for a, c in zip(r0, r2, strict=True))
+        row_y = tuple(gy * (b * zc - yc * c) for b, c in zip(r1, r2, strict=True))
+        return row_x, row_y  # type: ignore[return-value]
+
     def jacobian_px_per_mm(self, point_mm: npt.ArrayLike) -> FloatArray:
         """The image Jacobian d(p_px)/d(W_mm) at a work-frame point (3,): shape (2, 3)."""
-        pc = self.to_camera_mm(point_mm)
-        xc, yc, zc = (float(v) for v in pc)
-        r = self.rotation
-        dx = self.fx_px * (r[0] * zc - xc * r[2]) / (zc * zc)
-        dy = -self.fy_px * (r[1] * zc - yc * r[2]) / (zc * zc)
-        return np.stack([dx, dy]).astype(np.float64)
+        point = np.asarray(point_mm, dtype=np.float64)
+        return np.array(self.jacobian_rows_px_per_mm(point.tolist()), dtype=np.float64)

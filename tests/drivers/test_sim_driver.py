@@ -94,6 +94,9 @@ def test_the_plant_config_follows_the_scenario() -> None:
     assert config.camera_preset == "workcell"
     assert config.noise_clip_px == 5.0
     assert config.seed == SCENARIO.run.seed
+    assert config.dynamics == "kinematic"
+    physics, _ = load_scenario("paper-static", ["plant.dynamics=physics"])
+    assert plant_config_from_scenario(physics).dynamics == "physics"
 
 
 def test_an_unknown_time_mode_is_refused() -> None:

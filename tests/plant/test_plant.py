@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hil_bench.errors import LimitError
+from hil_bench.errors import ConfigError, LimitError
 from hil_bench.plant import Plant, PlantConfig
 
 PERIOD_S = 4.0 / 240.0
@@ -98,3 +98,35 @@ def test_true_jacobian_predicts_image_motion(plant: Plant) -> None:
     p0 = plant.hand_image_px()
     applied = plant.apply_velocity([30.0, -20.0, 10.0], PERIOD_S)
     assert_allclose(plant.hand_image_px() - p0, jac @ applied * PERIOD_S, atol=1e-3)
+
+
+def test_physics_and_kinematic_dynamics_move_the_scara_hand_alike() -> None:
+    moved = {}
+    for dynamics in ("kinematic", "physics"):
+        with Plant(PlantConfig(dynamics=dynamics)) as other:
+            other.reset_hand_mm([100.0, -250.0, 0.0])
+            start = other.hand_position_mm()
+            for k in range(25):
+                other.apply_velocity([80.0, -60.0 + 4.0 * k, 20.0], 5 * PERIOD_S / 4)
+            moved[dynamics] = other.hand_position_mm() - start
+    assert_allclose(moved["kinematic"], moved["physics"], atol=0.05)
+    assert_allclose(moved["kinematic"][0], 80.0 * 25 * 5 * PERIOD_S / 4, atol=0.1)
+
+
+def test_kinematic_dynamics_do_not_step_pybullet(
+    plant: Plant, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert plant.config.dynamics == "kinematic"
+    plant.reset_hand_mm([100.0, -250.0, 0.0])
+
+    def no_step() -> None:
+        raise AssertionError("stepSimulation called in kinematic mode")
+
+    monkeypatch.setattr(plant._world, "step", no_step)
+    plant.apply_velocity([30.0, 0.0, 0.0], PERIOD_S)
+    assert plant.hand_position_mm()[0] > 100.0
+
+
+def test_unknown_dynamics_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="dynamics"):
+        PlantConfig(dynamics="rigid")  # type: ignore[arg-type]

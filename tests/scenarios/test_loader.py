@@ -84,3 +84,8 @@ def test_bad_toml_is_reported_with_the_file(tmp_path: Path) -> None:
 def test_an_unknown_scenario_name_lists_the_shipped_ones() -> None:
     with pytest.raises(ScenarioError, match="paper-static"):
         load_scenario("paper-nothing")
+
+
+def test_an_unknown_plant_dynamics_is_refused_by_name() -> None:
+    with pytest.raises(ScenarioError, match="dynamics"):
+        load_scenario("paper-static", ["plant.dynamics=rigid"])
