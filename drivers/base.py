@@ -227,8 +227,13 @@ class Driver(ABC):
             LifecycleError: the driver is UNCONFIGURED or CLOSED.
             StaleDataError: the observation's stamp is not a number.
         """
-        self._require("read", _READABLE)
-        obs = self._call_hook(self._read)
+        if self._state not in _READABLE:
+            self._require("read", _READABLE)
+        try:
+            obs = self._read()
+        except Exception:
+            self._errors += 1
+            raise
         if math.isnan(obs.stamp_s):
             self._refused += 1
             raise StaleDataError(f"{self.name}: observation {obs.seq} has no time stamp (NaN)")
@@ -248,7 +253,8 @@ class Driver(ABC):
             LimitError: a velocity component or the stamp is not finite, the
                 velocity is not 3 long, or ``seq`` does not increase.
         """
-        self._require("write", (DriverState.ACTIVE,))
+        if self._state is not DriverState.ACTIVE:
+            self._require("write", (DriverState.ACTIVE,))
         velocity = cmd.velocity_mm_s
         if len(velocity) != 3 or not all(math.isfinite(v) for v in velocity):
             self._refused += 1
@@ -259,7 +265,11 @@ class Driver(ABC):
         if cmd.seq <= self._last_command_seq:
             self._refused += 1
             raise LimitError(f"{self.name}: command seq {cmd.seq} after {self._last_command_seq}")
-        self._call_hook(self._write, cmd)
+        try:
+            self._write(cmd)
+        except Exception:
+            self._errors += 1
+            raise
         self._last_command_seq = cmd.seq
         self._writes += 1
 
@@ -272,11 +282,16 @@ class Driver(ABC):
         Raises:
             ConfigError: ``period_s`` is not finite and positive.
         """
-        self._require("advance", _READABLE)
+        if self._state not in _READABLE:
+            self._require("advance", _READABLE)
         if not (math.isfinite(period_s) and period_s > 0.0):
             self._refused += 1
             raise ConfigError(f"{self.name}: period_s = {period_s!r}: must be finite and > 0")
-        self._call_hook(self._advance, period_s)
+        try:  # the per-tick hooks count their errors inline (no helper call per tick)
+            self._advance(period_s)
+        except Exception:
+            self._errors += 1
+            raise
         self._advances += 1
 
     # -- hooks -----------------------------------------------------------------------------------

@@ -27,8 +27,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hil_bench.errors import ConfigError, FeatureNotFoundError
 from hil_bench.plant import Plant, PlantConfig
 from hil_bench.plant.targets import (
@@ -134,6 +132,7 @@ class SimDriver(Driver):
         if mode not in ("lockstep", "realtime"):
             raise ConfigError(f"time_mode = {mode!r}: must be 'lockstep' or 'realtime'")
         self.time_mode = mode
+        self._lockstep = mode == "lockstep"
         if gui:
             plant_config = dataclasses.replace(plant_config, gui=True)
             self.plant_config = plant_config
@@ -163,7 +162,7 @@ class SimDriver(Driver):
     @property
     def lockstep(self) -> bool:
         """True in lockstep mode."""
-        return self.time_mode == "lockstep"
+        return self._lockstep
 
     @property
     def plant(self) -> Plant:
@@ -202,7 +201,7 @@ class SimDriver(Driver):
 
     def _catch_up(self) -> None:
         """Real time: advance the plant by the physics steps elapsed on the wall clock."""
-        if self.lockstep or self._plant is None or not self._status & RobotStatus.ENABLED:
+        if self._lockstep or self._plant is None or not self._status & RobotStatus.ENABLED:
             return
         step_s = self.plant_config.physics_step_s
         due = math.floor((self._clock() - self._t_activated) / step_s) - self._steps_done
@@ -211,33 +210,35 @@ class SimDriver(Driver):
             self._steps_done += due
 
     def _advance(self, period_s: float) -> None:
-        if self.lockstep:
+        if self._lockstep:
             self._apply(period_s)
 
     def _write(self, cmd: Command) -> None:
-        self._catch_up()
+        if not self._lockstep:
+            self._catch_up()
         self._held_mm_s = cmd.velocity_mm_s
         self._held_seq = cmd.seq
 
     def _read(self) -> Observation:
-        self._catch_up()
+        if not self._lockstep:
+            self._catch_up()
         plant = self.plant
         self._seq += 1
         frame = None
         try:
             measured = plant.observe()
-            hand_px: tuple[float, float] | None = _pair(measured.hand_px)
-            target_px: tuple[float, float] | None = _pair(measured.target_px)
-            hand_true = _pair(measured.hand_true_px)
+            hand_px: tuple[float, float] | None = measured.hand_px
+            target_px: tuple[float, float] | None = measured.target_px
+            hand_true = measured.hand_true_px
         except FeatureNotFoundError:
             hand_px = target_px = None
-            hand_true = _pair(plant.hand_image_px())
+            hand_true = plant.camera.project_point_mm(plant.hand_point_mm())
         if self._deliver_frames and self.plant_config.render_mode == "rendered":
             frame = plant.render_frame()
         jac = plant.true_image_jacobian_rows()
         state = RobotState(
             hand_mm=plant.hand_point_mm(),
-            joints_rad=tuple(plant.joint_position_list()),
+            joints_rad=plant.joint_position_tuple(),
             status=self._status,
             last_applied_seq=self._applied_seq,
             last_applied_stamp_s=self._applied_stamp_s,
@@ -257,10 +258,3 @@ class SimDriver(Driver):
             truth=truth,
         )
 
-
-def _pair(values: np.ndarray[Any, Any]) -> tuple[float, float]:
-    return float(values[0]), float(values[1])
-
-
-def _triple(values: np.ndarray[Any, Any]) -> Vector3:
-    return float(values[0]), float(values[1]), float(values[2])

@@ -25,7 +25,7 @@ from hil_bench.plant.motion import (
 )
 from hil_bench.plant.noise import ImageNoise
 from hil_bench.plant.pairing import AxisPairing
-from hil_bench.plant.targets import TargetPath
+from hil_bench.plant.targets import StaticTarget, TargetPath
 from hil_bench.plant.truth import total_disturbance_px_s
 from hil_bench.plant.world import RobotWorld
 from hil_bench.vision.camera import CameraModel
@@ -34,6 +34,7 @@ from hil_bench.vision.render import Renderer
 from robots import robot_description
 
 FloatArray = npt.NDArray[np.float64]
+PixelXY = tuple[float, float]
 
 _DRIFT_GAIN_PER_CHUNK = 0.5  # fraction of the position lag corrected per rate update
 _RESOLVE_PERIOD_S = 0.02  # longest time joint rates are held before they are resolved again
@@ -43,12 +44,12 @@ _IK_ITERATIONS = 200
 
 @dataclass(frozen=True)
 class Observation:
-    """One sample: measured hand and target px (2,), the truth, the noise, the clock."""
+    """One sample: measured hand and target px (x, y), the truth, the noise, the clock."""
 
-    hand_px: FloatArray
-    target_px: FloatArray
-    hand_true_px: FloatArray
-    noise_px: FloatArray
+    hand_px: PixelXY
+    target_px: PixelXY
+    hand_true_px: PixelXY
+    noise_px: PixelXY
     sample_index: int
     time_s: float
 
@@ -151,6 +152,8 @@ class Plant:
         self._place_target()
 
     def _place_target(self) -> None:
+        if self._target_key_px is not None and isinstance(self.target_path, StaticTarget):
+            return
         p_px = self.target_path.image_px(self.time_s, self.sample_index)
         key = (float(p_px[0]), float(p_px[1]))
         if key == self._target_key_px:  # a target that did not move is not placed again
@@ -219,21 +222,25 @@ class Plant:
         hand velocity (3,) mm/s over the period. Raises :class:`LimitError` if U or
         ``period_s`` is not finite.
         """
-        return np.array(self.apply_velocity3(velocity_mm_s, period_s))
+        return np.array(self.apply_velocity3(velocity_mm_s, period_s))  # type: ignore[arg-type]
 
-    def apply_velocity3(self, velocity_mm_s: npt.ArrayLike, period_s: float) -> Vector3:
+    def apply_velocity3(
+        self, velocity_mm_s: Sequence[float] | FloatArray, period_s: float
+    ) -> Vector3:
         """:meth:`apply_velocity`, returning the realised velocity as plain floats."""
         try:
-            command = _vector3(velocity_mm_s)  # type: ignore[arg-type]  # checked here
+            vx, vy, vz = velocity_mm_s
+            command = (float(vx), float(vy), float(vz))
         except (TypeError, ValueError):
             command = (math.nan, math.nan, math.nan)
-        if not all(math.isfinite(v) for v in command):
+        isfinite = math.isfinite
+        if not (isfinite(command[0]) and isfinite(command[1]) and isfinite(command[2])):
             raise LimitError(f"velocity must be 3 finite numbers in mm/s, got {velocity_mm_s!r}")
-        if not (math.isfinite(period_s) and period_s > 0):
+        if not (isfinite(period_s) and period_s > 0):
             raise LimitError(f"period_s must be finite and > 0, got {period_s!r}")
         world = self._world
         dt_s = self.config.physics_step_s
-        n_steps = self.substeps_for(period_s)
+        n_steps = max(1, round(period_s / dt_s))  # substeps_for(period_s)
         command = clamp_speed3(command, self.max_speed_mm_s)
         start_mm = hand_mm = self.hand_point_mm()
         reference_mm = start_mm
@@ -245,7 +252,7 @@ class Plant:
         while done < n_steps:
             steps = min(chunk_steps, n_steps - done)
             chunk_s = steps * dt_s
-            q = world.joint_position_list()
+            q = world.joint_position_tuple()
             v_mm_s = clamp_to_box3(command, reference_mm, self._box_min, self._box_max, chunk_s)
             gain = _DRIFT_GAIN_PER_CHUNK / chunk_s
             hand_velocity_m_s = [  # the command plus a pull back onto the reference path
@@ -314,10 +321,10 @@ class Plant:
         self._previous_noise_px = self._noise_px
         self._noise_px = noise = self._noise.sample_pair_px()
         return Observation(
-            hand_px=np.array((hand_measured[0] + noise[0], hand_measured[1] + noise[1])),
-            target_px=np.array(target),
-            hand_true_px=np.array(hand_true),
-            noise_px=np.array(noise),
+            hand_px=(hand_measured[0] + noise[0], hand_measured[1] + noise[1]),
+            target_px=target,
+            hand_true_px=hand_true,
+            noise_px=noise,
             sample_index=self.sample_index,
             time_s=self.time_s,
         )
@@ -334,6 +341,10 @@ class Plant:
     def joint_position_list(self) -> list[float]:
         """Driven joint positions (n,) as plain floats: rad, or m for prismatic joints."""
         return self._world.joint_position_list()
+
+    def joint_position_tuple(self) -> tuple[float, ...]:
+        """:meth:`joint_position_list` as a tuple (no copy)."""
+        return self._world.joint_position_tuple()
 
     def last_applied_velocity_mm_s(self) -> FloatArray:
         """The realised hand velocity (3,) mm/s of the last :meth:`apply_velocity`."""

@@ -75,7 +75,7 @@ class RobotWorld:
                                           strict=True)
         ]
         self._zero_dofs = [0.0] * self.joints.n_dof
-        self._q_cache: list[float] | None = None
+        self._q_cache: tuple[float, ...] | None = None
         self._joint_index_list = list(self.joints.indices)
         self._zero_rates = [[0.0] for _ in self.joints.indices]
         self._hand_cache: tuple[float, float, float] | None = None
@@ -142,13 +142,17 @@ class RobotWorld:
         return np.array(self.joint_position_list())
 
     def joint_position_list(self) -> list[float]:
+        """Driven joint positions (n,) in rad or m, as plain floats."""
+        return list(self.joint_position_tuple())
+
+    def joint_position_tuple(self) -> tuple[float, ...]:
         """Driven joint positions (n,) in rad or m, as plain floats (cached until they change)."""
         if self._q_cache is None:
             states = p.getJointStates(
                 self.robot_id, self.joints.indices, physicsClientId=self.client_id
             )
-            self._q_cache = [float(s[0]) for s in states]
-        return list(self._q_cache)
+            self._q_cache = tuple(float(s[0]) for s in states)
+        return self._q_cache
 
     def set_joint_positions(self, q: Sequence[float] | FloatArray) -> None:
         """Teleport the driven joints to ``q`` (n,) with zero velocity."""
@@ -159,7 +163,7 @@ class RobotWorld:
             self.robot_id, self._joint_index_list, [[v] for v in values],
             targetVelocities=self._zero_rates, physicsClientId=self.client_id,
         )
-        self._q_cache = values
+        self._q_cache = tuple(values)
         self._hand_cache = None
 
     def hand_position_m(self) -> FloatArray:

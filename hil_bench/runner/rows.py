@@ -28,13 +28,12 @@ def _true_disturbance_px_s(obs: Observation, controller: EyeHandController) -> t
     truth = obs.truth
     if truth is None:
         return None, None
-    jac = truth.jacobian_px_per_mm
-    velocity = truth.applied_velocity_mm_s
+    (jx0, jx1, jx2), (jy0, jy1, jy2) = truth.jacobian_px_per_mm
+    velocity = vx, vy, vz = truth.applied_velocity_mm_s
     u_x, u_y = controller.pairing.to_controller_mm_s(velocity)
-    image_rate = [sum(j * v for j, v in zip(row, velocity, strict=True)) for row in jac]
     return (
-        image_rate[0] - controller.adrc.x.j_hat * u_x,
-        image_rate[1] - controller.adrc.y.j_hat * u_y,
+        jx0 * vx + jx1 * vy + jx2 * vz - controller.adrc.x.j_hat * u_x,
+        jy0 * vx + jy1 * vy + jy2 * vz - controller.adrc.y.j_hat * u_y,
     )
 
 
@@ -115,19 +114,16 @@ class RowBuilder:
                 obs, controller)
         self._applied(obs, row)
         if not outcome.final:
-            adrc = controller.adrc
-            row.update({
-                "td_x1_x_px": adrc.x.x1, "td_x1_y_px": adrc.y.x1,
-                "td_x2_x_px_s": adrc.x.x2, "td_x2_y_px_s": adrc.y.x2,
-                "eso_z1_x_px": adrc.x.z1, "eso_z1_y_px": adrc.y.z1,
-                "eso_z2_x_px_s": adrc.x.z2, "eso_z2_y_px_s": adrc.y.z2,
-                "u_x_mm_s": controller.u_mm_s[0], "u_y_mm_s": controller.u_mm_s[1],
-                "stale": 1 if controller.stale else 0,
-            })
+            ax, ay = controller.adrc.x, controller.adrc.y
+            row["td_x1_x_px"], row["td_x1_y_px"] = ax.x1, ay.x1
+            row["td_x2_x_px_s"], row["td_x2_y_px_s"] = ax.x2, ay.x2
+            row["eso_z1_x_px"], row["eso_z1_y_px"] = ax.z1, ay.z1
+            row["eso_z2_x_px_s"], row["eso_z2_y_px_s"] = ax.z2, ay.z2
+            row["u_x_mm_s"], row["u_y_mm_s"] = controller.u_mm_s
+            row["stale"] = 1 if controller.stale else 0
         command = outcome.command
         if command is not None:
-            vx, vy, vz = command.velocity_mm_s
-            row.update({"cmd_vx_mm_s": vx, "cmd_vy_mm_s": vy, "cmd_vz_mm_s": vz})
+            row["cmd_vx_mm_s"], row["cmd_vy_mm_s"], row["cmd_vz_mm_s"] = command.velocity_mm_s
             self.sent_commands += 1
             if self._first_command is None:
                 self._first_command = command.seq

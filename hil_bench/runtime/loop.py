@@ -191,10 +191,13 @@ class FixedPeriodLoop:
     def _run_ticks(self, rec: TimingRecord) -> StopReason:
         """Run ticks until a bound or the stop condition; returns which."""
         h, clock, driver = self.period_s, self.clock, self.driver
+        now, read, write, advance = clock.now_s, driver.read, driver.write, driver.advance
+        detect, control, stop, on_tick = self.detect, self.control, self.stop, self.on_tick
+        append = rec.append
         realtime = self.mode is TimeMode.REALTIME
         nan = math.nan
         seq0 = driver.last_command_seq + 1
-        t0 = rec.t0_s = clock.now_s()
+        t0 = rec.t0_s = now()
         index, slot, prev_slot, prev_start = 0, 0, -1, nan
         while True:
             if self.max_ticks is not None and index >= self.max_ticks:
@@ -202,26 +205,26 @@ class FixedPeriodLoop:
             if self.slot_limit is not None and slot >= self.slot_limit:
                 return StopReason.DURATION
             deadline_s = slot * h
-            start = (clock.wait_until_s(t0 + deadline_s) if realtime else clock.now_s()) - t0
+            start = (clock.wait_until_s(t0 + deadline_s) if realtime else now()) - t0
             dt_s = h if prev_slot < 0 else (slot - prev_slot) * h
             tick = Tick(index, slot, deadline_s, h, dt_s)
-            obs = self._last = driver.read()
-            acquired = clock.now_s() - t0
-            obs = self._last = self.detect(obs, tick)
-            detected = controlled = sent = clock.now_s() - t0
-            final = self.stop is not None and self.stop(obs, tick)
+            obs = self._last = read()
+            acquired = now() - t0
+            obs = self._last = detect(obs, tick)
+            detected = controlled = sent = now() - t0
+            final = stop is not None and stop(obs, tick)
             cmd: Command | None = None
             if not final:
-                velocity_mm_s = self.control(obs, tick)
-                controlled = clock.now_s() - t0
+                velocity_mm_s = control(obs, tick)
+                controlled = now() - t0
                 if velocity_mm_s is not None:
                     cmd = Command(
                         seq0 + index, velocity_mm_s, controlled if realtime else deadline_s
                     )
-                    driver.write(cmd)
-                sent = clock.now_s() - t0
-                driver.advance(h)
-            advanced = clock.now_s() - t0
+                    write(cmd)
+                sent = now() - t0
+                advance(h)
+            advanced = now() - t0
             period_s = start - prev_start
             timing = TickTiming(
                 start_s=start,
@@ -236,11 +239,11 @@ class FixedPeriodLoop:
                 skipped_before=max(slot - prev_slot - 1, 0) if prev_slot >= 0 else 0,
             )
             outcome = TickOutcome(tick, obs, cmd, timing, final)
-            if self.on_tick is not None:
-                self.on_tick(outcome)
-            end = clock.now_s() - t0
+            if on_tick is not None:
+                on_tick(outcome)
+            end = now() - t0
             stamps = (start, acquired, detected, controlled, sent, advanced, end)
-            rec.append(slot, deadline_s, stamps)
+            append(slot, deadline_s, stamps)
             if final:
                 return StopReason.STOP_CONDITION
             index, prev_slot, prev_start, slot = index + 1, slot, start, slot + 1

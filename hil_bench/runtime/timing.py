@@ -120,6 +120,7 @@ class TimingRecord:
         self.slot: array[int] = array("q")
         self.deadline_s: array[float] = array("d")
         self.stamps: dict[str, array[float]] = {name: array("d") for name in STAMPS}
+        self._appenders = tuple(column.append for column in self.stamps.values())
 
     def __len__(self) -> int:
         return len(self.slot)
@@ -128,8 +129,8 @@ class TimingRecord:
         """Add one tick; ``stamps`` relative to ``t0_s`` in :data:`STAMPS` order."""
         self.slot.append(slot)
         self.deadline_s.append(deadline_s)
-        for column, value in zip(self.stamps.values(), stamps, strict=True):
-            column.append(value)
+        for append, value in zip(self._appenders, stamps, strict=True):
+            append(value)
 
     def truncate(self) -> None:
         """Cut every column to the shortest (after an interrupt mid-append)."""

@@ -214,22 +214,20 @@ class ServoSession:
         plant = self.plant
         try:
             seen = plant.observe("analytic")
-            hand_px: PixelXY | None = (float(seen.hand_px[0]), float(seen.hand_px[1]))
-            target_px: PixelXY | None = (float(seen.target_px[0]), float(seen.target_px[1]))
+            hand_px: PixelXY | None = seen.hand_px
+            target_px: PixelXY | None = seen.target_px
         except FeatureNotFoundError:
             hand_px = target_px = None
-        hand = plant.hand_position_mm()
-        applied = plant.last_applied_velocity_mm_s()
         self._report_seq += 1
         return ServerState(
             seq=self._report_seq,
             plant_time_s=plant.time_s,
-            hand_mm=(float(hand[0]), float(hand[1]), float(hand[2])),
-            joints=tuple(float(q) for q in plant.joint_positions_rad()),
+            hand_mm=plant.hand_point_mm(),
+            joints=plant.joint_position_tuple(),
             status=self.status,
             last_applied_seq=self._applied_seq,
             last_applied_time_s=self._applied_time_s,
-            applied_velocity_mm_s=(float(applied[0]), float(applied[1]), float(applied[2])),
+            applied_velocity_mm_s=plant.last_applied_velocity3,
             hand_px=hand_px,
             target_px=target_px,
             capture_time_s=plant.time_s,

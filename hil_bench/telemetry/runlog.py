@@ -23,7 +23,7 @@ import csv
 import io
 import os
 import re
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Final, TextIO
@@ -121,15 +121,6 @@ def _format_cell(value: object) -> str:
     raise ConfigError(f"run log cell {value!r}: must be float, int, str or None")
 
 
-#: The formatter of each common cell type, looked up by exact type on the per-row path;
-#: anything else (numpy scalars, str subclasses, bad values) goes through _format_cell.
-_FAST_FORMAT: Final[dict[type, Callable[[object], str]]] = {
-    float: float.__repr__,
-    int: int.__repr__,
-    type(None): lambda _value: "",
-}
-
-
 def _check_columns(columns: Sequence[str]) -> tuple[str, ...]:
     names = tuple(columns)
     if not names:
@@ -222,9 +213,11 @@ class RunLogWriter:
                 f"run log column {unknown[0]!r}: not a column of {self._path.name}"
                 + (f" (also unknown: {', '.join(unknown[1:])})" if len(unknown) > 1 else "")
             )
-        get, fast, slow = row.get, _FAST_FORMAT.get, _format_cell
-        cells = [get(name) for name in self._columns]
-        file.write(",".join([(fast(type(c)) or slow)(c) for c in cells]) + "\n")
+        float_repr, other = float.__repr__, _format_cell
+        file.write(",".join([
+            float_repr(c) if type(c) is float else ("" if c is None else other(c))
+            for c in map(row.get, self._columns)
+        ]) + "\n")
         file.flush()
         self._rows_written += 1
         if self._fsync_every_rows is not None and self._rows_written % self._fsync_every_rows == 0:

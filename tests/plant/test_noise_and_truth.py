@@ -22,7 +22,7 @@ def test_noise_is_seeded_clipped_and_restartable() -> None:
 def test_observation_adds_noise_to_hand_only(plant: Plant) -> None:
     plant.reset_hand_mm([100.0, -250.0, 0.0])
     obs = plant.observe("analytic")
-    assert_allclose(obs.hand_px - obs.noise_px, plant.hand_image_px(), atol=1e-12)
+    assert_allclose(np.subtract(obs.hand_px, obs.noise_px), plant.hand_image_px(), atol=1e-12)
     assert_allclose(obs.target_px, plant.target_image_px(), atol=1e-12)
     assert np.all(np.abs(obs.noise_px) <= 5.0)
 
@@ -30,9 +30,9 @@ def test_observation_adds_noise_to_hand_only(plant: Plant) -> None:
 def test_true_disturbance_is_model_error_plus_noise_rate(plant: Plant) -> None:
     plant.reset_hand_mm([100.0, -250.0, 0.0])
     pairing = AxisPairing()
-    n0 = plant.observe("analytic").noise_px
+    n0 = np.array(plant.observe("analytic").noise_px)
     applied = plant.apply_velocity([40.0, 30.0, 0.0], 4 / 240)
-    n1 = plant.observe("analytic").noise_px
+    n1 = np.array(plant.observe("analytic").noise_px)
     jac = plant.true_image_jacobian_px_per_mm()
     modelled = np.array([0.4 * applied[0], 0.6 * applied[1]])
     expected = jac @ applied - modelled + (n1 - n0) / (4 / 240)

@@ -54,4 +54,4 @@ def test_kuka_moves_the_hand_as_commanded() -> None:
         # the iiwa under gravity, its rates resolved once per period, tracks within ~7 %
         assert_allclose(plant.hand_position_mm() - start, [10.0, -6.667, 3.333], atol=0.5)
         obs = plant.observe("rendered")
-        assert_allclose(obs.hand_px - obs.noise_px, obs.hand_true_px, atol=1.0)
+        assert_allclose(np.subtract(obs.hand_px, obs.noise_px), obs.hand_true_px, atol=1.0)
