@@ -15,6 +15,8 @@ Nothing here does I/O. :func:`decode` raises only :class:`MessageError` (a
 
 from __future__ import annotations
 
+import re
+
 from .messages import (
     Ack,
     Alter,
@@ -131,12 +133,15 @@ class LineSplitter:
 
 
 # -- messages --------------------------------------------------------------------------------
+_NOT_PRINTABLE = re.compile(rb"[^\x20-\x7e]")
+
+
 def _text(line: bytes) -> str:
     if line.endswith(b"\r"):
         line = line[:-1]
     if len(line) + 1 > MAX_LINE_BYTES:
         raise MessageError(OVERSIZED, f"line longer than {MAX_LINE_BYTES} bytes")
-    if any(b < 0x20 or b > 0x7E for b in line):
+    if _NOT_PRINTABLE.search(line) is not None:
         raise MessageError(MALFORMED, "a line must be printable ASCII")
     return line.decode("ascii")
 

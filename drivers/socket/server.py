@@ -306,14 +306,8 @@ class SocketPlantServer:
 
     def _state(self, conn: Connection, s: ServerState, session: ServoSession, re_: int) -> State:
         plant = session.plant
-        true_px = plant.hand_image_px()
-        jac = plant.true_image_jacobian_px_per_mm()
-        v = s.applied_velocity_mm_s
-        truth = StateTruth(
-            (float(true_px[0]), float(true_px[1])),
-            ((float(jac[0][0]), float(jac[0][1]), float(jac[0][2])),
-             (float(jac[1][0]), float(jac[1][1]), float(jac[1][2]))),
-            (v[0], v[1], v[2]))
+        truth = StateTruth(plant.camera.project_point_mm(plant.hand_point_mm()),
+                           plant.true_image_jacobian_rows(), s.applied_velocity_mm_s)
         return State(conn.next_seq(), self._now(), re_, s.plant_time_s, s.hand_mm, s.joints,
                      int(s.status), s.last_applied_seq, s.last_applied_time_s, s.hand_px,
                      s.target_px, s.capture_time_s, s.stop_reason, truth)

@@ -67,13 +67,23 @@ def fmt_vector(values: tuple[float, ...]) -> str:
 
 
 def parse_float(token: str, what: str, re: int = -1) -> float:
-    """A decimal number; ``nan``/``inf`` and overflow are ``nonfinite``, others ``malformed``."""
-    if token.lstrip("+-").lower() in _NONFINITE:
-        raise MessageError(NONFINITE, f"{what} {token!r} is not finite", re)
-    if _NUMBER.fullmatch(token) is None:
+    """A decimal number; ``nan``/``inf`` and overflow are ``nonfinite``, others ``malformed``.
+
+    ``float()`` does the parsing; the only spellings it takes that the protocol does
+    not are digit-group underscores and the words nan/inf (tokens are printable ASCII
+    without spaces), so those are refused after it.
+    """
+    try:
+        value = float(token)
+    except ValueError:
+        raise MessageError(MALFORMED, f"{what} {token!r} is not a number", re) from None
+    if "_" in token:
         raise MessageError(MALFORMED, f"{what} {token!r} is not a number", re)
-    value = float(token)
     if not math.isfinite(value):
+        if token.lstrip("+-").lower() in _NONFINITE:
+            raise MessageError(NONFINITE, f"{what} {token!r} is not finite", re)
+        if _NUMBER.fullmatch(token) is None:
+            raise MessageError(MALFORMED, f"{what} {token!r} is not a number", re)
         raise MessageError(NONFINITE, f"{what} {token!r} overflows", re)
     return value
 

@@ -28,13 +28,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from drivers.types import PixelXY, RobotStatus, Vector3
 from hil_bench.errors import FeatureNotFoundError, LifecycleError, LimitError, ProtocolError
 from hil_bench.plant import Plant
 
-_ZERO = np.zeros(3)
+_ZERO: Vector3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,14 +67,22 @@ class ServerState:
     stop_reason: str
 
 
-def _vector(values: object, name: str) -> np.ndarray:
+def _vector(values: object, name: str) -> Vector3:
+    """Three finite floats from ``values`` (plain floats: this runs per command)."""
     try:
-        vector = np.asarray(values, dtype=np.float64)
+        items = list(values)  # type: ignore[call-overload]
+        if len(items) != 3:
+            raise ValueError(f"{len(items)} numbers")
+        vector = (float(items[0]), float(items[1]), float(items[2]))
     except (TypeError, ValueError):
         raise LimitError(f"{name} must be three numbers, got {values!r}") from None
-    if vector.shape != (3,) or not np.all(np.isfinite(vector)):
+    if not (math.isfinite(vector[0]) and math.isfinite(vector[1]) and math.isfinite(vector[2])):
         raise LimitError(f"{name} must be three finite numbers, got {values!r}")
     return vector
+
+
+def _scaled(vector: Vector3, k: float) -> Vector3:
+    return vector[0] * k, vector[1] * k, vector[2] * k
 
 
 class ServoSession:
@@ -108,8 +114,8 @@ class ServoSession:
         self.max_speed_mm_s = plant.max_speed_mm_s
         self.enabled = False
         self.stop_reason = ""
-        self._setpoint = _ZERO.copy()
-        self._velocity = _ZERO.copy()
+        self._setpoint = _ZERO
+        self._velocity = _ZERO
         self._limit_active = False
         self._watchdog_stop = False
         self._last_command_seq = -1
@@ -127,13 +133,13 @@ class ServoSession:
         self.enabled = True
         self._watchdog_stop = False
         self.stop_reason = ""
-        self._setpoint = _ZERO.copy()
+        self._setpoint = _ZERO
         self._last_command_time_s = self.plant.time_s
 
     def disable(self, reason: str = "disabled by the controller") -> None:
         """Stop motion (ramped to zero, power kept on); motion commands are refused after."""
         self.enabled = False
-        self._setpoint = _ZERO.copy()
+        self._setpoint = _ZERO
         self.stop_reason = reason
 
     def _accept(self, seq: int) -> None:
@@ -162,13 +168,13 @@ class ServoSession:
             self.refused += 1
             raise
         self._accept(seq)
-        self._store(seq, vector * to_mm_s)
+        self._store(seq, _scaled(vector, to_mm_s))
 
-    def _store(self, seq: int, velocity_mm_s: np.ndarray) -> None:
-        speed = float(np.linalg.norm(velocity_mm_s))
+    def _store(self, seq: int, velocity_mm_s: Vector3) -> None:
+        speed = math.hypot(*velocity_mm_s)
         self._limit_active = speed > self.max_speed_mm_s
         if self._limit_active:
-            velocity_mm_s = velocity_mm_s * (self.max_speed_mm_s / speed)
+            velocity_mm_s = _scaled(velocity_mm_s, self.max_speed_mm_s / speed)
         self._setpoint = velocity_mm_s
         self._last_command_seq = seq
         self._pending_seq = seq
@@ -185,16 +191,17 @@ class ServoSession:
             self._watchdog_stop = True
         target = self._setpoint if self.enabled else _ZERO
         step = self.max_accel_mm_s2 * period_s
-        change = target - self._velocity
-        norm = float(np.linalg.norm(change))
+        v = self._velocity
+        change = (target[0] - v[0], target[1] - v[1], target[2] - v[2])
+        norm = math.hypot(*change)
         if norm > step:
-            change = change * (step / norm)
+            change = _scaled(change, step / norm)
             self._limit_active = True
-        self._velocity = self._velocity + change
+        self._velocity = (v[0] + change[0], v[1] + change[1], v[2] + change[2])
         if self._pending_seq != self._applied_seq and self.enabled:
             self._applied_seq = self._pending_seq
             self._applied_time_s = plant.time_s
-        plant.apply_velocity(self._velocity, period_s)
+        plant.apply_velocity3(self._velocity, period_s)
 
     # -- reports -------------------------------------------------------------------------
     @property
