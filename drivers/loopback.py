@@ -211,6 +211,7 @@ class LoopbackDriver(Driver):
                 hand_px_true=true_px,
                 jacobian_px_per_mm=self._jacobian,
                 applied_velocity_mm_s=self._applied_mm_s,
+                target_px_true=(float(target[0]), float(target[1])),
             ),
         )
 

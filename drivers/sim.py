@@ -247,6 +247,7 @@ class SimDriver(Driver):
             hand_px_true=hand_true,
             jacobian_px_per_mm=jac,
             applied_velocity_mm_s=plant.last_applied_velocity3,
+            target_px_true=plant.target_point_px(),
         )
         return Observation(
             seq=self._seq,

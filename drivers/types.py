@@ -95,11 +95,14 @@ class Truth:
             ``((du/dx, du/dy, du/dz), (dv/dx, dv/dy, dv/dz))``, px/mm.
         applied_velocity_mm_s: the hand velocity the plant actually applied
             over the last period (after any clamping), mm/s.
+        target_px_true: the target's true image position, px; None where the
+            source does not know it (the measured target is then the best there is).
     """
 
     hand_px_true: PixelXY
     jacobian_px_per_mm: tuple[Vector3, Vector3]
     applied_velocity_mm_s: Vector3
+    target_px_true: PixelXY | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -302,7 +302,8 @@ def _observation(seq: int, state: State) -> Observation:
     truth = None
     if state.truth is not None:
         t = state.truth
-        truth = Truth(t.hand_px_true, t.jacobian_px_per_mm, t.applied_velocity_mm_s)
+        truth = Truth(t.hand_px_true, t.jacobian_px_per_mm, t.applied_velocity_mm_s,
+                      t.target_px_true)
     robot = RobotState(
         hand_mm=state.hand_mm,
         joints_rad=state.joints,

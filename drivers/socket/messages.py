@@ -157,11 +157,14 @@ class StateTruth:
         hand_px_true: noise-free hand image position, px.
         jacobian_px_per_mm: true image Jacobian rows, px/mm.
         applied_velocity_mm_s: hand velocity the plant applied over the last cycle, mm/s.
+        target_px_true: the target's true image position, px (``true_target_px=``,
+            optional: servers before it did not send it).
     """
 
     hand_px_true: PixelXY
     jacobian_px_per_mm: tuple[Vector3, Vector3]
     applied_velocity_mm_s: Vector3
+    target_px_true: PixelXY | None = None
 
 
 @dataclass(frozen=True, slots=True)

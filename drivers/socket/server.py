@@ -307,7 +307,8 @@ class SocketPlantServer:
     def _state(self, conn: Connection, s: ServerState, session: ServoSession, re_: int) -> State:
         plant = session.plant
         truth = StateTruth(plant.camera.project_point_mm(plant.hand_point_mm()),
-                           plant.true_image_jacobian_rows(), s.applied_velocity_mm_s)
+                           plant.true_image_jacobian_rows(), s.applied_velocity_mm_s,
+                           plant.target_point_px())
         return State(conn.next_seq(), self._now(), re_, s.plant_time_s, s.hand_mm, s.joints,
                      int(s.status), s.last_applied_seq, s.last_applied_time_s, s.hand_px,
                      s.target_px, s.capture_time_s, s.stop_reason, truth)

@@ -6,7 +6,8 @@ addition; a real cell omits the simulation's ground truth)::
 
     STATE 41 12.5 -1 t=0.656 hand_mm=350.0,0.0,-120.0 joints=0.1,0.2,0.0,0.05 status=3
           applied=40 applied_t=0.64 hand_px=12.5,-3.0 target_px=200.0,-100.0 cap_t=0.656
-          [true_px=12.1,-2.8 jac=a,b,c,d,e,f applied_v=x,y,z] [reason=free text to the end]
+          [true_px=12.1,-2.8 jac=a,b,c,d,e,f applied_v=x,y,z [true_target_px=200.0,-100.0]]
+          [reason=free text to the end]
 
 (one line). Vectors are comma-separated; ``-`` is "none" (a feature not seen,
 no joints, NaN times). ``reason=`` comes last and takes the rest of the line.
@@ -66,6 +67,8 @@ def encode_state_body(state: State) -> str:
             f"jac={_csv(jac[0] + jac[1])}",
             f"applied_v={_csv(truth.applied_velocity_mm_s)}",
         ]
+        if truth.target_px_true is not None:
+            fields.append(f"true_target_px={_csv(truth.target_px_true)}")
     if state.reason:
         fields.append("reason=" + "".join(c if " " <= c <= "~" else "?" for c in state.reason))
     return " ".join(fields)
@@ -129,7 +132,9 @@ def decode_state(seq: int, t_s: float, body: str) -> State:
             raise MessageError(MALFORMED, "true_px cannot be '-'", seq)
         j = _floats(fields["jac"], "jac", 6, seq)
         vx, vy, vz = _floats(fields["applied_v"], "applied_v", 3, seq)
-        truth = StateTruth(true_px, ((j[0], j[1], j[2]), (j[3], j[4], j[5])), (vx, vy, vz))
+        true_target = _pair(fields.get("true_target_px", "-"), "true_target_px", seq)
+        truth = StateTruth(true_px, ((j[0], j[1], j[2]), (j[3], j[4], j[5])), (vx, vy, vz),
+                           true_target)
     return State(
         seq=seq,
         t_s=t_s,

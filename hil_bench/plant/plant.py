@@ -128,7 +128,11 @@ class Plant:
 
     def target_image_px(self) -> FloatArray:
         """The true image of the target (2,) px (the path's value at this sample)."""
-        return np.array(self.camera.project_point_mm(self._target_point_mm))
+        return np.array(self.target_point_px())
+
+    def target_point_px(self) -> PixelXY:
+        """:meth:`target_image_px` as two plain floats."""
+        return self.camera.project_point_mm(self._target_point_mm)
 
     def substeps_for(self, period_s: float) -> int:
         """Physics steps per control period: ``round(period_s / physics_step_s)``, at least 1."""

@@ -107,9 +107,10 @@ class RowBuilder:
         truth = obs.truth
         if truth is not None:
             row["true_hand_x_px"], row["true_hand_y_px"] = truth.hand_px_true
-            if target is not None:
-                row["true_ref_x_px"], row["true_ref_y_px"] = target
-                row["true_error_px"] = math.dist(truth.hand_px_true, target)
+            true_target = truth.target_px_true if truth.target_px_true is not None else target
+            if true_target is not None:
+                row["true_ref_x_px"], row["true_ref_y_px"] = true_target
+                row["true_error_px"] = math.dist(truth.hand_px_true, true_target)
             row["dist_true_x_px_s"], row["dist_true_y_px_s"] = _true_disturbance_px_s(
                 obs, controller)
         self._applied(obs, row)

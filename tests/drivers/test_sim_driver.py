@@ -113,3 +113,14 @@ def test_the_gui_without_a_display_is_refused_with_a_clear_error(
     with pytest.raises(ConfigError, match="needs a display"):
         driver.configure()
     driver.close()
+
+
+def test_the_truth_carries_the_true_target_that_rendering_only_estimates() -> None:
+    scenario, _ = load_scenario("paper-static", ["run.mode=rendered"])
+    with SimDriver(scenario=scenario) as driver:
+        obs = driver.read()
+        assert obs.truth is not None
+        assert obs.truth.target_px_true is not None
+        assert obs.truth.target_px_true == pytest.approx((200.0, -100.0), abs=1e-9)
+        assert obs.target_px is not None
+        assert math.dist(obs.target_px, obs.truth.target_px_true) < 0.5  # detected, not exact

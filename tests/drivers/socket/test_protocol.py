@@ -49,7 +49,7 @@ states = st.builds(
     State, seqs, times, res, times, vec3, st.lists(small, max_size=7).map(tuple),
     st.integers(0, 31), res, times | st.just(math.nan), st.none() | pairs, st.none() | pairs,
     times | st.just(math.nan), text.filter(lambda s: " reason=" not in s),
-    st.none() | st.builds(StateTruth, pairs, st.tuples(vec3, vec3), vec3))
+    st.none() | st.builds(StateTruth, pairs, st.tuples(vec3, vec3), vec3, st.none() | pairs))
 
 messages = st.one_of(
     st.builds(Hello, seqs, times, st.just("hilbench/1"), st.just("lockstep"),
@@ -181,3 +181,13 @@ def test_an_error_reply_that_is_too_long_is_cut_to_fit() -> None:
 def test_a_non_finite_number_cannot_be_sent() -> None:
     with pytest.raises(MessageError, match="nonfinite"):
         encode(Vel(1, 0.0, (math.nan, 0.0, 0.0)))
+
+
+def test_a_state_truth_without_the_true_target_still_decodes() -> None:
+    line = (b"STATE 3 0.5 -1 t=0.02 hand_mm=1.0,2.0,3.0 joints=- status=3 applied=2 "
+            b"applied_t=0.0 true_px=1.5,2.5 jac=1,0,0,0,1,0 applied_v=0,0,0")
+    state = decode(line)
+    assert isinstance(state, State)
+    assert state.truth is not None
+    assert state.truth.hand_px_true == (1.5, 2.5)
+    assert state.truth.target_px_true is None
