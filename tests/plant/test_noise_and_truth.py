@@ -19,6 +19,14 @@ def test_noise_is_seeded_clipped_and_restartable() -> None:
     assert_allclose(first.std(axis=0), 5.0 / 3.0, rtol=0.08)
 
 
+def test_block_drawn_noise_is_the_generator_sequence_pair_by_pair() -> None:
+    noise = ImageNoise(sigma_px=2.0, clip_px=3.0, seed=11)
+    rng = np.random.default_rng(11)
+    for _ in range(600):  # across two block boundaries
+        expected = np.clip(rng.normal(0.0, 2.0, size=2), -3.0, 3.0)
+        assert noise.sample_pair_px() == (expected[0], expected[1])
+
+
 def test_observation_adds_noise_to_hand_only(plant: Plant) -> None:
     plant.reset_hand_mm([100.0, -250.0, 0.0])
     obs = plant.observe("analytic")
