@@ -70,14 +70,14 @@ def parse_float(token: str, what: str, re: int = -1) -> float:
     """A decimal number; ``nan``/``inf`` and overflow are ``nonfinite``, others ``malformed``.
 
     ``float()`` does the parsing; the only spellings it takes that the protocol does
-    not are digit-group underscores and the words nan/inf (tokens are printable ASCII
-    without spaces), so those are refused after it.
+    not are digit-group underscores, surrounding whitespace and the words nan/inf,
+    so those are refused after it.
     """
     try:
         value = float(token)
     except ValueError:
         raise MessageError(MALFORMED, f"{what} {token!r} is not a number", re) from None
-    if "_" in token:
+    if "_" in token or token != token.strip():
         raise MessageError(MALFORMED, f"{what} {token!r} is not a number", re)
     if not math.isfinite(value):
         if token.lstrip("+-").lower() in _NONFINITE:

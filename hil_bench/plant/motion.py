@@ -32,7 +32,8 @@ def dls_rates(
     """Joint rates (n,) for a linear hand velocity (3,) through a Jacobian of 3 rows of n.
 
     ``J J^T + lambda^2 I`` is symmetric positive definite for ``damping`` > 0 and is
-    solved by its adjugate.
+    solved by its LDL^T factorisation (backward stable, unlike the adjugate, when
+    frozen joints leave J rank-deficient).
     """
     if len(jacobian_rows) != 3:
         raise ValueError(f"the Jacobian must have 3 rows, not {len(jacobian_rows)}")
@@ -46,17 +47,17 @@ def dls_rates(
         a01 += a * b
         a02 += a * c
         a12 += b * c
-    c00 = a11 * a22 - a12 * a12
-    c01 = a02 * a12 - a01 * a22
-    c02 = a01 * a12 - a02 * a11
-    c11 = a00 * a22 - a02 * a02
-    c12 = a01 * a02 - a00 * a12
-    c22 = a00 * a11 - a01 * a01
-    det = a00 * c00 + a01 * c01 + a02 * c02
+    l10 = a01 / a00
+    l20 = a02 / a00
+    d1 = a11 - l10 * a01
+    l21 = (a12 - l20 * a01) / d1
+    d2 = a22 - l20 * a02 - l21 * l21 * d1
     v0, v1, v2 = velocity_m_s
-    s0 = (c00 * v0 + c01 * v1 + c02 * v2) / det
-    s1 = (c01 * v0 + c11 * v1 + c12 * v2) / det
-    s2 = (c02 * v0 + c12 * v1 + c22 * v2) / det
+    y1 = v1 - l10 * v0  # L y = v
+    y2 = v2 - l20 * v0 - l21 * y1
+    s2 = y2 / d2  # L^T s = D^-1 y
+    s1 = y1 / d1 - l21 * s2
+    s0 = v0 / a00 - l10 * s1 - l20 * s2
     return [a * s0 + b * s1 + c * s2 for a, b, c in zip(*jacobian_rows, strict=True)]
 
 
@@ -148,7 +149,8 @@ def resolve_joint_rates(
                     row[i] = 0.0
         if not crossing:
             break
-    ratio = max((abs(v) / r for v, r in zip(qdot, max_rate, strict=True)), default=0.0)
+    ratio = max((abs(v) / r if r > 0.0 else (math.inf if v else 0.0)
+                 for v, r in zip(qdot, max_rate, strict=True)), default=0.0)
     if ratio > 1.0:
         qdot = [v / ratio for v in qdot]
     return qdot

@@ -60,6 +60,24 @@ def _vector3(values: Sequence[float] | FloatArray) -> Vector3:
     return x, y, z
 
 
+def _command_vector3(values: object) -> Vector3:
+    """Three floats from a tuple/list of three or a (3,) numeric array; NaNs otherwise
+    (which the caller refuses): a string, a set or a (3, 1) array is not a velocity."""
+    if isinstance(values, tuple | list) and len(values) == 3:
+        try:
+            x, y, z = values[0], values[1], values[2]
+            return float(x), float(y), float(z)
+        except (TypeError, ValueError):
+            return math.nan, math.nan, math.nan
+    try:
+        array = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        return math.nan, math.nan, math.nan
+    if array.shape != (3,):
+        return math.nan, math.nan, math.nan
+    return float(array[0]), float(array[1]), float(array[2])
+
+
 class Plant:
     """A robot, a camera and a target in its own PyBullet DIRECT client."""
 
@@ -73,7 +91,7 @@ class Plant:
         if np.any(self.box_min_mm >= self.box_max_mm):
             raise ConfigError("workspace_min_mm must be below workspace_max_mm on every axis")
         self.max_speed_mm_s = cfg.max_speed_mm_s or self.robot.max_speed_mm_s
-        self.target_path: TargetPath = cfg.target
+        self._target_path: TargetPath = cfg.target
         self._world = RobotWorld(self.robot, cfg.physics_step_s, cfg.gravity, gui=cfg.gui)
         if not cfg.render_robot:
             self._world.hide_robot()
@@ -149,16 +167,25 @@ class Plant:
         self._world.command_joint_rates(np.zeros(len(self._world.joints.indices)))
         self._place_target()
 
+    @property
+    def target_path(self) -> TargetPath:
+        """The target's path; assigning it is :meth:`set_target_path`."""
+        return self._target_path
+
+    @target_path.setter
+    def target_path(self, path: TargetPath) -> None:
+        self.set_target_path(path)
+
     def set_target_path(self, path: TargetPath) -> None:
         """Follow a new target path from the current sample on."""
-        self.target_path = path
+        self._target_path = path
         self._target_key_px = None
         self._place_target()
 
     def _place_target(self) -> None:
-        if self._target_key_px is not None and isinstance(self.target_path, StaticTarget):
+        if self._target_key_px is not None and isinstance(self._target_path, StaticTarget):
             return
-        p_px = self.target_path.image_px(self.time_s, self.sample_index)
+        p_px = self._target_path.image_px(self.time_s, self.sample_index)
         key = (float(p_px[0]), float(p_px[1]))
         if key == self._target_key_px:  # a target that did not move is not placed again
             return
@@ -232,11 +259,7 @@ class Plant:
         self, velocity_mm_s: Sequence[float] | FloatArray, period_s: float
     ) -> Vector3:
         """:meth:`apply_velocity`, returning the realised velocity as plain floats."""
-        try:
-            vx, vy, vz = velocity_mm_s
-            command = (float(vx), float(vy), float(vz))
-        except (TypeError, ValueError):
-            command = (math.nan, math.nan, math.nan)
+        command = _command_vector3(velocity_mm_s)
         isfinite = math.isfinite
         if not (isfinite(command[0]) and isfinite(command[1]) and isfinite(command[2])):
             raise LimitError(f"velocity must be 3 finite numbers in mm/s, got {velocity_mm_s!r}")

@@ -28,6 +28,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from drivers.types import PixelXY, RobotStatus, Vector3
 from hil_bench.errors import FeatureNotFoundError, LifecycleError, LimitError, ProtocolError
 from hil_bench.plant import Plant
@@ -70,10 +72,14 @@ class ServerState:
 def _vector(values: object, name: str) -> Vector3:
     """Three finite floats from ``values`` (plain floats: this runs per command)."""
     try:
-        items = list(values)  # type: ignore[call-overload]
-        if len(items) != 3:
-            raise ValueError(f"{len(items)} numbers")
-        vector = (float(items[0]), float(items[1]), float(items[2]))
+        if isinstance(values, tuple | list) and len(values) == 3:
+            x, y, z = values[0], values[1], values[2]
+            vector = (float(x), float(y), float(z))
+        else:  # anything else must be a numeric (3,) array
+            array = np.asarray(values, dtype=np.float64)
+            if array.shape != (3,):
+                raise ValueError(f"shape {array.shape}")
+            vector = (float(array[0]), float(array[1]), float(array[2]))
     except (TypeError, ValueError):
         raise LimitError(f"{name} must be three numbers, got {values!r}") from None
     if not (math.isfinite(vector[0]) and math.isfinite(vector[1]) and math.isfinite(vector[2])):

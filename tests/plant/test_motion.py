@@ -35,3 +35,21 @@ def test_resolve_rates_freezes_joint_at_its_limit_and_scales_to_rate_limit() -> 
     qdot = resolve_rates(jac, np.array([1.0, 4.0, 0.0]), q, lower, upper, np.full(3, 2.0), 0.1)
     assert qdot[0] == 0.0
     assert_allclose(qdot[1], 2.0, rtol=1e-3)
+
+
+def test_dls_stays_accurate_for_a_rank_deficient_jacobian_with_large_entries() -> None:
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        jac = rng.normal(0.0, 50.0, size=(3, 4))
+        jac[:, rng.integers(0, 4, size=2)] = 0.0  # two joints frozen
+        jac[2] = 0.0  # and no reach in z
+        v = rng.normal(0.0, 1.0, size=3)
+        damping = 0.01
+        exact = jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(3), v)
+        assert_allclose(dls_joint_velocity(jac, v, damping), exact, rtol=1e-9, atol=1e-12)
+
+
+def test_a_joint_without_a_rate_limit_does_not_move() -> None:
+    qdot = resolve_rates(np.eye(3), np.array([1.0, 1.0, 0.0]), np.zeros(3), np.full(3, -1.0),
+                         np.full(3, 1.0), np.array([0.0, 2.0, 2.0]), 0.01)
+    assert_allclose(qdot, 0.0)

@@ -8,6 +8,7 @@ from numpy.testing import assert_allclose
 
 from hil_bench.errors import ConfigError, LimitError
 from hil_bench.plant import Plant, PlantConfig
+from hil_bench.plant.targets import StaticTarget
 
 PERIOD_S = 4.0 / 240.0
 
@@ -66,8 +67,11 @@ def test_joint_limits_hold_when_pushed_outward(plant: Plant) -> None:
     assert np.linalg.norm(plant.hand_position_mm()[:2]) <= 600.0 + 0.5
 
 
-@pytest.mark.parametrize("bad", [[np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0]])
-def test_non_finite_or_malformed_command_is_a_limit_error(plant: Plant, bad: list[float]) -> None:
+@pytest.mark.parametrize("bad", [
+    [np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0], "123", b"abc", {1.0, 2.0, 3.0},
+    np.ones((3, 1)), np.array([1.0, np.nan, 0.0]),
+])
+def test_non_finite_or_malformed_command_is_a_limit_error(plant: Plant, bad: object) -> None:
     with pytest.raises(LimitError):
         plant.apply_velocity(bad, PERIOD_S)
 
@@ -125,6 +129,14 @@ def test_kinematic_dynamics_do_not_step_pybullet(
     monkeypatch.setattr(plant._world, "step", no_step)
     plant.apply_velocity([30.0, 0.0, 0.0], PERIOD_S)
     assert plant.hand_position_mm()[0] > 100.0
+
+
+def test_assigning_a_target_path_places_the_target(plant: Plant) -> None:
+    plant.reset_hand_mm([100.0, -250.0, 0.0])
+    plant.target_path = StaticTarget((100.0, 50.0))
+    plant.apply_velocity([0.0, 0.0, 0.0], PERIOD_S)
+    assert_allclose(plant.observe("analytic").target_px, [100.0, 50.0], atol=1e-9)
+    plant.set_target_path(StaticTarget((0.0, 0.0)))
 
 
 def test_unknown_dynamics_is_a_config_error() -> None:

@@ -34,6 +34,7 @@ from drivers.socket.protocol import (
     decode,
     encode,
 )
+from drivers.socket.tokens import parse_float
 from hil_bench.errors import ProtocolError
 
 seqs = st.integers(0, MAX_SEQ)
@@ -191,3 +192,10 @@ def test_a_state_truth_without_the_true_target_still_decodes() -> None:
     assert state.truth is not None
     assert state.truth.hand_px_true == (1.5, 2.5)
     assert state.truth.target_px_true is None
+
+
+@pytest.mark.parametrize("token", [" 1", "1 ", "\t1", "1\n", "\xa01", "1_000"])
+def test_a_number_with_whitespace_or_underscores_is_malformed(token: str) -> None:
+    with pytest.raises(MessageError) as caught:
+        parse_float(token, "x")
+    assert caught.value.code == "malformed"
