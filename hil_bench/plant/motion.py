@@ -133,7 +133,8 @@ def resolve_joint_rates(
     n = len(q)
     active = [True] * n
     qdot = [0.0] * n
-    rows = [list(r) for r in jacobian_rows]
+    rows = jacobian_rows
+    copied = False
     for _ in range(n):
         qdot = dls_rates(rows, velocity_m_s, damping)
         crossing = False
@@ -145,8 +146,10 @@ def resolve_joint_rates(
                 crossing = True
                 active[i] = False
                 qdot[i] = 0.0
+                if not copied:  # the caller's rows are never changed
+                    rows, copied = [list(r) for r in rows], True
                 for row in rows:
-                    row[i] = 0.0
+                    row[i] = 0.0  # type: ignore[index]
         if not crossing:
             break
     ratio = max((abs(v) / r if r > 0.0 else (math.inf if v else 0.0)

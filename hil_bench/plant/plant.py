@@ -105,6 +105,9 @@ class Plant:
         self._previous_noise_px: tuple[float, float] = (0.0, 0.0)
         self._target_mm = np.zeros(3)
         self._target_point_mm: Vector3 = (0.0, 0.0, 0.0)
+        self._hand_m_seen: Vector3 | None = None
+        self._hand_mm: Vector3 = (0.0, 0.0, 0.0)
+        self._target_px: PixelXY = (0.0, 0.0)
         self._target_key_px: tuple[float, float] | None = None
         self._kinematic = cfg.dynamics == "kinematic"
         joints = self._world.joints
@@ -129,8 +132,11 @@ class Plant:
 
     def hand_point_mm(self) -> Vector3:
         """The hand point W in mm as plain floats."""
-        x, y, z = self._world.hand_point_m()
-        return x * 1000.0, y * 1000.0, z * 1000.0
+        point_m = self._world.hand_point_m()
+        if point_m is not self._hand_m_seen:  # the world's cached point changed
+            x, y, z = point_m
+            self._hand_m_seen, self._hand_mm = point_m, (x * 1000.0, y * 1000.0, z * 1000.0)
+        return self._hand_mm
 
     def joint_positions_rad(self) -> FloatArray:
         """Driven joint positions (n,): rad for revolute joints, m for prismatic ones."""
@@ -149,8 +155,8 @@ class Plant:
         return np.array(self.target_point_px())
 
     def target_point_px(self) -> PixelXY:
-        """:meth:`target_image_px` as two plain floats."""
-        return self.camera.project_point_mm(self._target_point_mm)
+        """:meth:`target_image_px` as two plain floats (projected when the target moves)."""
+        return self._target_px
 
     def substeps_for(self, period_s: float) -> int:
         """Physics steps per control period: ``round(period_s / physics_step_s)``, at least 1."""
@@ -192,6 +198,7 @@ class Plant:
         self._target_key_px = key
         self._target_mm = self.camera.backproject_px(p_px, self.config.work_plane_z_mm)
         self._target_point_mm = _vector3(self._target_mm)
+        self._target_px = self.camera.project_point_mm(self._target_point_mm)
         self._world.place_target_mm(self._target_mm)
 
     def reset_hand_mm(self, xyz_mm: npt.ArrayLike) -> FloatArray:
@@ -334,7 +341,7 @@ class Plant:
         mode = mode or self.config.render_mode
         hand_true = self.camera.project_point_mm(self.hand_point_mm())
         if mode == "analytic":
-            target = self.camera.project_point_mm(self._target_point_mm)
+            target = self._target_px
             for name, point in (("hand", hand_true), ("target", target)):
                 if not self.camera.in_image(point):
                     raise FeatureNotFoundError(f"{name} is outside the image at {point} px")
