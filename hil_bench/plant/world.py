@@ -124,10 +124,12 @@ class RobotWorld:
         if missing:
             raise ConfigError(f"robot {self.desc.name}: joints not in URDF: {missing}")
         rows = [by_name[n] for n in self.desc.joints]
+        # a joint without limits reads lower > upper in PyBullet (0 and -1): unbounded
+        unlimited = [r[2] > r[3] for r in rows]
         return JointInfo(
             indices=tuple(r[0] for r in rows),
-            lower=np.array([r[2] for r in rows]),
-            upper=np.array([r[3] for r in rows]),
+            lower=np.array([-np.inf if u else r[2] for r, u in zip(rows, unlimited, strict=True)]),
+            upper=np.array([np.inf if u else r[3] for r, u in zip(rows, unlimited, strict=True)]),
             max_rate=np.array([r[4] if r[4] > 0 else 1.0 for r in rows]),
             max_force=np.array([r[5] if r[5] > 0 else 100.0 for r in rows]),
             translation_mask=np.array(

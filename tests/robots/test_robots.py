@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
 import pybullet as p
 import pytest
@@ -9,6 +12,7 @@ from numpy.testing import assert_allclose
 
 from hil_bench.errors import ConfigError
 from hil_bench.plant import Plant, PlantConfig
+from hil_bench.plant.world import RobotWorld
 from robots import robot_description, robot_names
 
 
@@ -55,3 +59,20 @@ def test_kuka_moves_the_hand_as_commanded() -> None:
         assert_allclose(plant.hand_position_mm() - start, [10.0, -6.667, 3.333], atol=0.5)
         obs = plant.observe("rendered")
         assert_allclose(np.subtract(obs.hand_px, obs.noise_px), obs.hand_true_px, atol=1.0)
+
+
+def test_a_joint_without_limits_is_unbounded_not_pinned(tmp_path: Path) -> None:
+    scara = robot_description("scara_604s")
+    text = scara.urdf_path.read_text(encoding="utf-8").replace(
+        '<joint name="joint4_roll" type="revolute">', '<joint name="joint4_roll" type="continuous">'
+    ).replace('<limit lower="-6.2832" upper="6.2832" velocity="20.94" effort="100"/>',
+              '<limit velocity="20.94" effort="100"/>')
+    urdf = tmp_path / "scara_continuous.urdf"
+    urdf.write_text(text, encoding="utf-8")
+    world = RobotWorld(dataclasses.replace(scara, urdf_path=urdf), 1 / 240, gravity=False)
+    try:
+        assert world.joints.lower[3] == -np.inf
+        assert world.joints.upper[3] == np.inf
+        assert np.all(np.isfinite(world.joints.lower[:3]))
+    finally:
+        world.close()
