@@ -18,10 +18,35 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from hil_bench.errors import LimitError
+
 FloatArray = npt.NDArray[np.float64]
 Vector3 = tuple[float, float, float]
 
 DEFAULT_DAMPING = 0.01
+
+
+def finite_vector3(values: object, name: str) -> Vector3:
+    """Three finite floats from a tuple or list of three numbers or a numeric (3,) array.
+
+    Anything else -- a string, a set, an iterator, a (3, 1) array, NaN or inf -- raises
+    :class:`hil_bench.errors.LimitError` naming ``name``. Plain floats: this checks
+    every command.
+    """
+    try:
+        if isinstance(values, tuple | list) and len(values) == 3:
+            x, y, z = values[0], values[1], values[2]
+            vector = (float(x), float(y), float(z))
+        else:  # anything else must be a numeric (3,) array
+            array = np.asarray(values, dtype=np.float64)
+            if array.shape != (3,):
+                raise ValueError(f"shape {array.shape}")
+            vector = (float(array[0]), float(array[1]), float(array[2]))
+    except (TypeError, ValueError):
+        raise LimitError(f"{name} must be 3 numbers, got {values!r}") from None
+    if not (math.isfinite(vector[0]) and math.isfinite(vector[1]) and math.isfinite(vector[2])):
+        raise LimitError(f"{name} must be 3 finite numbers, got {values!r}")
+    return vector
 
 
 def dls_rates(

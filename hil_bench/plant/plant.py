@@ -21,6 +21,7 @@ from hil_bench.plant.motion import (
     clamp_speed3,
     clamp_to_box3,
     dls_joint_velocity,
+    finite_vector3,
     resolve_joint_rates,
 )
 from hil_bench.plant.noise import ImageNoise
@@ -58,24 +59,6 @@ def _vector3(values: Sequence[float] | FloatArray) -> Vector3:
     """Three plain floats from a (3,) sequence or array; ValueError if not 3."""
     x, y, z = (float(v) for v in values)
     return x, y, z
-
-
-def _command_vector3(values: object) -> Vector3:
-    """Three floats from a tuple/list of three or a (3,) numeric array; NaNs otherwise
-    (which the caller refuses): a string, a set or a (3, 1) array is not a velocity."""
-    if isinstance(values, tuple | list) and len(values) == 3:
-        try:
-            x, y, z = values[0], values[1], values[2]
-            return float(x), float(y), float(z)
-        except (TypeError, ValueError):
-            return math.nan, math.nan, math.nan
-    try:
-        array = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError):
-        return math.nan, math.nan, math.nan
-    if array.shape != (3,):
-        return math.nan, math.nan, math.nan
-    return float(array[0]), float(array[1]), float(array[2])
 
 
 class Plant:
@@ -266,11 +249,8 @@ class Plant:
         self, velocity_mm_s: Sequence[float] | FloatArray, period_s: float
     ) -> Vector3:
         """:meth:`apply_velocity`, returning the realised velocity as plain floats."""
-        command = _command_vector3(velocity_mm_s)
-        isfinite = math.isfinite
-        if not (isfinite(command[0]) and isfinite(command[1]) and isfinite(command[2])):
-            raise LimitError(f"velocity must be 3 finite numbers in mm/s, got {velocity_mm_s!r}")
-        if not (isfinite(period_s) and period_s > 0):
+        command = finite_vector3(velocity_mm_s, "velocity (mm/s)")
+        if not (math.isfinite(period_s) and period_s > 0):
             raise LimitError(f"period_s must be finite and > 0, got {period_s!r}")
         world = self._world
         dt_s = self.config.physics_step_s

@@ -28,11 +28,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from drivers.types import PixelXY, RobotStatus, Vector3
 from hil_bench.errors import FeatureNotFoundError, LifecycleError, LimitError, ProtocolError
 from hil_bench.plant import Plant
+from hil_bench.plant.motion import finite_vector3
 
 _ZERO: Vector3 = (0.0, 0.0, 0.0)
 
@@ -67,24 +66,6 @@ class ServerState:
     target_px: PixelXY | None
     capture_time_s: float
     stop_reason: str
-
-
-def _vector(values: object, name: str) -> Vector3:
-    """Three finite floats from ``values`` (plain floats: this runs per command)."""
-    try:
-        if isinstance(values, tuple | list) and len(values) == 3:
-            x, y, z = values[0], values[1], values[2]
-            vector = (float(x), float(y), float(z))
-        else:  # anything else must be a numeric (3,) array
-            array = np.asarray(values, dtype=np.float64)
-            if array.shape != (3,):
-                raise ValueError(f"shape {array.shape}")
-            vector = (float(array[0]), float(array[1]), float(array[2]))
-    except (TypeError, ValueError):
-        raise LimitError(f"{name} must be three numbers, got {values!r}") from None
-    if not (math.isfinite(vector[0]) and math.isfinite(vector[1]) and math.isfinite(vector[2])):
-        raise LimitError(f"{name} must be three finite numbers, got {values!r}")
-    return vector
 
 
 def _scaled(vector: Vector3, k: float) -> Vector3:
@@ -169,7 +150,7 @@ class ServoSession:
     def _command(self, seq: int, values: object, name: str, to_mm_s: float) -> None:
         """Check ``values``, then ``seq`` and the state; store ``values * to_mm_s`` (mm/s)."""
         try:
-            vector = _vector(values, name)
+            vector = finite_vector3(values, name)
         except LimitError:
             self.refused += 1
             raise
