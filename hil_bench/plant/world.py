@@ -23,7 +23,8 @@ HAND_RGBA = (1.0, 0.0, 0.0, 1.0)  # (255, 0, 0): hil_bench.vision.detect.HAND_MA
 TARGET_RGBA = (0.0, 200.0 / 255.0, 0.0, 1.0)  # (0, 200, 0): detect.TARGET
 MARKER_RADIUS_MM = 15.0
 TARGET_HALF_SIDE_MM = 20.0
-TARGET_HALF_THICKNESS_MM = 1.0
+# a printed marker: a 2 mm tile showed its side face off-axis (a 0.49 px detection bias)
+TARGET_HALF_THICKNESS_MM = 0.1
 
 
 @dataclass(frozen=True)

@@ -55,7 +55,7 @@ def test_kuka_moves_the_hand_as_commanded() -> None:
         start = plant.hand_position_mm()
         for _ in range(10):
             plant.apply_velocity([60.0, -40.0, 20.0], 4 / 240)
-        # the iiwa under gravity, its rates resolved once per period, tracks within ~7 %
+        # the iiwa, its rates resolved once per period, tracks within ~7 % (both dynamics)
         assert_allclose(plant.hand_position_mm() - start, [10.0, -6.667, 3.333], atol=0.5)
         obs = plant.observe("rendered")
         assert_allclose(np.subtract(obs.hand_px, obs.noise_px), obs.hand_true_px, atol=1.0)
