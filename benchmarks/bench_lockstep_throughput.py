@@ -15,6 +15,7 @@ Targets (issue 4): analytic at least 200x real time, rendered at least 2x.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 from pathlib import Path
@@ -35,6 +36,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--duration-s", type=float, default=12.0, help="simulated seconds")
     args = parser.parse_args()
+    load_before = os.getloadavg()
     ratios: dict[str, list[float]] = {m: [] for m in MODES}
     ticks_ms: dict[str, list[float]] = {m: [] for m in MODES}
     with tempfile.TemporaryDirectory() as tmp:
@@ -52,7 +54,9 @@ def main() -> None:
           f"{args.repeats} interleaved repeats; medians:")
     for mode in MODES:
         print(f"  {mode:26s} {statistics.median(ratios[mode]):8.1f} x real time   "
-              f"({statistics.median(ticks_ms[mode]):.3f} ms per tick)")
+              f"({statistics.median(ticks_ms[mode]):.3f} ms per tick; repeats "
+              f"{min(ratios[mode]):.1f}..{max(ratios[mode]):.1f} x)")
+    print(f"load average before the run: {' '.join(f'{v:.2f}' for v in load_before)}")
     print("targets: analytic >= 200 x, rendered >= 2 x")
 
 
