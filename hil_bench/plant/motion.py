@@ -120,12 +120,20 @@ def clamp_to_box3(
 
     An axis already outside the box may only move back towards it. Plain floats.
     """
-    out = []
-    for v, x, lo, hi in zip(velocity, position, lower, upper, strict=True):
-        v_max = max((hi - x) / dt_s, 0.0)
-        v_min = min((lo - x) / dt_s, 0.0)
-        out.append(min(max(v, v_min), v_max))
-    return out[0], out[1], out[2]
+    inv_dt = 1.0 / dt_s
+    return (_clamp_axis(velocity[0], position[0], lower[0], upper[0], inv_dt),
+            _clamp_axis(velocity[1], position[1], lower[1], upper[1], inv_dt),
+            _clamp_axis(velocity[2], position[2], lower[2], upper[2], inv_dt))
+
+
+def _clamp_axis(v: float, x: float, lo: float, hi: float, inv_dt: float) -> float:
+    v_max = (hi - x) * inv_dt
+    if v_max < 0.0:
+        v_max = 0.0
+    v_min = (lo - x) * inv_dt
+    if v_min > 0.0:
+        v_min = 0.0
+    return v_max if v > v_max else (v_min if v < v_min else v)
 
 
 def clamp_to_box(
@@ -177,8 +185,12 @@ def resolve_joint_rates(
                     row[i] = 0.0  # type: ignore[index]
         if not crossing:
             break
-    ratio = max((abs(v) / r if r > 0.0 else (math.inf if v else 0.0)
-                 for v, r in zip(qdot, max_rate, strict=True)), default=0.0)
+    ratio = 0.0  # the largest |qdot| / max_rate; a joint without a rate may not move
+    for v, r in zip(qdot, max_rate, strict=True):
+        if v:
+            share = abs(v) / r if r > 0.0 else math.inf
+            if share > ratio:
+                ratio = share
     if ratio > 1.0:
         qdot = [v / ratio for v in qdot]
     return qdot
