@@ -26,7 +26,7 @@ from hil_bench.plant.motion import (
 )
 from hil_bench.plant.noise import ImageNoise
 from hil_bench.plant.pairing import AxisPairing
-from hil_bench.plant.targets import StaticTarget, TargetPath
+from hil_bench.plant.targets import TargetPath
 from hil_bench.plant.truth import total_disturbance_px_s
 from hil_bench.plant.world import RobotWorld
 from hil_bench.vision.camera import CameraModel
@@ -88,8 +88,6 @@ class Plant:
         self._previous_noise_px: tuple[float, float] = (0.0, 0.0)
         self._target_mm = np.zeros(3)
         self._target_point_mm: Vector3 = (0.0, 0.0, 0.0)
-        self._hand_m_seen: Vector3 | None = None
-        self._hand_mm: Vector3 = (0.0, 0.0, 0.0)
         self._target_px: PixelXY = (0.0, 0.0)
         self._target_key_px: tuple[float, float] | None = None
         self._kinematic = cfg.dynamics == "kinematic"
@@ -115,11 +113,8 @@ class Plant:
 
     def hand_point_mm(self) -> Vector3:
         """The hand point W in mm as plain floats."""
-        point_m = self._world.hand_point_m()
-        if point_m is not self._hand_m_seen:  # the world's cached point changed
-            x, y, z = point_m
-            self._hand_m_seen, self._hand_mm = point_m, (x * 1000.0, y * 1000.0, z * 1000.0)
-        return self._hand_mm
+        x, y, z = self._world.hand_point_m()
+        return x * 1000.0, y * 1000.0, z * 1000.0
 
     def joint_positions_rad(self) -> FloatArray:
         """Driven joint positions (n,): rad for revolute joints, m for prismatic ones."""
@@ -172,8 +167,6 @@ class Plant:
         self._place_target()
 
     def _place_target(self) -> None:
-        if self._target_key_px is not None and isinstance(self._target_path, StaticTarget):
-            return
         p_px = self._target_path.image_px(self.time_s, self.sample_index)
         key = (float(p_px[0]), float(p_px[1]))
         if key == self._target_key_px:  # a target that did not move is not placed again
@@ -254,7 +247,7 @@ class Plant:
             raise LimitError(f"period_s must be finite and > 0, got {period_s!r}")
         world = self._world
         dt_s = self.config.physics_step_s
-        n_steps = max(1, round(period_s / dt_s))  # substeps_for(period_s)
+        n_steps = self.substeps_for(period_s)
         command = clamp_speed3(command, self.max_speed_mm_s)
         start_mm = hand_mm = self.hand_point_mm()
         reference_mm = start_mm
@@ -352,12 +345,8 @@ class Plant:
         """:meth:`true_image_jacobian_px_per_mm` as two rows of plain floats."""
         return self.camera.jacobian_rows_px_per_mm(self.hand_point_mm())
 
-    def joint_position_list(self) -> list[float]:
-        """Driven joint positions (n,) as plain floats: rad, or m for prismatic joints."""
-        return self._world.joint_position_list()
-
     def joint_position_tuple(self) -> tuple[float, ...]:
-        """:meth:`joint_position_list` as a tuple (no copy)."""
+        """Driven joint positions (n,) as plain floats: rad, or m for prismatic joints."""
         return self._world.joint_position_tuple()
 
     def last_applied_velocity_mm_s(self) -> FloatArray:

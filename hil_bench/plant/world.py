@@ -76,8 +76,6 @@ class RobotWorld:
                                           strict=True)
         ]
         self._zero_dofs = [0.0] * self.joints.n_dof
-        self._all_dofs_driven = self.joints.dof_columns == tuple(range(self.joints.n_dof))
-        self._translation_mask = [float(m) for m in self.joints.translation_mask]
         self._q_cache: tuple[float, ...] | None = None
         self._joint_index_list = list(self.joints.indices)
         self._zero_rates = [[0.0] for _ in self.joints.indices]
@@ -144,11 +142,7 @@ class RobotWorld:
 
     def joint_positions(self) -> FloatArray:
         """Driven joint positions (n,) in rad or m."""
-        return np.array(self.joint_position_list())
-
-    def joint_position_list(self) -> list[float]:
-        """Driven joint positions (n,) in rad or m, as plain floats."""
-        return list(self.joint_position_tuple())
+        return np.array(self.joint_position_tuple())
 
     def joint_position_tuple(self) -> tuple[float, ...]:
         """Driven joint positions (n,) in rad or m, as plain floats (cached until they change)."""
@@ -212,20 +206,13 @@ class RobotWorld:
     def hand_jacobian_rows(self, q: FloatArray | Sequence[float]) -> list[list[float]]:
         """:meth:`hand_jacobian` as 3 rows of n plain floats; columns of joints that are
         not translation joints are zero."""
-        joints = self.joints
-        if self._all_dofs_driven:  # the driven joints are all the DOFs, in order
-            all_q = [float(v) for v in q]
-        else:
-            all_q = [0.0] * joints.n_dof
-            for column, value in zip(joints.dof_columns, q, strict=True):
-                all_q[column] = float(value)
+        all_q = self._zero_dofs.copy()
+        for column, value in zip(self.joints.dof_columns, q, strict=True):
+            all_q[column] = float(value)
         linear, _ = p.calculateJacobian(
             self.robot_id, self.marker_link, self._hand_local_m, all_q,
             self._zero_dofs, self._zero_dofs, physicsClientId=self.client_id,
         )
-        if self._all_dofs_driven:
-            mask = self._translation_mask
-            return [[a * m for a, m in zip(row, mask, strict=True)] for row in linear]
         columns = self._masked_columns
         return [[row[c] * m for c, m in columns] for row in linear]
 

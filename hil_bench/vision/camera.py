@@ -172,12 +172,11 @@ class CameraModel:
     ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """The image Jacobian d(p_px)/d(W_mm) at a work-frame point (3,), as two rows of 3."""
         xc, yc, zc = self._camera_point_mm(point_mm)
-        r0, r1, r2 = self._rows
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self._rows
         gx = self.fx_px / (zc * zc)
         gy = -self.fy_px / (zc * zc)
-        row_x = tuple(gx * (a * zc - xc * c) for a, c in zip(r0, r2, strict=True))
-        row_y = tuple(gy * (b * zc - yc * c) for b, c in zip(r1, r2, strict=True))
-        return row_x, row_y  # type: ignore[return-value]
+        return ((gx * (a0 * zc - xc * c0), gx * (a1 * zc - xc * c1), gx * (a2 * zc - xc * c2)),
+                (gy * (b0 * zc - yc * c0), gy * (b1 * zc - yc * c1), gy * (b2 * zc - yc * c2)))
 
     def jacobian_px_per_mm(self, point_mm: npt.ArrayLike) -> FloatArray:
         """The image Jacobian d(p_px)/d(W_mm) at a work-frame point (3,): shape (2, 3)."""
