@@ -42,8 +42,20 @@ def stop(proc: subprocess.Popen[str]) -> None:
 @contextmanager
 def socket_plant(*extra: str) -> Iterator[str]:
     """``hil-bench plant --transport socket`` on a free port; yields ``socket://host:port``."""
-    proc, match = start([sys.executable, "-m", "hil_bench.cli", "plant", "--transport", "socket",
-                         "--port", "0", *extra], r"listening on (\S+):(\d+)")
+    proc, match = start(
+        [
+            sys.executable,
+            "-m",
+            "hil_bench.cli",
+            "plant",
+            "--transport",
+            "socket",
+            "--port",
+            "0",
+            *extra,
+        ],
+        r"listening on (\S+):(\d+)",
+    )
     try:
         yield f"socket://{match.group(1)}:{match.group(2)}"
     finally:
@@ -53,8 +65,22 @@ def socket_plant(*extra: str) -> Iterator[str]:
 @contextmanager
 def can_remote_server() -> Iterator[str]:
     """A ``can_remote`` server on 127.0.0.1 with a virtual bus behind it; yields its URL."""
-    proc, match = start([sys.executable, "-m", "can_remote", "-i", "virtual", "-c", "bench",
-                         "-H", "127.0.0.1", "-p", "0"], r"ws://localhost:(\d+)/")
+    proc, match = start(
+        [
+            sys.executable,
+            "-m",
+            "can_remote",
+            "-i",
+            "virtual",
+            "-c",
+            "bench",
+            "-H",
+            "127.0.0.1",
+            "-p",
+            "0",
+        ],
+        r"ws://localhost:(\d+)/",
+    )
     try:
         yield f"ws://127.0.0.1:{match.group(1)}"
     finally:
@@ -64,9 +90,22 @@ def can_remote_server() -> Iterator[str]:
 @contextmanager
 def can_plant(url: str, *extra: str) -> Iterator[None]:
     """``hil-bench plant --transport can`` on the remote bus at ``url``."""
-    proc, _ = start([sys.executable, "-m", "hil_bench.cli", "plant", "--transport", "can",
-                     "--can-interface", "remote", "--can-channel", url, *extra],
-                    r"CAN node on remote")
+    proc, _ = start(
+        [
+            sys.executable,
+            "-m",
+            "hil_bench.cli",
+            "plant",
+            "--transport",
+            "can",
+            "--can-interface",
+            "remote",
+            "--can-channel",
+            url,
+            *extra,
+        ],
+        r"CAN node on remote",
+    )
     try:
         yield
     finally:

@@ -114,10 +114,14 @@ def main() -> None:
     med = {k: statistics.median(v) / 1000.0 for k, v in results.items()}
     print(f"timer overhead subtracted: {overhead:.0f} ns per call")
     print(f"{args.rounds} interleaved rounds of {args.steps} closed-loop steps; medians:")
-    print(f"  one axis : ours {med['ours1']:.2f} us/step   pyadrc.StateSpace(order=1) "
-          f"{med['py1']:.2f} us/step   ratio ours/pyadrc {med['ours1'] / med['py1']:.3f}")
-    print(f"  two axes : ours {med['ours2']:.2f} us/step   2 x pyadrc.StateSpace "
-          f"{med['py2']:.2f} us/step   ratio ours/pyadrc {med['ours2'] / med['py2']:.3f}")
+    print(
+        f"  one axis : ours {med['ours1']:.2f} us/step   pyadrc.StateSpace(order=1) "
+        f"{med['py1']:.2f} us/step   ratio ours/pyadrc {med['ours1'] / med['py1']:.3f}"
+    )
+    print(
+        f"  two axes : ours {med['ours2']:.2f} us/step   2 x pyadrc.StateSpace "
+        f"{med['py2']:.2f} us/step   ratio ours/pyadrc {med['ours2'] / med['py2']:.3f}"
+    )
     target = "met" if med["ours1"] <= 0.5 * med["py1"] else "NOT met"
     print(f"target (one-axis step at most half of pyadrc's): {target}")
 

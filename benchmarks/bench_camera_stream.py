@@ -80,10 +80,13 @@ def main() -> None:
     scenario, path = load_scenario("paper-static", ["run.mode=rendered"])
     plant = Plant(plant_config_from_scenario(scenario, path.parent))
     plant.reset_hand_px(scenario.plant.hand_start_px)
-    print(f"python {platform.python_version()}, {platform.machine()}, "
-          f"camera {plant.camera.width_px}x{plant.camera.height_px} px, {args.n} frames")
-    print(f"{'encoding':8s} {'bytes':>8s}  {'stage':8s} {'p50 ms':>7s} {'p99 ms':>7s} "
-          f"{'max ms':>7s}")
+    print(
+        f"python {platform.python_version()}, {platform.machine()}, "
+        f"camera {plant.camera.width_px}x{plant.camera.height_px} px, {args.n} frames"
+    )
+    print(
+        f"{'encoding':8s} {'bytes':>8s}  {'stage':8s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s}"
+    )
     for encoding in args.encodings:
         times, size = bench(encoding, args.n, plant)
         for stage, values in times.items():

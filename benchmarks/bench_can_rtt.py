@@ -54,8 +54,10 @@ def plant_node(url: str, rate_hz: float) -> Iterator[None]:
 def stats_us(values_s: list[float]) -> str:
     """p50 / p99 / max in microseconds."""
     a = np.asarray(values_s) * 1e6
-    return (f"p50 {np.percentile(a, 50):8.1f}  p99 {np.percentile(a, 99):8.1f}  "
-            f"max {a.max():8.1f} us  (n={a.size})")
+    return (
+        f"p50 {np.percentile(a, 50):8.1f}  p99 {np.percentile(a, 99):8.1f}  "
+        f"max {a.max():8.1f} us  (n={a.size})"
+    )
 
 
 def measure_lockstep(url: str, n: int, period_s: float) -> list[float]:
@@ -115,10 +117,14 @@ def main() -> int:
     parser.add_argument("--rates", default="62.5,1000", help="real-time servo rates, Hz")
     parser.add_argument("--n-realtime", type=int, default=500, help="commands per servo rate")
     args = parser.parse_args()
-    print(f"CAN RTT via python-can-remote on {platform.node()} "
-          f"({platform.processor() or platform.machine()}), Python {platform.python_version()}")
-    print("can_remote server (virtual bus) and hil-bench plant node as subprocesses on 127.0.0.1; "
-          "client CanDriver, frames stamped on arrival (perf_counter) by its receiver thread")
+    print(
+        f"CAN RTT via python-can-remote on {platform.node()} "
+        f"({platform.processor() or platform.machine()}), Python {platform.python_version()}"
+    )
+    print(
+        "can_remote server (virtual bus) and hil-bench plant node as subprocesses on 127.0.0.1; "
+        "client CanDriver, frames stamped on arrival (perf_counter) by its receiver thread"
+    )
     target_met = True
     with can_remote_server() as url:
         with plant_node(url, 62.5):
@@ -129,8 +135,9 @@ def main() -> int:
         print(f"  nack  COMMAND -> ERROR (bare transport round trip)     {stats_us(nack_s)}")
         p99_ms = float(np.percentile(apply_s, 99)) * 1e3
         target_met = p99_ms <= 3.0
-        print(f"  target p99 <= 3 ms (apply): {'meets' if target_met else 'MISSES'} "
-              f"({p99_ms:.2f} ms)")
+        print(
+            f"  target p99 <= 3 ms (apply): {'meets' if target_met else 'MISSES'} ({p99_ms:.2f} ms)"
+        )
         for rate_hz in (float(r) for r in args.rates.split(",") if r):
             with plant_node(url, rate_hz):
                 rt_s = measure_realtime(url, args.n_realtime, 1.0 / rate_hz)

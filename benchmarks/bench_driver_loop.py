@@ -28,8 +28,10 @@ from hil_bench.telemetry import read_run_log
 
 
 def _run(driver: str, duration_s: float, out: Path) -> str:
-    scenario, path = load_scenario("paper-static", [
-        f'run.driver="{driver}"', "run.time_mode=realtime", f"run.duration_s={duration_s}"])
+    scenario, path = load_scenario(
+        "paper-static",
+        [f'run.driver="{driver}"', "run.time_mode=realtime", f"run.duration_s={duration_s}"],
+    )
     result = run_scenario(scenario, out, base_dir=path.parent, figures=False)
     columns = read_run_log(result.log_path)
     period_ms = np.asarray(columns["period_s"], dtype=float) * 1e3
@@ -37,14 +39,18 @@ def _run(driver: str, duration_s: float, out: Path) -> str:
     latency_ms = np.asarray(columns["latency_s"], dtype=float) * 1e3
     period_ms, error_us = period_ms[np.isfinite(period_ms)], error_us[np.isfinite(error_us)]
     overruns = int(np.nansum(np.asarray(columns["overrun"], dtype=float)))
-    text = (f"period p50/p99/max {np.percentile(period_ms, 50):.3f}/"
-            f"{np.percentile(period_ms, 99):.3f}/{period_ms.max():.3f} ms; |period error| "
-            f"p99 {np.percentile(error_us, 99):.0f} us, max {error_us.max():.0f} us; "
-            f"overruns {overruns}")
+    text = (
+        f"period p50/p99/max {np.percentile(period_ms, 50):.3f}/"
+        f"{np.percentile(period_ms, 99):.3f}/{period_ms.max():.3f} ms; |period error| "
+        f"p99 {np.percentile(error_us, 99):.0f} us, max {error_us.max():.0f} us; "
+        f"overruns {overruns}"
+    )
     finite = latency_ms[np.isfinite(latency_ms)]
     if finite.size:
-        text += (f"; command->applied latency p50 {np.percentile(finite, 50):.2f} ms, "
-                 f"p99 {np.percentile(finite, 99):.2f} ms")
+        text += (
+            f"; command->applied latency p50 {np.percentile(finite, 50):.2f} ms, "
+            f"p99 {np.percentile(finite, 99):.2f} ms"
+        )
     return text
 
 

@@ -43,19 +43,24 @@ def main() -> None:
         for repeat in range(args.repeats):
             for mode, overrides in MODES.items():
                 scenario, path = load_scenario(
-                    "paper-static", [*overrides, f"run.duration_s={args.duration_s}"])
+                    "paper-static", [*overrides, f"run.duration_s={args.duration_s}"]
+                )
                 out = Path(tmp) / f"{repeat}-{len(ratios[mode])}-{mode.split()[0]}"
                 result = run_scenario(scenario, out, base_dir=path.parent, figures=False)
                 sim_s = args.duration_s
                 ratios[mode].append(sim_s / result.wall_s)
                 ticks = round(sim_s / scenario.controller.period_s)
                 ticks_ms[mode].append(result.wall_s / ticks * 1e3)
-    print(f"paper-static, lockstep, {args.duration_s} s simulated at h = 20 ms, "
-          f"{args.repeats} interleaved repeats; medians:")
+    print(
+        f"paper-static, lockstep, {args.duration_s} s simulated at h = 20 ms, "
+        f"{args.repeats} interleaved repeats; medians:"
+    )
     for mode in MODES:
-        print(f"  {mode:26s} {statistics.median(ratios[mode]):8.1f} x real time   "
-              f"({statistics.median(ticks_ms[mode]):.3f} ms per tick; repeats "
-              f"{min(ratios[mode]):.1f}..{max(ratios[mode]):.1f} x)")
+        print(
+            f"  {mode:26s} {statistics.median(ratios[mode]):8.1f} x real time   "
+            f"({statistics.median(ticks_ms[mode]):.3f} ms per tick; repeats "
+            f"{min(ratios[mode]):.1f}..{max(ratios[mode]):.1f} x)"
+        )
     print(f"load average before the run: {' '.join(f'{v:.2f}' for v in load_before)}")
     print("targets: analytic >= 200 x, rendered >= 2 x")
 

@@ -36,8 +36,11 @@ def _time_ms(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
 
 
 def _motion_ms(robot: str, dynamics: str, repeats: int, period_s: float) -> tuple[float, float]:
-    config = PlantConfig(robot=robot, dynamics=dynamics,  # type: ignore[arg-type]
-                         target=StaticTarget((60, -40)))
+    config = PlantConfig(
+        robot=robot,
+        dynamics=dynamics,  # type: ignore[arg-type]
+        target=StaticTarget((60, -40)),
+    )
     with Plant(config) as plant:
         plant.reset_hand_mm([100.0, -250.0, 0.0])
         direction = [1.0]

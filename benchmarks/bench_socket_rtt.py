@@ -39,9 +39,24 @@ from drivers.types import Command
 def start_plant(rate_hz: float) -> tuple[subprocess.Popen[str], str, int]:
     """The plant server process and the address it announced."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "hil_bench.cli", "plant", "--transport", "socket", "--port", "0",
-         "--servo-rate-hz", str(rate_hz), "--watchdog-ms", "1000"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        [
+            sys.executable,
+            "-m",
+            "hil_bench.cli",
+            "plant",
+            "--transport",
+            "socket",
+            "--port",
+            "0",
+            "--servo-rate-hz",
+            str(rate_hz),
+            "--watchdog-ms",
+            "1000",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     assert proc.stdout is not None
     for line in proc.stdout:
         match = re.search(r"listening on (\S+):(\d+)", line)
@@ -53,8 +68,10 @@ def start_plant(rate_hz: float) -> tuple[subprocess.Popen[str], str, int]:
 def stats_us(values_s: list[float]) -> str:
     """p50 / p99 / max in microseconds."""
     a = np.asarray(values_s) * 1e6
-    return (f"p50 {np.percentile(a, 50):8.1f}  p99 {np.percentile(a, 99):8.1f}  "
-            f"max {a.max():8.1f} us  (n={a.size})")
+    return (
+        f"p50 {np.percentile(a, 50):8.1f}  p99 {np.percentile(a, 99):8.1f}  "
+        f"max {a.max():8.1f} us  (n={a.size})"
+    )
 
 
 def measure(host: str, port: int, n: int, servo_s: float) -> dict[str, list[float]]:
@@ -87,8 +104,10 @@ def main() -> int:
     parser.add_argument("--n", type=int, default=2000, help="commands per servo rate")
     parser.add_argument("--rates", default="62.5,1000", help="servo rates, Hz, comma-separated")
     args = parser.parse_args()
-    print(f"socket RTT on {platform.node()} ({platform.processor() or platform.machine()}), "
-          f"Python {platform.python_version()}, loopback TCP with TCP_NODELAY")
+    print(
+        f"socket RTT on {platform.node()} ({platform.processor() or platform.machine()}), "
+        f"Python {platform.python_version()}, loopback TCP with TCP_NODELAY"
+    )
     print("client: SocketDriver in real time; server: hil-bench plant subprocess")
     for rate_hz in (float(r) for r in args.rates.split(",")):
         proc, host, port = start_plant(rate_hz)

@@ -39,20 +39,23 @@ PERIOD_S = 0.02
 
 def _bare_loop_s(ticks: int) -> float:
     scenario, _ = load_scenario("paper-static", ["run.driver=loopback"])
-    controller = EyeHandController(controller_params(scenario), PERIOD_S,
-                                   scenario_pairing(scenario))
+    controller = EyeHandController(
+        controller_params(scenario), PERIOD_S, scenario_pairing(scenario)
+    )
     driver = create_driver("loopback", scenario=scenario)
     with driver:
-        loop = FixedPeriodLoop(driver, controller.control, period_s=PERIOD_S,
-                               mode=TimeMode.LOCKSTEP, max_ticks=ticks)
+        loop = FixedPeriodLoop(
+            driver, controller.control, period_s=PERIOD_S, mode=TimeMode.LOCKSTEP, max_ticks=ticks
+        )
         started = time.perf_counter()
         loop.run()
         return time.perf_counter() - started
 
 
 def _full_run_s(ticks: int, out: Path) -> tuple[float, float]:
-    scenario, _ = load_scenario("paper-static", ["run.driver=loopback",
-                                                 f"run.duration_s={ticks * PERIOD_S}"])
+    scenario, _ = load_scenario(
+        "paper-static", ["run.driver=loopback", f"run.duration_s={ticks * PERIOD_S}"]
+    )
     result = run_scenario(scenario, out, figures=False)
     started = time.perf_counter()
     report = timing_report(read_run_log(result.log_path), PERIOD_S, result.counts)
@@ -76,12 +79,18 @@ def main() -> None:
         per_tick_us = (statistics.median(full) - statistics.median(bare)) / args.ticks * 1e6
         report_us = statistics.median(report) / args.ticks * 1e6
         share = (per_tick_us + report_us) / (PERIOD_S * 1e6) * 100.0
-        print(f"overhead per sample ({args.ticks} ticks, {args.repeats} interleaved repeats, "
-              f"medians, loopback driver):")
-        print(f"  bare loop {statistics.median(bare) / args.ticks * 1e6:.1f} us/tick, with "
-              f"row + log + bookkeeping {statistics.median(full) / args.ticks * 1e6:.1f} us/tick")
-        print(f"  difference {per_tick_us:.1f} us/tick; the report itself {report_us:.2f} "
-              f"us/sample; total {share:.3f} % of a 20 ms period (target < 2 %)")
+        print(
+            f"overhead per sample ({args.ticks} ticks, {args.repeats} interleaved repeats, "
+            f"medians, loopback driver):"
+        )
+        print(
+            f"  bare loop {statistics.median(bare) / args.ticks * 1e6:.1f} us/tick, with "
+            f"row + log + bookkeeping {statistics.median(full) / args.ticks * 1e6:.1f} us/tick"
+        )
+        print(
+            f"  difference {per_tick_us:.1f} us/tick; the report itself {report_us:.2f} "
+            f"us/sample; total {share:.3f} % of a 20 ms period (target < 2 %)"
+        )
 
         values = ",".join(str(20 * i) for i in range(args.points))
         axes = [parse_vary(f"latency={values}ms")]
@@ -89,13 +98,16 @@ def main() -> None:
         for k in range(2):
             for jobs, store in ((1, one), (2, two)):
                 started = time.perf_counter()
-                run_sweep("paper-static", axes, Path(tmp) / f"sweep-{jobs}-{k}", jobs=jobs,
-                          progress=False)
+                run_sweep(
+                    "paper-static", axes, Path(tmp) / f"sweep-{jobs}-{k}", jobs=jobs, progress=False
+                )
                 store.append(time.perf_counter() - started)
         t1, t2 = statistics.median(one), statistics.median(two)
-        print(f"sweep of {args.points} paper-static runs (sim driver, lockstep), 2 interleaved "
-              f"repeats, medians: 1 worker {t1:.2f} s, 2 workers {t2:.2f} s, "
-              f"speed-up {t1 / t2:.2f} x")
+        print(
+            f"sweep of {args.points} paper-static runs (sim driver, lockstep), 2 interleaved "
+            f"repeats, medians: 1 worker {t1:.2f} s, 2 workers {t2:.2f} s, "
+            f"speed-up {t1 / t2:.2f} x"
+        )
 
 
 if __name__ == "__main__":

@@ -220,14 +220,14 @@ class FaultyDriver(Driver):
     def _again(self, captured: Observation) -> Observation:
         if self._delivered is None:  # nothing delivered yet: no features at all
             self._delivered = dataclasses.replace(
-                captured, seq=-1, hand_px=None, target_px=None, frame=None)
+                captured, seq=-1, hand_px=None, target_px=None, frame=None
+            )
         return self._current(self._delivered, captured)
 
     @staticmethod
     def _current(frame: Observation, captured: Observation) -> Observation:
         """The camera part of ``frame`` with the robot state and truth of now."""
-        return dataclasses.replace(
-            frame, robot_state=captured.robot_state, truth=captured.truth)
+        return dataclasses.replace(frame, robot_state=captured.robot_state, truth=captured.truth)
 
     # -- command channel ---------------------------------------------------------------------
     def _write(self, cmd: Command) -> None:

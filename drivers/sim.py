@@ -258,4 +258,3 @@ class SimDriver(Driver):
             robot_state=state,
             truth=truth,
         )
-

@@ -34,14 +34,20 @@ def _cmd_period(args: argparse.Namespace) -> int:
     stable = longest_period_s(params, j_true, non_alternating=False)
     smooth = longest_period_s(params, j_true)
     print(f"preset {args.preset} on a plant with J = {j_true} px/mm (linearised in the fal bands):")
-    print(f"  stable for h below {stable * 1e3:.1f} ms; "
-          f"non-alternating below {smooth * 1e3:.1f} ms")
+    print(
+        f"  stable for h below {stable * 1e3:.1f} ms; non-alternating below {smooth * 1e3:.1f} ms"
+    )
     if args.h is not None:
         result = assess_period(params, args.h, j_true)
-        verdict = "non-alternating" if result.non_alternating else (
-            "stable but alternating" if result.stable else "UNSTABLE")
-        print(f"  h = {args.h * 1e3:.1f} ms: spectral radius {result.spectral_radius:.4f}, "
-              f"min real part {result.min_real_part:+.4f} -> {verdict}")
+        verdict = (
+            "non-alternating"
+            if result.non_alternating
+            else ("stable but alternating" if result.stable else "UNSTABLE")
+        )
+        print(
+            f"  h = {args.h * 1e3:.1f} ms: spectral radius {result.spectral_radius:.4f}, "
+            f"min real part {result.min_real_part:+.4f} -> {verdict}"
+        )
     return 0
 
 
@@ -66,8 +72,10 @@ def _cmd_ideal(args: argparse.Namespace) -> int:
     print(f"ideal plant p' = J u + w, J = {j_true}, preset {args.preset}, h = {args.period_s} s")
     print(f"  hand {start} -> target {target} over {args.duration_s} s ({steps} samples)")
     print(f"  samples to {args.threshold_px} px: {inside}")
-    print(f"  final error {errors[-1]:.3f} px; "
-          f"mean error over the last 2 s {sum(tail) / len(tail):.3f} px")
+    print(
+        f"  final error {errors[-1]:.3f} px; "
+        f"mean error over the last 2 s {sum(tail) / len(tail):.3f} px"
+    )
     return 0
 
 
@@ -106,21 +114,33 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
 
     scenario, path = load_scenario(args.scenario, _run_overrides(args))
-    out = Path(args.out) if args.out else Path("runs") / scenario.name / time.strftime(
-        "%Y%m%d-%H%M%S")
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("runs") / scenario.name / time.strftime("%Y%m%d-%H%M%S")
+    )
     driver_kwargs = {"gui": True} if args.gui else None
-    result = run_scenario(scenario, out, base_dir=path.parent, figures=not args.no_figures,
-                          progress=not args.no_progress, driver_kwargs=driver_kwargs)
-    print(f"{scenario.name}: {scenario.run.mode} mode, {scenario.run.time_mode}, "
-          f"driver {scenario.run.driver}, seed {scenario.run.seed}; "
-          f"ended by {result.reason} after {result.wall_s:.2f} s")
+    result = run_scenario(
+        scenario,
+        out,
+        base_dir=path.parent,
+        figures=not args.no_figures,
+        progress=not args.no_progress,
+        driver_kwargs=driver_kwargs,
+    )
+    print(
+        f"{scenario.name}: {scenario.run.mode} mode, {scenario.run.time_mode}, "
+        f"driver {scenario.run.driver}, seed {scenario.run.seed}; "
+        f"ended by {result.reason} after {result.wall_s:.2f} s"
+    )
     print(format_summary(result.summary))
     print(f"log: {result.log_path}")
     if result.figures:
         print(f"figures: {', '.join(p.name for p in result.figures)} in {result.out_dir}")
     if args.command == "timing":
-        report = timing_report(read_run_log(result.log_path), scenario.controller.period_s,
-                               result.counts)
+        report = timing_report(
+            read_run_log(result.log_path), scenario.controller.period_s, result.counts
+        )
         print(format_timing_report(report))
         written = write_timing_report(report, result.out_dir, plot=not args.no_figures)
         print(f"timing report: {', '.join(str(p) for p in written)}")
@@ -136,18 +156,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     axes = [parse_vary(text) for text in args.vary]
     load_scenario(args.scenario, list(args.set))  # refuse a bad scenario before any run
-    out = Path(args.out) if args.out else Path("runs") / "sweeps" / time.strftime(
-        "%Y%m%d-%H%M%S")
-    rows = run_sweep(args.scenario, axes, out, overrides=args.set, jobs=args.jobs,
-                     progress=not args.no_progress)
+    out = Path(args.out) if args.out else Path("runs") / "sweeps" / time.strftime("%Y%m%d-%H%M%S")
+    rows = run_sweep(
+        args.scenario, axes, out, overrides=args.set, jobs=args.jobs, progress=not args.no_progress
+    )
     names = [a.name for a in axes]
-    shown = [c for c in QUALITY_COLUMNS if c in ("samples_to_threshold", "settled",
-                                                "rms_error_px", "iae_px_s", "peak_control_mm_s")]
+    shown = [
+        c
+        for c in QUALITY_COLUMNS
+        if c in ("samples_to_threshold", "settled", "rms_error_px", "iae_px_s", "peak_control_mm_s")
+    ]
     print("  ".join(f"{c:>20s}" for c in [*names, *shown]))
     for row in rows:
         cells = [str(row[n]) for n in names]
-        cells += ["n/a" if row.get(c) is None else (f"{row[c]:.3f}" if isinstance(row[c], float)
-                                                   else str(row[c])) for c in shown]
+        cells += [
+            "n/a"
+            if row.get(c) is None
+            else (f"{row[c]:.3f}" if isinstance(row[c], float) else str(row[c]))
+            for c in shown
+        ]
         print("  ".join(f"{c:>20s}" for c in cells))
     print(f"table: {out / 'sweep.csv'}; plot: {out / 'sweep.png'}")
     return 0
@@ -163,8 +190,13 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     scenario, path = load_scenario(args.scenario, list(args.set))
     servo_period_s = 1.0 / (args.servo_rate_hz or scenario.plant.servo_rate_hz)
     watchdog_s = None if args.watchdog_ms is None else args.watchdog_ms / 1000.0
-    core = PlantServerCore(scenario, base_dir=path.parent, servo_period_s=servo_period_s,
-                           watchdog_s=watchdog_s, max_accel_mm_s2=args.max_accel_mm_s2)
+    core = PlantServerCore(
+        scenario,
+        base_dir=path.parent,
+        servo_period_s=servo_period_s,
+        watchdog_s=watchdog_s,
+        max_accel_mm_s2=args.max_accel_mm_s2,
+    )
     stop = threading.Event()
 
     def on_signal(signum: int, frame: object) -> None:
@@ -176,22 +208,38 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     def announce(text: str) -> None:
         print(text, flush=True)
 
-    announce(f"hil-bench plant: scenario {scenario.name} ({scenario.plant.robot}, camera "
-             f"{scenario.plant.camera}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
-             f"{(watchdog_s or 3 * servo_period_s) * 1e3:.0f} ms")
+    announce(
+        f"hil-bench plant: scenario {scenario.name} ({scenario.plant.robot}, camera "
+        f"{scenario.plant.camera}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
+        f"{(watchdog_s or 3 * servo_period_s) * 1e3:.0f} ms"
+    )
     try:
         if args.transport == "socket":
             from drivers.socket.server import serve_socket
 
-            serve_socket(core, host=args.host, port=args.port, allow_remote=args.allow_remote,
-                         announce=announce, stop=stop, camera_port=args.camera_port,
-                         camera_rate_hz=args.camera_rate_hz,
-                         camera_encoding=args.camera_encoding)
+            serve_socket(
+                core,
+                host=args.host,
+                port=args.port,
+                allow_remote=args.allow_remote,
+                announce=announce,
+                stop=stop,
+                camera_port=args.camera_port,
+                camera_rate_hz=args.camera_rate_hz,
+                camera_encoding=args.camera_encoding,
+            )
         else:
             from drivers.can.node import serve_can
 
-            serve_can(core, interface=args.can_interface, channel=args.can_channel,
-                      bitrate=args.bitrate, log_path=args.can_log, announce=announce, stop=stop)
+            serve_can(
+                core,
+                interface=args.can_interface,
+                channel=args.can_channel,
+                bitrate=args.bitrate,
+                log_path=args.can_log,
+                announce=announce,
+                stop=stop,
+            )
     finally:
         core.close()
     announce("hil-bench plant: stopped")
@@ -206,22 +254,51 @@ def _add_plant_jacobian(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", nargs="?", default="paper-static",
-                        help="a shipped scenario name or a .toml file")
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default="paper-static",
+        help="a shipped scenario name or a .toml file",
+    )
     parser.add_argument("--driver", help="driver name or URI (sim, socket://HOST:PORT, ...)")
-    parser.add_argument("--realtime", dest="time_mode", action="store_const", const="realtime",
-                        help="pace the loop with the wall clock")
-    parser.add_argument("--lockstep", dest="time_mode", action="store_const", const="lockstep",
-                        help="advance the plant exactly one period per tick (default)")
-    parser.add_argument("--render", dest="mode", action="store_const", const="rendered",
-                        help="render frames and detect the markers with OpenCV")
-    parser.add_argument("--analytic", dest="mode", action="store_const", const="analytic",
-                        help="project the markers through the camera model (default)")
+    parser.add_argument(
+        "--realtime",
+        dest="time_mode",
+        action="store_const",
+        const="realtime",
+        help="pace the loop with the wall clock",
+    )
+    parser.add_argument(
+        "--lockstep",
+        dest="time_mode",
+        action="store_const",
+        const="lockstep",
+        help="advance the plant exactly one period per tick (default)",
+    )
+    parser.add_argument(
+        "--render",
+        dest="mode",
+        action="store_const",
+        const="rendered",
+        help="render frames and detect the markers with OpenCV",
+    )
+    parser.add_argument(
+        "--analytic",
+        dest="mode",
+        action="store_const",
+        const="analytic",
+        help="project the markers through the camera model (default)",
+    )
     parser.add_argument("--seed", type=int, help="seed of the noise")
     parser.add_argument("--out", help="output folder (default runs/NAME/TIMESTAMP)")
     parser.add_argument("--gui", action="store_true", help="PyBullet's GUI (needs a display)")
-    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                        help="override a scenario field, e.g. controller.period_s=0.01")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a scenario field, e.g. controller.period_s=0.01",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -231,7 +308,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hil-bench",
         description="A PyBullet hardware-in-the-loop testbench for calibration-free eye-hand "
-                    "coordination with an ADRC. See docs/commands.md.")
+        "coordination with an ADRC. See docs/commands.md.",
+    )
     parser.add_argument("--version", action="version", version=f"hil-bench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -245,11 +323,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep = sub.add_parser("sweep", help="run a scenario over a grid of field values, in parallel")
     sweep.add_argument("scenario", help="a shipped scenario name or a .toml file")
-    sweep.add_argument("--vary", action="append", required=True, metavar="FIELD=V1,V2,...",
-                       help="a field (or alias: latency, jitter, drop, period, noise, j_hat) "
-                            "and its values, e.g. latency=0,20,40,80ms; repeat for a grid")
-    sweep.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                       help="override a scenario field at every point")
+    sweep.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="FIELD=V1,V2,...",
+        help="a field (or alias: latency, jitter, drop, period, noise, j_hat) "
+        "and its values, e.g. latency=0,20,40,80ms; repeat for a grid",
+    )
+    sweep.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a scenario field at every point",
+    )
     sweep.add_argument("--out", help="output folder (default runs/sweeps/TIMESTAMP)")
     sweep.add_argument("--jobs", type=int, help="worker processes (default: the cores)")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -257,30 +345,62 @@ def build_parser() -> argparse.ArgumentParser:
 
     plant = sub.add_parser("plant", help="run the plant as a server (socket or CAN)")
     plant.add_argument("--transport", choices=("socket", "can"), default="socket")
-    plant.add_argument("--scenario", default="paper-static",
-                       help="the scenario whose plant half the server runs")
-    plant.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                       help="override a scenario field")
+    plant.add_argument(
+        "--scenario", default="paper-static", help="the scenario whose plant half the server runs"
+    )
+    plant.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a scenario field",
+    )
     plant.add_argument("--host", default="127.0.0.1", help="socket: address to listen on")
     plant.add_argument("--port", type=int, default=0, help="socket: port (0 picks a free one)")
-    plant.add_argument("--allow-remote", action="store_true",
-                       help="socket: allow listening on an address other than loopback")
-    plant.add_argument("--camera-port", type=int,
-                       help="socket: also stream the camera's rendered frames on this port "
-                            "(0 picks a free one; default: no stream, features in STATE)")
-    plant.add_argument("--camera-rate-hz", type=float,
-                       help="socket: real-time camera frame rate (default: every servo cycle)")
-    plant.add_argument("--camera-encoding", choices=("raw", "png"), default="raw",
-                       help="socket: camera stream payload (default raw RGB)")
-    plant.add_argument("--servo-rate-hz", type=float,
-                       help="servo cycle rate (default the scenario's, 62.5 Hz = 16 ms)")
+    plant.add_argument(
+        "--allow-remote",
+        action="store_true",
+        help="socket: allow listening on an address other than loopback",
+    )
+    plant.add_argument(
+        "--camera-port",
+        type=int,
+        help="socket: also stream the camera's rendered frames on this port "
+        "(0 picks a free one; default: no stream, features in STATE)",
+    )
+    plant.add_argument(
+        "--camera-rate-hz",
+        type=float,
+        help="socket: real-time camera frame rate (default: every servo cycle)",
+    )
+    plant.add_argument(
+        "--camera-encoding",
+        choices=("raw", "png"),
+        default="raw",
+        help="socket: camera stream payload (default raw RGB)",
+    )
+    plant.add_argument(
+        "--servo-rate-hz",
+        type=float,
+        help="servo cycle rate (default the scenario's, 62.5 Hz = 16 ms)",
+    )
     plant.add_argument("--watchdog-ms", type=float, help="watchdog time (default 3 cycles)")
-    plant.add_argument("--max-accel-mm-s2", type=float, default=10_000.0,
-                       help="acceleration limit of the hand, mm/s^2")
-    plant.add_argument("--can-interface", default="remote",
-                       help="CAN: python-can interface (remote, virtual, socketcan, ...)")
-    plant.add_argument("--can-channel", default="ws://127.0.0.1:54701",
-                       help="CAN: channel (a can_remote URL, vcan0, can0, ...)")
+    plant.add_argument(
+        "--max-accel-mm-s2",
+        type=float,
+        default=10_000.0,
+        help="acceleration limit of the hand, mm/s^2",
+    )
+    plant.add_argument(
+        "--can-interface",
+        default="remote",
+        help="CAN: python-can interface (remote, virtual, socketcan, ...)",
+    )
+    plant.add_argument(
+        "--can-channel",
+        default="ws://127.0.0.1:54701",
+        help="CAN: channel (a can_remote URL, vcan0, can0, ...)",
+    )
     plant.add_argument("--bitrate", type=int, default=500_000, help="CAN: bitrate, bit/s")
     plant.add_argument("--can-log", help="CAN: record the bus traffic to this .blf or .asc file")
     plant.set_defaults(func=_cmd_plant)
@@ -304,8 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
     ideal.add_argument("--period-s", type=float, default=0.02)
     ideal.add_argument("--duration-s", type=float, default=12.0)
     ideal.add_argument("--start", type=float, nargs=2, default=(0.0, 0.0), metavar=("X", "Y"))
-    ideal.add_argument("--target", type=float, nargs=2, default=(200.0, -100.0),
-                       metavar=("X", "Y"))
+    ideal.add_argument("--target", type=float, nargs=2, default=(200.0, -100.0), metavar=("X", "Y"))
     ideal.add_argument("--threshold-px", type=float, default=10.0)
     ideal.add_argument("--noise-px-s", type=float, default=5.0, help="disturbance clip, px/s")
     ideal.add_argument("--seed", type=int, default=1)

@@ -48,9 +48,17 @@ ALIASES: dict[str, tuple[str, ...]] = {
 _NUMBER = re.compile(r"^[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?$")
 _WITH_UNIT = re.compile(r"^([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(ms|s|samples)$")
 QUALITY_COLUMNS = (
-    "samples_to_threshold", "settled", "samples_to_settle", "rms_error_px", "final_error_px",
-    "mean_error_tail_px", "iae_px_s", "peak_control_mm_s", "stale_observations",
-    "lost_commands", "e2e_latency_p50_ms",
+    "samples_to_threshold",
+    "settled",
+    "samples_to_settle",
+    "rms_error_px",
+    "final_error_px",
+    "mean_error_tail_px",
+    "iae_px_s",
+    "peak_control_mm_s",
+    "stale_observations",
+    "lost_commands",
+    "e2e_latency_p50_ms",
 )
 
 
@@ -88,8 +96,10 @@ def parse_vary(text: str) -> Axis:
 def grid(axes: Sequence[Axis]) -> list[dict[str, str]]:
     """Every point of the grid: ``{axis name: value}`` in row-major order."""
     names = [a.name for a in axes]
-    return [dict(zip(names, combo, strict=True))
-            for combo in itertools.product(*(a.values for a in axes))]
+    return [
+        dict(zip(names, combo, strict=True))
+        for combo in itertools.product(*(a.values for a in axes))
+    ]
 
 
 def point_overrides(axes: Sequence[Axis], point: dict[str, str]) -> list[str]:
@@ -107,8 +117,9 @@ def run_point(scenario_name: str, overrides: list[str], out_dir: str) -> dict[st
     scenario, path = load_scenario(scenario_name, [*overrides, "run.time_mode=lockstep"])
     result = run_scenario(scenario, out_dir, base_dir=path.parent, figures=False)
     summary = result.summary
-    report = timing_report(read_run_log(result.log_path), scenario.controller.period_s,
-                           result.counts)
+    report = timing_report(
+        read_run_log(result.log_path), scenario.controller.period_s, result.counts
+    )
     return {
         "samples_to_threshold": summary.samples_to_threshold,
         "settled": summary.samples_to_settle is not None,
@@ -146,16 +157,25 @@ def run_sweep(
     rows: list[dict[str, Any]] = [{} for _ in points]
     try:
         futures = {
-            pool.submit(run_point, scenario_name, [*base, *point_overrides(axes, point)],
-                        str(out / f"point-{i:03d}")): i
+            pool.submit(
+                run_point,
+                scenario_name,
+                [*base, *point_overrides(axes, point)],
+                str(out / f"point-{i:03d}"),
+            ): i
             for i, point in enumerate(points)
         }
         from concurrent.futures import as_completed
 
         from tqdm import tqdm
 
-        for future in tqdm(as_completed(futures), total=len(futures), desc="sweep",
-                           unit="run", disable=not progress):
+        for future in tqdm(
+            as_completed(futures),
+            total=len(futures),
+            desc="sweep",
+            unit="run",
+            disable=not progress,
+        ):
             i = futures[future]
             shown = {name: value.strip('"') for name, value in points[i].items()}
             rows[i] = {**shown, **future.result()}

@@ -60,8 +60,7 @@ def parse_camera_option(text: str) -> CameraOption:
         raise ConfigError(f"camera={text!r}: expected stream or stream:PORT (1..65535)")
     if kind == "video" and rest:
         return CameraOption("video", target=parse_video_target(rest))
-    raise ConfigError(f"camera={text!r}: expected stream, stream:PORT, video:INDEX or "
-                      "video:PATH")
+    raise ConfigError(f"camera={text!r}: expected stream, stream:PORT, video:INDEX or video:PATH")
 
 
 class CameraFeed:
@@ -73,8 +72,9 @@ class CameraFeed:
         timeout_s: lockstep: longest wait for the step's frame, s.
     """
 
-    def __init__(self, option: CameraOption, host: str, control_port: int, *,
-                 timeout_s: float = 5.0) -> None:
+    def __init__(
+        self, option: CameraOption, host: str, control_port: int, *, timeout_s: float = 5.0
+    ) -> None:
         self.option = option
         self.timeout_s = timeout_s
         self.source: CameraSource

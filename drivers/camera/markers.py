@@ -10,8 +10,9 @@ __all__ = ["colour_feature", "marker_features"]
 
 def colour_feature(name: str, spec: MarkerSpec) -> ColourFeature:
     """The :class:`ColourFeature` of one ``[camera.hand]`` / ``[camera.target]`` table."""
-    return ColourFeature(name, (spec.rgb[0], spec.rgb[1], spec.rgb[2]), spec.tolerance,
-                         spec.min_area_px)
+    return ColourFeature(
+        name, (spec.rgb[0], spec.rgb[1], spec.rgb[2]), spec.tolerance, spec.min_area_px
+    )
 
 
 def marker_features(scenario: Scenario) -> tuple[ColourFeature, ColourFeature]:

@@ -35,21 +35,34 @@ class PlantCamera:
         encoding: ``"raw"`` or ``"png"``.
     """
 
-    def __init__(self, current: Callable[[], ServoSession | None],
-                 lock: AbstractContextManager[Any], *,
-                 host: str = "127.0.0.1", port: int = 0, allow_remote: bool = False,
-                 rate_hz: float | None = None, encoding: str = "raw") -> None:
+    def __init__(
+        self,
+        current: Callable[[], ServoSession | None],
+        lock: AbstractContextManager[Any],
+        *,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        allow_remote: bool = False,
+        rate_hz: float | None = None,
+        encoding: str = "raw",
+    ) -> None:
         if encoding not in ENCODINGS:
-            raise ConfigError(f"camera encoding {encoding!r}: must be one of "
-                              f"{', '.join(ENCODINGS)}")
+            raise ConfigError(
+                f"camera encoding {encoding!r}: must be one of {', '.join(ENCODINGS)}"
+            )
         if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ConfigError(f"camera rate {rate_hz!r} Hz: must be > 0")
         self._current = current
         self._lock = lock
         self.period_s = None if rate_hz is None else 1.0 / rate_hz
         self._next_due_s = -math.inf
-        self.stream = FrameStreamServer(host=host, port=port, allow_remote=allow_remote,
-                                        encoding=ENCODINGS[encoding], on_connect=self._first)
+        self.stream = FrameStreamServer(
+            host=host,
+            port=port,
+            allow_remote=allow_remote,
+            encoding=ENCODINGS[encoding],
+            on_connect=self._first,
+        )
         self.address = self.stream.address
         #: frames rendered, and the exceptions met rendering (never raised into the server)
         self.rendered = 0

@@ -41,12 +41,21 @@ class FrameStreamServer:
         send_timeout_s: a client that does not read for this long is dropped, s.
     """
 
-    def __init__(self, *, host: str = "127.0.0.1", port: int = 0, allow_remote: bool = False,
-                 encoding: int = RAW, on_connect: Callable[[], None] | None = None,
-                 send_timeout_s: float = 2.0) -> None:
+    def __init__(
+        self,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        allow_remote: bool = False,
+        encoding: int = RAW,
+        on_connect: Callable[[], None] | None = None,
+        send_timeout_s: float = 2.0,
+    ) -> None:
         if not is_loopback(host) and not allow_remote:
-            raise ConfigError(f"refusing to serve the camera on {host!r}: not a loopback "
-                              "address (pass --allow-remote)")
+            raise ConfigError(
+                f"refusing to serve the camera on {host!r}: not a loopback "
+                "address (pass --allow-remote)"
+            )
         self._listener = listen_tcp(host, port, 2, _ACCEPT_POLL_S, "camera")
         self.address: tuple[str, int] = self._listener.getsockname()[:2]
         self.encoding = encoding
@@ -68,8 +77,7 @@ class FrameStreamServer:
 
     def start(self) -> None:
         """Start the accept thread."""
-        self._thread = threading.Thread(target=self._accept_loop, name="camera-accept",
-                                        daemon=True)
+        self._thread = threading.Thread(target=self._accept_loop, name="camera-accept", daemon=True)
         self._thread.start()
 
     def _accept_loop(self) -> None:

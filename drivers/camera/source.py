@@ -57,8 +57,14 @@ class FrameStreamSource:
         clock: monotonic seconds (for the wait deadlines).
     """
 
-    def __init__(self, host: str, port: int, *, connect_timeout_s: float = 5.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        *,
+        connect_timeout_s: float = 5.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self._clock = clock
         self._sock = connect_tcp(host, port, connect_timeout_s, "camera stream")
         self._sock.settimeout(None)
@@ -103,8 +109,10 @@ class FrameStreamSource:
             why = f"the camera stream failed: {exc}"
         with self._cond:
             if splitter.pending_bytes:
-                self._refuse("truncated", f"the stream ended inside a frame "
-                                          f"({splitter.pending_bytes} bytes held)")
+                self._refuse(
+                    "truncated",
+                    f"the stream ended inside a frame ({splitter.pending_bytes} bytes held)",
+                )
             self.ended = why
             self._cond.notify_all()
 
@@ -121,6 +129,7 @@ class FrameStreamSource:
 
     def read(self, timeout_s: float = 0.0) -> SourceFrame | None:
         """The newest frame not yet returned, waiting up to ``timeout_s``; None if none."""
+
         def fresh(f: Frame | None) -> bool:
             return f is not None and f.header.seq != self._returned_seq
 
@@ -133,6 +142,7 @@ class FrameStreamSource:
         bad frame was refused since the last ``read_at`` (it was this step's: the server
         sends one frame per step), so a lockstep read never waits out its timeout for it.
         """
+
         def due(f: Frame | None) -> bool:  # or give up: the step's frame was refused
             return (f is not None and f.header.capture_s >= capture_s) or self._refused_pending > 0
 

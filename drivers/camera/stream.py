@@ -100,28 +100,43 @@ def _check(header: FrameHeader, where: str) -> FrameHeader:
         raise _bad_header(f"camera frame {where}: unknown encoding {header.encoding}")
     for name, side in (("width", header.width_px), ("height", header.height_px)):
         if not 1 <= side <= MAX_SIDE_PX:
-            raise _bad_header(f"camera frame {where}: impossible {name} {side} px "
-                                f"(1..{MAX_SIDE_PX})")
+            raise _bad_header(
+                f"camera frame {where}: impossible {name} {side} px (1..{MAX_SIDE_PX})"
+            )
     if not 0 <= header.seq <= MAX_SEQ:
         raise _bad_header(f"camera frame {where}: seq {header.seq} outside 0..{MAX_SEQ}")
     if not math.isfinite(header.capture_s):
-        raise _bad_header(f"camera frame {where}: capture time {header.capture_s!r} s "
-                            "is not finite")
+        raise _bad_header(
+            f"camera frame {where}: capture time {header.capture_s!r} s is not finite"
+        )
     raw = header.raw_bytes
     if header.encoding == RAW and header.payload_bytes != raw:
-        raise _bad_header(f"camera frame {where}: raw payload of {header.payload_bytes} bytes "
-                            f"for {header.width_px}x{header.height_px} px (needs {raw})")
+        raise _bad_header(
+            f"camera frame {where}: raw payload of {header.payload_bytes} bytes "
+            f"for {header.width_px}x{header.height_px} px (needs {raw})"
+        )
     if header.encoding == PNG and not 1 <= header.payload_bytes <= raw + PNG_SLACK_BYTES:
-        raise _bad_header(f"camera frame {where}: PNG payload of {header.payload_bytes} bytes "
-                            f"is impossible for {header.width_px}x{header.height_px} px")
+        raise _bad_header(
+            f"camera frame {where}: PNG payload of {header.payload_bytes} bytes "
+            f"is impossible for {header.width_px}x{header.height_px} px"
+        )
     return header
 
 
 def encode_header(header: FrameHeader) -> bytes:
     """The 28 header bytes; ProtocolError if a field is out of range."""
     _check(header, f"seq {header.seq}")
-    return HEADER.pack(MAGIC, VERSION, header.encoding, 0, header.seq, header.capture_s,
-                       header.width_px, header.height_px, header.payload_bytes)
+    return HEADER.pack(
+        MAGIC,
+        VERSION,
+        header.encoding,
+        0,
+        header.seq,
+        header.capture_s,
+        header.width_px,
+        header.height_px,
+        header.payload_bytes,
+    )
 
 
 def decode_header(data: bytes, *, offset: int = 0) -> FrameHeader:
@@ -133,15 +148,16 @@ def decode_header(data: bytes, *, offset: int = 0) -> FrameHeader:
     """
     where = f"at offset {offset}"
     if len(data) < HEADER_BYTES:
-        raise _bad_header(f"camera frame {where}: truncated header "
-                            f"({len(data)} of {HEADER_BYTES} bytes)")
+        raise _bad_header(
+            f"camera frame {where}: truncated header ({len(data)} of {HEADER_BYTES} bytes)"
+        )
     magic, version, encoding, reserved, seq, capture_s, width, height, size = HEADER.unpack_from(
-        data)
+        data
+    )
     if magic != MAGIC:
         raise _bad_header(f"camera frame {where}: bad magic {magic!r} (expected {MAGIC!r})")
     if version != VERSION:
-        raise _bad_header(f"camera frame {where}: version {version} (this reader speaks "
-                            f"{VERSION})")
+        raise _bad_header(f"camera frame {where}: version {version} (this reader speaks {VERSION})")
     if reserved != 0:
         raise _bad_header(f"camera frame {where}: reserved field is {reserved}, not 0")
     return _check(FrameHeader(seq, capture_s, width, height, encoding, size), where)
@@ -150,8 +166,9 @@ def decode_header(data: bytes, *, offset: int = 0) -> FrameHeader:
 def encode_frame(seq: int, capture_s: float, frame: FrameU8, encoding: int = RAW) -> bytes:
     """Header + payload of an (H, W, 3) uint8 RGB frame."""
     if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
-        raise ProtocolError(f"camera frame seq {seq}: expected (H, W, 3) uint8, got "
-                            f"{frame.shape} {frame.dtype}")
+        raise ProtocolError(
+            f"camera frame seq {seq}: expected (H, W, 3) uint8, got {frame.shape} {frame.dtype}"
+        )
     height, width = int(frame.shape[0]), int(frame.shape[1])
     if encoding == PNG:
         ok, buffer = cv2.imencode(".png", np.ascontiguousarray(frame[:, :, ::-1]))
@@ -168,8 +185,10 @@ def decode_payload(header: FrameHeader, payload: bytes) -> FrameU8:
     """The (H, W, 3) uint8 RGB frame of ``payload``; ProtocolError if it does not fit the header."""
     where = f"seq {header.seq}"
     if len(payload) != header.payload_bytes:
-        raise _bad_payload(f"camera frame {where}: truncated payload "
-                            f"({len(payload)} of {header.payload_bytes} bytes)")
+        raise _bad_payload(
+            f"camera frame {where}: truncated payload "
+            f"({len(payload)} of {header.payload_bytes} bytes)"
+        )
     shape = (header.height_px, header.width_px, 3)
     if header.encoding == RAW:
         raw: FrameU8 = np.frombuffer(payload, dtype=np.uint8).reshape(shape).copy()
@@ -178,8 +197,10 @@ def decode_payload(header: FrameHeader, payload: bytes) -> FrameU8:
     if decoded is None:
         raise _bad_payload(f"camera frame {where}: the PNG payload does not decode")
     if decoded.shape != shape:
-        raise _bad_payload(f"camera frame {where}: PNG of {decoded.shape[1]}x{decoded.shape[0]}"
-                            f" px, header says {header.width_px}x{header.height_px}")
+        raise _bad_payload(
+            f"camera frame {where}: PNG of {decoded.shape[1]}x{decoded.shape[0]}"
+            f" px, header says {header.width_px}x{header.height_px}"
+        )
     rgb: FrameU8 = np.ascontiguousarray(np.asarray(decoded, dtype=np.uint8)[:, :, ::-1])
     return rgb
 

@@ -41,9 +41,14 @@ class VideoCaptureSource:
         clock: monotonic seconds, the capture stamps.
     """
 
-    def __init__(self, target: int | str, *, width_px: int | None = None,
-                 height_px: int | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        target: int | str,
+        *,
+        width_px: int | None = None,
+        height_px: int | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.target = target
         self._clock = clock
         self._capture = cv2.VideoCapture(target)

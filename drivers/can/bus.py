@@ -105,8 +105,9 @@ class CanLink:
     def start_receiver(self, poll_s: float = 0.05) -> None:
         """Receive in a background thread; frames wait in :meth:`get` with their arrival time."""
         self._running = True
-        self._thread = threading.Thread(target=self._receive, args=(poll_s,),
-                                        name="can-rx", daemon=True)
+        self._thread = threading.Thread(
+            target=self._receive, args=(poll_s,), name="can-rx", daemon=True
+        )
         self._thread.start()
 
     def _receive(self, poll_s: float) -> None:

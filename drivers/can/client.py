@@ -83,12 +83,21 @@ class CanDriver(Driver):
 
     name = "can"
 
-    def __init__(self, interface: str = "virtual", channel: str = "hilbench", *,
-                 bitrate: int | None = None, scenario: Scenario | None = None,
-                 base_dir: Path | None = None, time_mode: str | None = None,
-                 period_s: float | None = None, client_id: int | None = None,
-                 timeout_s: float = 2.0, log_path: str | Path | None = None,
-                 fresh_wait_s: float = 0.0) -> None:
+    def __init__(
+        self,
+        interface: str = "virtual",
+        channel: str = "hilbench",
+        *,
+        bitrate: int | None = None,
+        scenario: Scenario | None = None,
+        base_dir: Path | None = None,
+        time_mode: str | None = None,
+        period_s: float | None = None,
+        client_id: int | None = None,
+        timeout_s: float = 2.0,
+        log_path: str | Path | None = None,
+        fresh_wait_s: float = 0.0,
+    ) -> None:
         super().__init__()
         mode = time_mode or (scenario.run.time_mode if scenario is not None else "lockstep")
         if mode not in ("lockstep", "realtime"):
@@ -154,8 +163,11 @@ class CanDriver(Driver):
         link.start_receiver()
         period_us = round(self.period_s * 1e6) if self.lockstep else 0
         mode = HelloMode.LOCKSTEP if self.lockstep else HelloMode.REALTIME
-        self._send(Hello(client_id=self.client_id, version=protocol_version(), mode=mode,
-                         period_us=period_us))
+        self._send(
+            Hello(
+                client_id=self.client_id, version=protocol_version(), mode=mode, period_us=period_us
+            )
+        )
         self._pump_until(lambda: self._ack is not None, "HELLO_ACK", refuse=True)
         self._pump_until(lambda: self._latest is not None, "the first state")
 
@@ -171,8 +183,11 @@ class CanDriver(Driver):
         if link is None:
             return
         try:
-            link.send(encode(Hello(client_id=self.client_id, version=protocol_version(),
-                                   mode=HelloMode.BYE)))
+            link.send(
+                encode(
+                    Hello(client_id=self.client_id, version=protocol_version(), mode=HelloMode.BYE)
+                )
+            )
         finally:
             link.close()
 
@@ -180,9 +195,15 @@ class CanDriver(Driver):
         v = cmd.velocity_mm_s
         peak = max(abs(c) for c in v)
         scale = _V_MAX_MM_S / peak if peak > _V_MAX_MM_S else 1.0  # keep the direction
-        self._send(VelocityCommand(vx_mm_s=v[0] * scale, vy_mm_s=v[1] * scale,
-                                   vz_mm_s=v[2] * scale, counter=self._cmd_counter.next(),
-                                   seq=cmd.seq % SEQ_MODULUS))
+        self._send(
+            VelocityCommand(
+                vx_mm_s=v[0] * scale,
+                vy_mm_s=v[1] * scale,
+                vz_mm_s=v[2] * scale,
+                counter=self._cmd_counter.next(),
+                seq=cmd.seq % SEQ_MODULUS,
+            )
+        )
         self._latency.sent(cmd.seq, time.perf_counter())
         self._last_sent_seq = cmd.seq
 
@@ -191,18 +212,22 @@ class CanDriver(Driver):
         if not self.lockstep:
             return
         if abs(period_s - self.period_s) > 1e-9:
-            raise ConfigError(f"advance({period_s}) but the session's lockstep period is "
-                              f"{self.period_s} s")
+            raise ConfigError(
+                f"advance({period_s}) but the session's lockstep period is {self.period_s} s"
+            )
         self._steps += 1
         step = self._steps % 256
         self._send(Step(client_id=self.client_id, seq=step))
-        self._pump_until(lambda: self._latest is not None and self._latest.step == step,
-                         f"the state of STEP {step}")
+        self._pump_until(
+            lambda: self._latest is not None and self._latest.step == step,
+            f"the state of STEP {step}",
+        )
 
     def _read(self) -> Observation:
         self._pump(0.0)
         if not self.lockstep and self.fresh_wait_s > 0 and self._latest is self._delivered:
             deadline = time.perf_counter() + self.fresh_wait_s
+
             def fresh() -> bool:
                 return self._latest is not self._delivered
 
@@ -229,8 +254,15 @@ class CanDriver(Driver):
         self._node = None
         self._send(Enable(client_id=self.client_id, on=on))
         word = "ENABLE" if on else "DISABLE"
-        self._pump_until(lambda: self._node is not None and self._node.holder == self.client_id
-                         and self._node.enabled == on, f"NODE_STATUS after {word}", refuse=True)
+        self._pump_until(
+            lambda: (
+                self._node is not None
+                and self._node.holder == self.client_id
+                and self._node.enabled == on
+            ),
+            f"NODE_STATUS after {word}",
+            refuse=True,
+        )
 
     def _pump_until(self, done: Callable[[], bool], what: str, refuse: bool = False) -> None:
         errors_before = len(self.node_errors)
@@ -239,14 +271,20 @@ class CanDriver(Driver):
             if refuse and len(self.node_errors) > errors_before:
                 error = self.node_errors[-1]
                 if error.code is ErrorCode.BUSY:
-                    raise BusyError(f"{self.name}: the plant node refused client {self.client_id}:"
-                                    " the robot is held by another controller")
-                raise ProtocolError(f"{self.name}: the plant node answered {error.code.name} "
-                                    f"while waiting for {what}")
+                    raise BusyError(
+                        f"{self.name}: the plant node refused client {self.client_id}:"
+                        " the robot is held by another controller"
+                    )
+                raise ProtocolError(
+                    f"{self.name}: the plant node answered {error.code.name} "
+                    f"while waiting for {what}"
+                )
             left_s = deadline - time.perf_counter()
             if left_s <= 0.0:
-                raise DeadlineError(f"{self.name}: no {what} within {self.timeout_s} s "
-                                    f"on {self.interface}/{self.channel}")
+                raise DeadlineError(
+                    f"{self.name}: no {what} within {self.timeout_s} s "
+                    f"on {self.interface}/{self.channel}"
+                )
             self._pump(min(left_s, 0.05), stop=done)
 
     def _pump(self, timeout_s: float, stop: Callable[[], bool] | None = None) -> None:
@@ -299,10 +337,20 @@ class CanDriver(Driver):
             applied_seq = unwrap(state.applied_seq, self._last_sent_seq, SEQ_MODULUS)
             applied_us = unwrap(state.applied_time_us, self._time_us, TIME_MODULUS_US)
             applied_stamp_s = applied_us / 1e6
-        robot = RobotState(hand_mm=state.hand_mm, joints_rad=(), status=state.status,
-                           last_applied_seq=applied_seq, last_applied_stamp_s=applied_stamp_s)
-        return Observation(seq=self._obs_seq, stamp_s=self._time_us / 1e6, hand_px=state.hand_px,
-                           target_px=state.target_px, robot_state=robot)
+        robot = RobotState(
+            hand_mm=state.hand_mm,
+            joints_rad=(),
+            status=state.status,
+            last_applied_seq=applied_seq,
+            last_applied_stamp_s=applied_stamp_s,
+        )
+        return Observation(
+            seq=self._obs_seq,
+            stamp_s=self._time_us / 1e6,
+            hand_px=state.hand_px,
+            target_px=state.target_px,
+            robot_state=robot,
+        )
 
 
 def _options(spec: DriverSpec) -> dict[str, Any]:

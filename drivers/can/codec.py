@@ -153,16 +153,23 @@ def _check_range(spec: DbcMessage, values: dict[str, Any]) -> None:
     for signal in spec.signals:
         value = values[signal.name]
         if not isinstance(value, int | float) or not math.isfinite(value):
-            raise FrameError(f"{spec.name}: {signal.name} = {value!r}", ErrorCode.OUT_OF_RANGE,
-                             spec.frame_id)
+            raise FrameError(
+                f"{spec.name}: {signal.name} = {value!r}", ErrorCode.OUT_OF_RANGE, spec.frame_id
+            )
         tol = abs(signal.scale) / 2.0
         low, high = signal.minimum, signal.maximum
         if (low is not None and value < low - tol) or (high is not None and value > high + tol):
-            raise FrameError(f"{spec.name}: {signal.name} = {value} outside [{low}, {high}]",
-                             ErrorCode.OUT_OF_RANGE, spec.frame_id)
+            raise FrameError(
+                f"{spec.name}: {signal.name} = {value} outside [{low}, {high}]",
+                ErrorCode.OUT_OF_RANGE,
+                spec.frame_id,
+            )
         if signal.choices is not None and int(value) not in signal.choices:
-            raise FrameError(f"{spec.name}: {signal.name} = {value} is not a defined code",
-                             ErrorCode.OUT_OF_RANGE, spec.frame_id)
+            raise FrameError(
+                f"{spec.name}: {signal.name} = {value} is not a defined code",
+                ErrorCode.OUT_OF_RANGE,
+                spec.frame_id,
+            )
 
 
 def _convert(kind: Any, value: Any) -> Any:
@@ -180,17 +187,22 @@ def decode(frame: can.Message, db: Database | None = None) -> CanMessage:
     db = db or database()
     fid = int(frame.arbitration_id)
     if frame.is_extended_id or frame.is_remote_frame or frame.is_error_frame or frame.is_fd:
-        raise FrameError(f"frame 0x{fid:x}: not a classic data frame with an 11-bit ID",
-                         ErrorCode.BAD_FRAME, fid)
+        raise FrameError(
+            f"frame 0x{fid:x}: not a classic data frame with an 11-bit ID", ErrorCode.BAD_FRAME, fid
+        )
     try:
         spec = db.get_message_by_frame_id(fid)
     except KeyError:
-        raise UnknownFrameError(f"frame 0x{fid:x}: not in the DBC", ErrorCode.BAD_FRAME,
-                                fid) from None
+        raise UnknownFrameError(
+            f"frame 0x{fid:x}: not in the DBC", ErrorCode.BAD_FRAME, fid
+        ) from None
     data = bytes(frame.data)
     if len(data) != spec.length or frame.dlc != spec.length:
-        raise FrameError(f"{spec.name}: {len(data)} data bytes (DLC {frame.dlc}), "
-                         f"the DBC says {spec.length}", ErrorCode.BAD_LENGTH, fid)
+        raise FrameError(
+            f"{spec.name}: {len(data)} data bytes (DLC {frame.dlc}), the DBC says {spec.length}",
+            ErrorCode.BAD_LENGTH,
+            fid,
+        )
     try:
         values = spec.decode(data, decode_choices=False, scaling=True)
     except (cantools.database.DecodeError, ValueError, KeyError) as exc:

@@ -54,7 +54,9 @@ class Stop(_Frame):
 
     DBC_NAME: ClassVar[str] = "STOP"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("client_id", "Stop_ClientId"), ("reason", "Stop_Reason"))
+        ("client_id", "Stop_ClientId"),
+        ("reason", "Stop_Reason"),
+    )
     client_id: int
     reason: int = 0
 
@@ -65,7 +67,9 @@ class Enable(_Frame):
 
     DBC_NAME: ClassVar[str] = "ENABLE"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("client_id", "Enable_ClientId"), ("on", "Enable_Request"))
+        ("client_id", "Enable_ClientId"),
+        ("on", "Enable_Request"),
+    )
     client_id: int
     on: bool
 
@@ -76,8 +80,12 @@ class ErrorFrame(_Frame):
 
     DBC_NAME: ClassVar[str] = "ERROR"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("client_id", "Error_ClientId"), ("code", "Error_Code"), ("ref_id", "Error_RefId"),
-        ("ref_seq", "Error_RefSeq"), ("count", "Error_Count"))
+        ("client_id", "Error_ClientId"),
+        ("code", "Error_Code"),
+        ("ref_id", "Error_RefId"),
+        ("ref_seq", "Error_RefSeq"),
+        ("count", "Error_Count"),
+    )
     client_id: int
     code: ErrorCode
     ref_id: int
@@ -91,8 +99,12 @@ class VelocityCommand(_Frame):
 
     DBC_NAME: ClassVar[str] = "COMMAND"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("vx_mm_s", "Cmd_Vx"), ("vy_mm_s", "Cmd_Vy"), ("vz_mm_s", "Cmd_Vz"),
-        ("counter", "Cmd_Counter"), ("seq", "Cmd_Seq"))
+        ("vx_mm_s", "Cmd_Vx"),
+        ("vy_mm_s", "Cmd_Vy"),
+        ("vz_mm_s", "Cmd_Vz"),
+        ("counter", "Cmd_Counter"),
+        ("seq", "Cmd_Seq"),
+    )
     vx_mm_s: float
     vy_mm_s: float
     vz_mm_s: float
@@ -106,8 +118,12 @@ class Alter(_Frame):
 
     DBC_NAME: ClassVar[str] = "ALTER"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("dx_mm", "Alter_Dx"), ("dy_mm", "Alter_Dy"), ("dz_mm", "Alter_Dz"),
-        ("counter", "Alter_Counter"), ("seq", "Alter_Seq"))
+        ("dx_mm", "Alter_Dx"),
+        ("dy_mm", "Alter_Dy"),
+        ("dz_mm", "Alter_Dz"),
+        ("counter", "Alter_Counter"),
+        ("seq", "Alter_Seq"),
+    )
     dx_mm: float
     dy_mm: float
     dz_mm: float
@@ -121,7 +137,9 @@ class Step(_Frame):
 
     DBC_NAME: ClassVar[str] = "STEP"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("client_id", "Step_ClientId"), ("seq", "Step_Seq"))
+        ("client_id", "Step_ClientId"),
+        ("seq", "Step_Seq"),
+    )
     client_id: int
     seq: int
 
@@ -132,12 +150,19 @@ class StateStatus(_Frame):
 
     DBC_NAME: ClassVar[str] = "STATE_STATUS"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("powered", "Status_Powered"), ("enabled", "Status_Enabled"),
-        ("watchdog_stop", "Status_WatchdogStop"), ("limit_active", "Status_LimitActive"),
-        ("fault", "Status_Fault"), ("hand_visible", "Status_HandVisible"),
-        ("target_visible", "Status_TargetVisible"), ("stop_reason", "Status_StopReason"),
-        ("counter", "Status_Counter"), ("plant_time_us", "Status_PlantTimeUs"),
-        ("report", "Status_Report"), ("step", "Status_Step"))
+        ("powered", "Status_Powered"),
+        ("enabled", "Status_Enabled"),
+        ("watchdog_stop", "Status_WatchdogStop"),
+        ("limit_active", "Status_LimitActive"),
+        ("fault", "Status_Fault"),
+        ("hand_visible", "Status_HandVisible"),
+        ("target_visible", "Status_TargetVisible"),
+        ("stop_reason", "Status_StopReason"),
+        ("counter", "Status_Counter"),
+        ("plant_time_us", "Status_PlantTimeUs"),
+        ("report", "Status_Report"),
+        ("step", "Status_Step"),
+    )
     powered: bool
     enabled: bool
     watchdog_stop: bool
@@ -158,8 +183,12 @@ class StateApplied(_Frame):
 
     DBC_NAME: ClassVar[str] = "STATE_APPLIED"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("seq", "Applied_Seq"), ("valid", "Applied_Valid"), ("time_us", "Applied_TimeUs"),
-        ("report", "Applied_Report"), ("counter", "Applied_Counter"))
+        ("seq", "Applied_Seq"),
+        ("valid", "Applied_Valid"),
+        ("time_us", "Applied_TimeUs"),
+        ("report", "Applied_Report"),
+        ("counter", "Applied_Counter"),
+    )
     seq: int
     valid: bool
     time_us: int
@@ -173,8 +202,12 @@ class StatePose(_Frame):
 
     DBC_NAME: ClassVar[str] = "STATE_POSE"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("x_mm", "Pose_X"), ("y_mm", "Pose_Y"), ("z_mm", "Pose_Z"),
-        ("report", "Pose_Report"), ("counter", "Pose_Counter"))
+        ("x_mm", "Pose_X"),
+        ("y_mm", "Pose_Y"),
+        ("z_mm", "Pose_Z"),
+        ("report", "Pose_Report"),
+        ("counter", "Pose_Counter"),
+    )
     x_mm: float
     y_mm: float
     z_mm: float
@@ -188,8 +221,11 @@ class StateHandPx(_Frame):
 
     DBC_NAME: ClassVar[str] = "STATE_HAND_PX"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("u_px", "HandPx_U"), ("v_px", "HandPx_V"), ("report", "HandPx_Report"),
-        ("counter", "HandPx_Counter"))
+        ("u_px", "HandPx_U"),
+        ("v_px", "HandPx_V"),
+        ("report", "HandPx_Report"),
+        ("counter", "HandPx_Counter"),
+    )
     u_px: float
     v_px: float
     report: int
@@ -202,8 +238,11 @@ class StateTargetPx(_Frame):
 
     DBC_NAME: ClassVar[str] = "STATE_TARGET_PX"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("u_px", "TargetPx_U"), ("v_px", "TargetPx_V"), ("report", "TargetPx_Report"),
-        ("counter", "TargetPx_Counter"))
+        ("u_px", "TargetPx_U"),
+        ("v_px", "TargetPx_V"),
+        ("report", "TargetPx_Report"),
+        ("counter", "TargetPx_Counter"),
+    )
     u_px: float
     v_px: float
     report: int
@@ -216,9 +255,12 @@ class HelloAck(_Frame):
 
     DBC_NAME: ClassVar[str] = "HELLO_ACK"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("client_id", "Ack_ClientId"), ("version", "Ack_Version"),
-        ("servo_period_us", "Ack_ServoPeriodUs"), ("watchdog_ms", "Ack_WatchdogMs"),
-        ("lockstep", "Ack_Mode"))
+        ("client_id", "Ack_ClientId"),
+        ("version", "Ack_Version"),
+        ("servo_period_us", "Ack_ServoPeriodUs"),
+        ("watchdog_ms", "Ack_WatchdogMs"),
+        ("lockstep", "Ack_Mode"),
+    )
     client_id: int
     version: int
     servo_period_us: int
@@ -232,8 +274,11 @@ class Hello(_Frame):
 
     DBC_NAME: ClassVar[str] = "HELLO"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("client_id", "Hello_ClientId"), ("version", "Hello_Version"),
-        ("mode", "Hello_Mode"), ("period_us", "Hello_PeriodUs"))
+        ("client_id", "Hello_ClientId"),
+        ("version", "Hello_Version"),
+        ("mode", "Hello_Mode"),
+        ("period_us", "Hello_PeriodUs"),
+    )
     client_id: int
     version: int
     mode: HelloMode
@@ -246,7 +291,9 @@ class Heartbeat(_Frame):
 
     DBC_NAME: ClassVar[str] = "CTRL_HEARTBEAT"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("client_id", "Hb_ClientId"), ("counter", "Hb_Counter"))
+        ("client_id", "Hb_ClientId"),
+        ("counter", "Hb_Counter"),
+    )
     client_id: int
     counter: int
 
@@ -257,10 +304,16 @@ class NodeStatus(_Frame):
 
     DBC_NAME: ClassVar[str] = "NODE_STATUS"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
-        ("holder", "Node_Holder"), ("mode", "Node_Mode"), ("enabled", "Node_Enabled"),
-        ("heartbeat_lost", "Node_HeartbeatLost"), ("stop_reason", "Node_StopReason"),
-        ("bad_frames", "Node_BadFrames"), ("counter_errors", "Node_CounterErrors"),
-        ("refused", "Node_Refused"), ("counter", "Node_Counter"))
+        ("holder", "Node_Holder"),
+        ("mode", "Node_Mode"),
+        ("enabled", "Node_Enabled"),
+        ("heartbeat_lost", "Node_HeartbeatLost"),
+        ("stop_reason", "Node_StopReason"),
+        ("bad_frames", "Node_BadFrames"),
+        ("counter_errors", "Node_CounterErrors"),
+        ("refused", "Node_Refused"),
+        ("counter", "Node_Counter"),
+    )
     holder: int
     mode: NodeMode
     enabled: bool
@@ -273,11 +326,38 @@ class NodeStatus(_Frame):
 
 
 CanMessage = (
-    Stop | Enable | ErrorFrame | VelocityCommand | Alter | Step | StateStatus | StateApplied
-    | StatePose | StateHandPx | StateTargetPx | HelloAck | Hello | Heartbeat | NodeStatus
+    Stop
+    | Enable
+    | ErrorFrame
+    | VelocityCommand
+    | Alter
+    | Step
+    | StateStatus
+    | StateApplied
+    | StatePose
+    | StateHandPx
+    | StateTargetPx
+    | HelloAck
+    | Hello
+    | Heartbeat
+    | NodeStatus
 )
 """Any frame of the DBC."""
 
 ALL_MESSAGES: tuple[type[_Frame], ...] = (
-    Stop, Enable, ErrorFrame, VelocityCommand, Alter, Step, StateStatus, StateApplied,
-    StatePose, StateHandPx, StateTargetPx, HelloAck, Hello, Heartbeat, NodeStatus)
+    Stop,
+    Enable,
+    ErrorFrame,
+    VelocityCommand,
+    Alter,
+    Step,
+    StateStatus,
+    StateApplied,
+    StatePose,
+    StateHandPx,
+    StateTargetPx,
+    HelloAck,
+    Hello,
+    Heartbeat,
+    NodeStatus,
+)

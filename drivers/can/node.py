@@ -23,9 +23,16 @@ from .plant_node import CanPlantNode
 __all__ = ["CanPlantNode", "serve_can"]
 
 
-def serve_can(core: PlantServerCore, *, interface: str, channel: str, bitrate: int | None,
-              log_path: str | None, announce: Callable[[str], None],
-              stop: threading.Event) -> None:
+def serve_can(
+    core: PlantServerCore,
+    *,
+    interface: str,
+    channel: str,
+    bitrate: int | None,
+    log_path: str | None,
+    announce: Callable[[str], None],
+    stop: threading.Event,
+) -> None:
     """Run the plant node on a CAN bus until ``stop`` is set (blocking).
 
     Args:
@@ -42,9 +49,11 @@ def serve_can(core: PlantServerCore, *, interface: str, channel: str, bitrate: i
         servo.start()
         rate = "" if bitrate is None else f", {bitrate} bit/s"
         log = f"; recording to {log_path}" if log_path else ""
-        announce(f"hil-bench plant: CAN node on {interface} channel {channel}{rate}, "
-                 f"{DBC_PATH.name} v{protocol_version()}, heartbeat consumer timeout "
-                 f"{node.consumer_timeout_s * 1e3:.0f} ms{log}")
+        announce(
+            f"hil-bench plant: CAN node on {interface} channel {channel}{rate}, "
+            f"{DBC_PATH.name} v{protocol_version()}, heartbeat consumer timeout "
+            f"{node.consumer_timeout_s * 1e3:.0f} ms{log}"
+        )
         while not stop.is_set():
             frame = link.recv(0.005)
             if frame is not None:

@@ -82,8 +82,12 @@ class CanPlantNode:
         clock: wall-clock seconds (monotonic) for the real-time heartbeat, injectable.
     """
 
-    def __init__(self, core: PlantServerCore, send: Callable[[can.Message], None],
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        core: PlantServerCore,
+        send: Callable[[can.Message], None],
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.core = core
         self._send = send
         self._clock = clock
@@ -203,8 +207,9 @@ class CanPlantNode:
             self.core.close_session(client_name(holder))
             self.holder_id = None
         lockstep = msg.mode is HelloMode.LOCKSTEP
-        options = SessionOptions(lockstep=lockstep,
-                                 period_s=msg.period_us / 1e6 if lockstep else None)
+        options = SessionOptions(
+            lockstep=lockstep, period_s=msg.period_us / 1e6 if lockstep else None
+        )
         try:
             session = self.core.open_session(client_name(cid), options)
         except BusyError:
@@ -219,10 +224,15 @@ class CanPlantNode:
         self.heartbeat_lost = False
         self.counters.reset()
         self._last_hb_s, self._last_hb_plant_s = self._clock(), session.plant.time_s
-        self._emit(HelloAck(client_id=cid, version=protocol_version(),
-                            servo_period_us=round(self.core.servo_period_s * 1e6),
-                            watchdog_ms=min(65535, round(session.watchdog_s * 1e3)),
-                            lockstep=lockstep))
+        self._emit(
+            HelloAck(
+                client_id=cid,
+                version=protocol_version(),
+                servo_period_us=round(self.core.servo_period_s * 1e6),
+                watchdog_ms=min(65535, round(session.watchdog_s * 1e3)),
+                lockstep=lockstep,
+            )
+        )
         if lockstep:  # the state before the first step; real time: the servo loop publishes
             self.publish_state(session.state(), step=0)
         self.send_status()
@@ -266,7 +276,8 @@ class CanPlantNode:
             session.disable(
                 f"heartbeat lost: no CTRL_HEARTBEAT from controller {self.holder_id} for "
                 f"{silent_s * 1e3:.0f} ms (ConsumerTimeoutMs {self.consumer_timeout_s * 1e3:.0f}"
-                " from the DBC)")
+                " from the DBC)"
+            )
             self._cause = StopReason.HEARTBEAT
         self.send_status()
 
@@ -277,8 +288,9 @@ class CanPlantNode:
         code = stop_reason_code(state.stop_reason, heartbeat, self._cause is StopReason.STOP_FRAME)
         extra = RobotStatus.WATCHDOG_STOP if heartbeat and state.stop_reason else RobotStatus.NONE
         counter = self._state_counter.next()
-        for part in state_frames(state, counter=counter, step=step, stop_reason=code,
-                                 extra_status=extra):
+        for part in state_frames(
+            state, counter=counter, step=step, stop_reason=code, extra_status=extra
+        ):
             self._emit(part)
 
     def send_status(self) -> None:
@@ -288,20 +300,35 @@ class CanPlantNode:
         if session is not None:
             mode = NodeMode.LOCKSTEP if self.core.options.lockstep else NodeMode.REALTIME
         reason = session.stop_reason if session is not None else ""
-        self._emit(NodeStatus(
-            holder=self.holder_id or 0, mode=mode,
-            enabled=bool(session is not None and session.enabled),
-            heartbeat_lost=self.heartbeat_lost,
-            stop_reason=stop_reason_code(reason, self._cause is StopReason.HEARTBEAT,
-                                         self._cause is StopReason.STOP_FRAME),
-            bad_frames=min(self.bad_frames, 65535),
-            counter_errors=min(self.counters.errors, 65535),
-            refused=min(self.core.refused_sessions, 255), counter=self._status_counter.next()))
+        self._emit(
+            NodeStatus(
+                holder=self.holder_id or 0,
+                mode=mode,
+                enabled=bool(session is not None and session.enabled),
+                heartbeat_lost=self.heartbeat_lost,
+                stop_reason=stop_reason_code(
+                    reason,
+                    self._cause is StopReason.HEARTBEAT,
+                    self._cause is StopReason.STOP_FRAME,
+                ),
+                bad_frames=min(self.bad_frames, 65535),
+                counter_errors=min(self.counters.errors, 65535),
+                refused=min(self.core.refused_sessions, 255),
+                counter=self._status_counter.next(),
+            )
+        )
 
     def _refuse(self, client_id: int, code: ErrorCode, ref_id: int, ref_seq: int = _NO_SEQ) -> None:
         self.bad_frames += 1
-        self._emit(ErrorFrame(client_id=client_id, code=code, ref_id=min(ref_id, 2047),
-                              ref_seq=ref_seq, count=min(self.bad_frames, 65535)))
+        self._emit(
+            ErrorFrame(
+                client_id=client_id,
+                code=code,
+                ref_id=min(ref_id, 2047),
+                ref_seq=ref_seq,
+                count=min(self.bad_frames, 65535),
+            )
+        )
 
     def _emit(self, msg: CanMessage) -> None:
         self._send(encode(msg))

@@ -77,8 +77,14 @@ def _clip_mm(value: float) -> float:
     return max(-_POSE_LIMIT_MM, min(_POSE_LIMIT_MM, value))
 
 
-def state_frames(state: ServerState, *, counter: int, step: int, stop_reason: StopReason,
-                 extra_status: RobotStatus = RobotStatus.NONE) -> list[StateFrame]:
+def state_frames(
+    state: ServerState,
+    *,
+    counter: int,
+    step: int,
+    stop_reason: StopReason,
+    extra_status: RobotStatus = RobotStatus.NONE,
+) -> list[StateFrame]:
     """The five STATE frames of one report (``state.seq`` modulo 256 is the report number).
 
     A feature beyond the DBC's +-650 px is reported not visible; a pose beyond
@@ -92,20 +98,39 @@ def state_frames(state: ServerState, *, counter: int, step: int, stop_reason: St
     x, y, z = (_clip_mm(v) for v in state.hand_mm)
     return [
         StateStatus(
-            powered=bool(status & RobotStatus.POWERED), enabled=bool(status & RobotStatus.ENABLED),
+            powered=bool(status & RobotStatus.POWERED),
+            enabled=bool(status & RobotStatus.ENABLED),
             watchdog_stop=bool(status & RobotStatus.WATCHDOG_STOP),
             limit_active=bool(status & RobotStatus.LIMIT_ACTIVE),
-            fault=bool(status & RobotStatus.FAULT), hand_visible=hand is not None,
-            target_visible=target is not None, stop_reason=stop_reason, counter=counter,
-            plant_time_us=round(state.plant_time_s * 1e6) % TIME_MODULUS_US, report=report,
-            step=step % REPORT_MODULUS),
-        StateApplied(seq=state.last_applied_seq % SEQ_MODULUS if applied else 0, valid=applied,
-                     time_us=applied_us % TIME_MODULUS_US, report=report, counter=counter),
+            fault=bool(status & RobotStatus.FAULT),
+            hand_visible=hand is not None,
+            target_visible=target is not None,
+            stop_reason=stop_reason,
+            counter=counter,
+            plant_time_us=round(state.plant_time_s * 1e6) % TIME_MODULUS_US,
+            report=report,
+            step=step % REPORT_MODULUS,
+        ),
+        StateApplied(
+            seq=state.last_applied_seq % SEQ_MODULUS if applied else 0,
+            valid=applied,
+            time_us=applied_us % TIME_MODULUS_US,
+            report=report,
+            counter=counter,
+        ),
         StatePose(x_mm=x, y_mm=y, z_mm=z, report=report, counter=counter),
-        StateHandPx(u_px=hand[0] if hand else 0.0, v_px=hand[1] if hand else 0.0,
-                    report=report, counter=counter),
-        StateTargetPx(u_px=target[0] if target else 0.0, v_px=target[1] if target else 0.0,
-                      report=report, counter=counter),
+        StateHandPx(
+            u_px=hand[0] if hand else 0.0,
+            v_px=hand[1] if hand else 0.0,
+            report=report,
+            counter=counter,
+        ),
+        StateTargetPx(
+            u_px=target[0] if target else 0.0,
+            v_px=target[1] if target else 0.0,
+            report=report,
+            counter=counter,
+        ),
     ]
 
 
@@ -143,9 +168,13 @@ class CanState:
 
 def _status_bits(s: StateStatus) -> RobotStatus:
     bits = RobotStatus.NONE
-    for flag, on in ((RobotStatus.POWERED, s.powered), (RobotStatus.ENABLED, s.enabled),
-                     (RobotStatus.WATCHDOG_STOP, s.watchdog_stop),
-                     (RobotStatus.LIMIT_ACTIVE, s.limit_active), (RobotStatus.FAULT, s.fault)):
+    for flag, on in (
+        (RobotStatus.POWERED, s.powered),
+        (RobotStatus.ENABLED, s.enabled),
+        (RobotStatus.WATCHDOG_STOP, s.watchdog_stop),
+        (RobotStatus.LIMIT_ACTIVE, s.limit_active),
+        (RobotStatus.FAULT, s.fault),
+    ):
         if on:
             bits |= flag
     return bits
@@ -182,11 +211,16 @@ def _assemble(parts: dict[type, tuple[float, StateFrame]]) -> CanState:
     hand = cast(StateHandPx, parts[StateHandPx][1])
     target = cast(StateTargetPx, parts[StateTargetPx][1])
     return CanState(
-        report=status.report, step=status.step, plant_time_us=status.plant_time_us,
-        status=_status_bits(status), stop_reason=status.stop_reason,
-        applied_seq=applied.seq if applied.valid else None, applied_time_us=applied.time_us,
+        report=status.report,
+        step=status.step,
+        plant_time_us=status.plant_time_us,
+        status=_status_bits(status),
+        stop_reason=status.stop_reason,
+        applied_seq=applied.seq if applied.valid else None,
+        applied_time_us=applied.time_us,
         hand_mm=(pose.x_mm, pose.y_mm, pose.z_mm),
         hand_px=(hand.u_px, hand.v_px) if status.hand_visible else None,
         target_px=(target.u_px, target.v_px) if status.target_visible else None,
-        applied_arrival_s=applied_at, arrival_s=max(t for t, _ in parts.values()),
+        applied_arrival_s=applied_at,
+        arrival_s=max(t for t, _ in parts.values()),
     )

@@ -74,8 +74,12 @@ from .protocol import VERSION
 __all__ = ["SocketDriver"]
 
 _ERRORS: Mapping[str, type[Exception]] = {
-    "nonfinite": LimitError, "range": LimitError, "not_enabled": LifecycleError,
-    "lifecycle": LifecycleError, "busy": BusyError}
+    "nonfinite": LimitError,
+    "range": LimitError,
+    "not_enabled": LifecycleError,
+    "lifecycle": LifecycleError,
+    "busy": BusyError,
+}
 
 
 class SocketDriver(Driver):
@@ -94,9 +98,18 @@ class SocketDriver(Driver):
 
     name = "socket"
 
-    def __init__(self, host: str, port: int, *, time_mode: str = "lockstep",
-                 period_s: float = 0.02, command: str = "vel", reply_timeout_s: float = 5.0,
-                 read_timeout_s: float | None = None, camera: str | None = None) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        *,
+        time_mode: str = "lockstep",
+        period_s: float = 0.02,
+        command: str = "vel",
+        reply_timeout_s: float = 5.0,
+        read_timeout_s: float | None = None,
+        camera: str | None = None,
+    ) -> None:
         super().__init__()
         if time_mode not in ("lockstep", "realtime"):
             raise ConfigError(f"time_mode = {time_mode!r}: must be 'lockstep' or 'realtime'")
@@ -125,9 +138,15 @@ class SocketDriver(Driver):
         self.server_errors: dict[str, int] = {}
 
     @classmethod
-    def from_spec(cls, spec: DriverSpec, *, scenario: Scenario | None = None,
-                  base_dir: Path | None = None, gui: bool = False,
-                  **kwargs: Any) -> SocketDriver:
+    def from_spec(
+        cls,
+        spec: DriverSpec,
+        *,
+        scenario: Scenario | None = None,
+        base_dir: Path | None = None,
+        gui: bool = False,
+        **kwargs: Any,
+    ) -> SocketDriver:
         """``socket://HOST:PORT?time_mode=..&period_s=..&command=vel|alter&timeout_s=..``.
 
         Without options the time mode and the lockstep period come from the
@@ -192,10 +211,13 @@ class SocketDriver(Driver):
         if isinstance(reply, Err):
             self.server_errors[reply.code] = self.server_errors.get(reply.code, 0) + 1
             raise _ERRORS.get(reply.code, ProtocolError)(
-                f"plant server refused {message.verb} {message.seq}: {reply.code}: {reply.text}")
+                f"plant server refused {message.verb} {message.seq}: {reply.code}: {reply.text}"
+            )
         if getattr(reply, "re", None) != message.seq:
-            raise ProtocolError(f"reply {reply.verb} answers {getattr(reply, 're', None)}, "
-                                f"not {message.verb} {message.seq}")
+            raise ProtocolError(
+                f"reply {reply.verb} answers {getattr(reply, 're', None)}, "
+                f"not {message.verb} {message.seq}"
+            )
         return received
 
     def _require_link(self) -> ClientLink:
@@ -214,8 +236,9 @@ class SocketDriver(Driver):
                 raise ProtocolError(f"HELLO answered by {reply.verb}, expected WELCOME")
             self.welcome = reply
             if self.camera is not None:
-                self.feed = CameraFeed(self.camera, self.host, self.port,
-                                       timeout_s=self.reply_timeout_s)
+                self.feed = CameraFeed(
+                    self.camera, self.host, self.port, timeout_s=self.reply_timeout_s
+                )
         except BaseException:
             self._close_feed()
             self._link.close()
@@ -294,16 +317,22 @@ class SocketDriver(Driver):
             self.last_frame = got[0], got[1]
             if self.feed.option.kind == "stream":
                 stamp_s = got[1]
-        return dataclasses.replace(obs, stamp_s=stamp_s, hand_px=None, target_px=None,
-                                   frame=None if got is None else got[2])
+        return dataclasses.replace(
+            obs,
+            stamp_s=stamp_s,
+            hand_px=None,
+            target_px=None,
+            frame=None if got is None else got[2],
+        )
 
 
 def _observation(seq: int, state: State) -> Observation:
     truth = None
     if state.truth is not None:
         t = state.truth
-        truth = Truth(t.hand_px_true, t.jacobian_px_per_mm, t.applied_velocity_mm_s,
-                      t.target_px_true)
+        truth = Truth(
+            t.hand_px_true, t.jacobian_px_per_mm, t.applied_velocity_mm_s, t.target_px_true
+        )
     robot = RobotState(
         hand_mm=state.hand_mm,
         joints_rad=state.joints,
@@ -311,5 +340,11 @@ def _observation(seq: int, state: State) -> Observation:
         last_applied_seq=state.applied_seq,
         last_applied_stamp_s=state.applied_time_s,
     )
-    return Observation(seq=seq, stamp_s=state.plant_time_s, hand_px=state.hand_px,
-                       target_px=state.target_px, robot_state=robot, truth=truth)
+    return Observation(
+        seq=seq,
+        stamp_s=state.plant_time_s,
+        hand_px=state.hand_px,
+        target_px=state.target_px,
+        robot_state=robot,
+        truth=truth,
+    )

@@ -62,8 +62,14 @@ class ClientLink:
         clock: monotonic seconds (send and arrival stamps).
     """
 
-    def __init__(self, host: str, port: int, *, connect_timeout_s: float = 2.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        *,
+        connect_timeout_s: float = 2.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.clock = clock
         self._sock = connect_tcp(host, port, connect_timeout_s, "plant server")
         self._sock.setblocking(False)
@@ -182,9 +188,12 @@ class ClientLink:
     def _arrival_s(self, ancillary: list[tuple[int, int, bytes]]) -> float:
         now_s = self.clock()
         for level, kind, payload in ancillary:
-            if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and (
-                    len(payload) >= _TIMESPEC.size):
-                seconds, nanoseconds = _TIMESPEC.unpack(payload[:_TIMESPEC.size])
+            if (
+                level == socket.SOL_SOCKET
+                and kind == _SO_TIMESTAMPNS
+                and (len(payload) >= _TIMESPEC.size)
+            ):
+                seconds, nanoseconds = _TIMESPEC.unpack(payload[: _TIMESPEC.size])
                 waited_s = time.time() - (seconds + nanoseconds * 1e-9)
                 return float(now_s - max(0.0, waited_s))
         return now_s

@@ -87,6 +87,7 @@ __all__ = [
     "encode",
 ]
 
+
 # -- framing ---------------------------------------------------------------------------------
 class LineSplitter:
     """Cuts a byte stream into lines; a line longer than :data:`MAX_LINE_BYTES` is refused.
@@ -146,8 +147,18 @@ def _text(line: bytes) -> str:
     return line.decode("ascii")
 
 
-_ARITY = {"HELLO": 3, "WELCOME": 5, "ENABLE": 0, "DISABLE": 0, "VEL": 3, "ALTER": 3,
-          "STEP": 0, "STATE?": 0, "BYE": 0, "ACK": 1}
+_ARITY = {
+    "HELLO": 3,
+    "WELCOME": 5,
+    "ENABLE": 0,
+    "DISABLE": 0,
+    "VEL": 3,
+    "ALTER": 3,
+    "STEP": 0,
+    "STATE?": 0,
+    "BYE": 0,
+    "ACK": 1,
+}
 
 
 def decode(line: bytes) -> Message:
@@ -171,8 +182,13 @@ def decode(line: bytes) -> Message:
         code = parts[1]
         if code not in ERROR_CODES:
             raise MessageError(MALFORMED, f"unknown error code {code[:32]!r}", seq)
-        return Err(seq, t_s, parse_int(parts[0], "re", -1, MAX_SEQ, seq), code,
-                   parts[2] if len(parts) == 3 else "")
+        return Err(
+            seq,
+            t_s,
+            parse_int(parts[0], "re", -1, MAX_SEQ, seq),
+            code,
+            parts[2] if len(parts) == 3 else "",
+        )
     tokens = body.split(" ") if body else []
     if len(tokens) != _ARITY[verb]:
         code = TRUNCATED if len(tokens) < _ARITY[verb] else MALFORMED
@@ -202,7 +218,12 @@ def _decode_fixed(verb: str, seq: int, t_s: float, tokens: list[str]) -> Message
     if verb == "ACK":
         return Ack(seq, t_s, parse_int(tokens[0], "re", -1, MAX_SEQ, seq))
     simple: dict[str, type[Enable | Disable | Step | StateRequest | Bye]] = {
-        "ENABLE": Enable, "DISABLE": Disable, "STEP": Step, "STATE?": StateRequest, "BYE": Bye}
+        "ENABLE": Enable,
+        "DISABLE": Disable,
+        "STEP": Step,
+        "STATE?": StateRequest,
+        "BYE": Bye,
+    }
     return simple[verb](seq, t_s)
 
 
@@ -212,9 +233,11 @@ def encode(message: Message) -> bytes:
     if isinstance(message, Hello):
         body = f"HELLO {head} {message.version} {message.mode} {fmt_float(message.period_s)}"
     elif isinstance(message, Welcome):
-        body = (f"WELCOME {head} {message.re} {message.version} "
-                f"{fmt_vector((message.servo_period_s, message.watchdog_s))} "
-                f"{fmt_float(message.max_speed_mm_s)}")
+        body = (
+            f"WELCOME {head} {message.re} {message.version} "
+            f"{fmt_vector((message.servo_period_s, message.watchdog_s))} "
+            f"{fmt_float(message.max_speed_mm_s)}"
+        )
     elif isinstance(message, Vel):
         body = f"VEL {head} {fmt_vector(message.velocity_mm_s)}"
     elif isinstance(message, Alter):

@@ -77,16 +77,29 @@ class SocketPlantServer:
         camera_encoding: ``"raw"`` RGB or ``"png"``.
     """
 
-    def __init__(self, core: PlantServerCore, *, host: str = "127.0.0.1", port: int = 0,
-                 allow_remote: bool = False, announce: Callable[[str], None] = print,
-                 clock: Callable[[], float] = time.monotonic, camera_port: int | None = None,
-                 camera_rate_hz: float | None = None, camera_encoding: str = "raw") -> None:
+    def __init__(
+        self,
+        core: PlantServerCore,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        allow_remote: bool = False,
+        announce: Callable[[str], None] = print,
+        clock: Callable[[], float] = time.monotonic,
+        camera_port: int | None = None,
+        camera_rate_hz: float | None = None,
+        camera_encoding: str = "raw",
+    ) -> None:
         if not is_loopback(host):
             if not allow_remote:
-                raise ConfigError(f"refusing to listen on {host!r}: not a loopback address "
-                                  "(pass --allow-remote to expose the robot on the network)")
-            announce(f"hil-bench plant: WARNING: listening on {host}, reachable from other "
-                     "machines; anyone who connects first commands the robot")
+                raise ConfigError(
+                    f"refusing to listen on {host!r}: not a loopback address "
+                    "(pass --allow-remote to expose the robot on the network)"
+                )
+            announce(
+                f"hil-bench plant: WARNING: listening on {host}, reachable from other "
+                "machines; anyone who connects first commands the robot"
+            )
         self.core, self.announce, self._clock = core, announce, clock
         self._t0 = clock()
         self.stats = ServerStats()
@@ -104,9 +117,15 @@ class SocketPlantServer:
         self.camera: PlantCamera | None = None
         if camera_port is not None:
             try:
-                self.camera = PlantCamera(self._open_session, core.lock, host=host,
-                                          port=camera_port, allow_remote=allow_remote,
-                                          rate_hz=camera_rate_hz, encoding=camera_encoding)
+                self.camera = PlantCamera(
+                    self._open_session,
+                    core.lock,
+                    host=host,
+                    port=camera_port,
+                    allow_remote=allow_remote,
+                    rate_hz=camera_rate_hz,
+                    encoding=camera_encoding,
+                )
             except BaseException:
                 self._listener.close()
                 raise
@@ -163,15 +182,23 @@ class SocketPlantServer:
         if holder is not None:
             self.stats.refused_busy += 1
             self._count(p.BUSY)
-            conn.send(Err(conn.next_seq(), self._now(), -1, p.BUSY,
-                          f"the robot is held by another controller ({holder.name}); "
-                          "only one controller may command it at a time"))
+            conn.send(
+                Err(
+                    conn.next_seq(),
+                    self._now(),
+                    -1,
+                    p.BUSY,
+                    f"the robot is held by another controller ({holder.name}); "
+                    "only one controller may command it at a time",
+                )
+            )
             sock.close()
             return
         self.stats.connections += 1
         self.announce(f"hil-bench plant: controller {name} connected")
-        thread = threading.Thread(target=self._serve_connection, args=(conn,),
-                                  name=f"socket {name}", daemon=True)
+        thread = threading.Thread(
+            target=self._serve_connection, args=(conn,), name=f"socket {name}", daemon=True
+        )
         self._threads = [t for t in self._threads if t.is_alive()] + [thread]
         thread.start()
 
@@ -271,20 +298,31 @@ class SocketPlantServer:
 
     def _hello(self, conn: Connection, hello: Hello) -> Message:
         if hello.version != p.VERSION:
-            raise p.MessageError(p.VERSION_MISMATCH, f"this server speaks {p.VERSION}, "
-                                 f"not {hello.version[:40]}", hello.seq)
+            raise p.MessageError(
+                p.VERSION_MISMATCH,
+                f"this server speaks {p.VERSION}, not {hello.version[:40]}",
+                hello.seq,
+            )
         if self.core.holder == conn.name:
             raise p.MessageError(p.LIFECYCLE, "HELLO twice in one connection", hello.seq)
         lockstep = hello.mode == "lockstep"
         render: RenderMode = "analytic" if self.camera is None else "rendered"
         session = self.core.open_session(
-            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None, render))
+            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None, render)
+        )
         conn.lockstep, conn.period_s = lockstep, hello.period_s
         if not lockstep:
             with self._idle:
                 self._realtime = conn
-        return Welcome(conn.next_seq(), self._now(), hello.seq, p.VERSION,
-                       self.core.servo_period_s, session.watchdog_s, session.max_speed_mm_s)
+        return Welcome(
+            conn.next_seq(),
+            self._now(),
+            hello.seq,
+            p.VERSION,
+            self.core.servo_period_s,
+            session.watchdog_s,
+            session.max_speed_mm_s,
+        )
 
     # -- replies -------------------------------------------------------------------------
     def _now(self) -> float:
@@ -306,12 +344,28 @@ class SocketPlantServer:
 
     def _state(self, conn: Connection, s: ServerState, session: ServoSession, re_: int) -> State:
         plant = session.plant
-        truth = StateTruth(plant.camera.project_point_mm(plant.hand_point_mm()),
-                           plant.true_image_jacobian_rows(), s.applied_velocity_mm_s,
-                           plant.target_point_px())
-        return State(conn.next_seq(), self._now(), re_, s.plant_time_s, s.hand_mm, s.joints,
-                     int(s.status), s.last_applied_seq, s.last_applied_time_s, s.hand_px,
-                     s.target_px, s.capture_time_s, s.stop_reason, truth)
+        truth = StateTruth(
+            plant.camera.project_point_mm(plant.hand_point_mm()),
+            plant.true_image_jacobian_rows(),
+            s.applied_velocity_mm_s,
+            plant.target_point_px(),
+        )
+        return State(
+            conn.next_seq(),
+            self._now(),
+            re_,
+            s.plant_time_s,
+            s.hand_mm,
+            s.joints,
+            int(s.status),
+            s.last_applied_seq,
+            s.last_applied_time_s,
+            s.hand_px,
+            s.target_px,
+            s.capture_time_s,
+            s.stop_reason,
+            truth,
+        )
 
     def _publish(self, state: ServerState) -> None:
         """Servo thread: push the cycle's STATE to the real-time controller."""
@@ -332,10 +386,18 @@ class SocketPlantServer:
             self._count(p.INTERNAL)
 
 
-def serve_socket(core: PlantServerCore, *, host: str, port: int, allow_remote: bool,
-                 announce: Callable[[str], None], stop: threading.Event,
-                 camera_port: int | None = None, camera_rate_hz: float | None = None,
-                 camera_encoding: str = "raw") -> None:
+def serve_socket(
+    core: PlantServerCore,
+    *,
+    host: str,
+    port: int,
+    allow_remote: bool,
+    announce: Callable[[str], None],
+    stop: threading.Event,
+    camera_port: int | None = None,
+    camera_rate_hz: float | None = None,
+    camera_encoding: str = "raw",
+) -> None:
     """Serve ``core`` over ``hilbench/1`` on ``host:port`` until ``stop`` is set.
 
     Announces ``listening on HOST:PORT`` (the real port when ``port`` is 0), and
@@ -345,6 +407,13 @@ def serve_socket(core: PlantServerCore, *, host: str, port: int, allow_remote: b
         ConfigError: ``host`` is not loopback and ``allow_remote`` is False, or
             the address cannot be bound.
     """
-    SocketPlantServer(core, host=host, port=port, allow_remote=allow_remote, announce=announce,
-                      camera_port=camera_port, camera_rate_hz=camera_rate_hz,
-                      camera_encoding=camera_encoding).serve(stop)
+    SocketPlantServer(
+        core,
+        host=host,
+        port=port,
+        allow_remote=allow_remote,
+        announce=announce,
+        camera_port=camera_port,
+        camera_rate_hz=camera_rate_hz,
+        camera_encoding=camera_encoding,
+    ).serve(stop)

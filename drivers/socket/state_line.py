@@ -101,7 +101,7 @@ def _split_fields(body: str, seq: int) -> tuple[str, dict[str, str], str]:
     reason = ""
     cut = body.find(" reason=")
     if cut >= 0:
-        body, reason = body[:cut], body[cut + len(" reason="):]
+        body, reason = body[:cut], body[cut + len(" reason=") :]
     tokens = body.split(" ") if body else []
     if not tokens:
         raise MessageError(TRUNCATED, "STATE needs re and its fields", seq)
@@ -133,8 +133,9 @@ def decode_state(seq: int, t_s: float, body: str) -> State:
         j = _floats(fields["jac"], "jac", 6, seq)
         vx, vy, vz = _floats(fields["applied_v"], "applied_v", 3, seq)
         true_target = _pair(fields.get("true_target_px", "-"), "true_target_px", seq)
-        truth = StateTruth(true_px, ((j[0], j[1], j[2]), (j[3], j[4], j[5])), (vx, vy, vz),
-                           true_target)
+        truth = StateTruth(
+            true_px, ((j[0], j[1], j[2]), (j[3], j[4], j[5])), (vx, vy, vz), true_target
+        )
     return State(
         seq=seq,
         t_s=t_s,

@@ -30,8 +30,20 @@ MAX_PERIOD_S = 10.0
 MALFORMED, TRUNCATED, OVERSIZED, UNKNOWN_VERB = "malformed", "truncated", "oversized", "unknown"
 RANGE, NONFINITE, STALE, NOT_ENABLED = "range", "nonfinite", "stale", "not_enabled"
 LIFECYCLE, BUSY, VERSION_MISMATCH, INTERNAL = "lifecycle", "busy", "version", "internal"
-ERROR_CODES = (MALFORMED, TRUNCATED, OVERSIZED, UNKNOWN_VERB, RANGE, NONFINITE, STALE,
-               NOT_ENABLED, LIFECYCLE, BUSY, VERSION_MISMATCH, INTERNAL)
+ERROR_CODES = (
+    MALFORMED,
+    TRUNCATED,
+    OVERSIZED,
+    UNKNOWN_VERB,
+    RANGE,
+    NONFINITE,
+    STALE,
+    NOT_ENABLED,
+    LIFECYCLE,
+    BUSY,
+    VERSION_MISMATCH,
+    INTERNAL,
+)
 
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _INTEGER = re.compile(r"-?\d{1,10}")

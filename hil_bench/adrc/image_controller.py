@@ -38,9 +38,7 @@ class ImageSpaceADRC:
             self.x.reset(p_px[0])
             self.y.reset(p_px[1])
 
-    def step(
-        self, p_ref_px: tuple[float, float], p_px: tuple[float, float]
-    ) -> tuple[float, float]:
+    def step(self, p_ref_px: tuple[float, float], p_px: tuple[float, float]) -> tuple[float, float]:
         """Target ``p_ref_px`` and hand ``p_px`` (px) -> ``(u_x, u_y)`` (mm/s)."""
         return self.x.step(p_ref_px[0], p_px[0]), self.y.step(p_ref_px[1], p_px[1])
 

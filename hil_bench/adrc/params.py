@@ -79,9 +79,7 @@ class AxisParams:
         unknown = sorted(set(values) - known)
         if unknown:
             raise ParameterError(f"{where}.{unknown[0]}", values[unknown[0]], "unknown parameter")
-        required = {
-            f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING
-        }
+        required = {f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING}
         missing = sorted(required - set(values))
         if missing:
             raise ParameterError(f"{where}.{missing[0]}", None, "missing parameter")

@@ -54,8 +54,6 @@ class PlantConfig:
                 f"render_mode must be 'analytic' or 'rendered', not {self.render_mode!r}"
             )
         if self.dynamics not in ("kinematic", "physics"):
-            raise ConfigError(
-                f"dynamics must be 'kinematic' or 'physics', not {self.dynamics!r}"
-            )
+            raise ConfigError(f"dynamics must be 'kinematic' or 'physics', not {self.dynamics!r}")
         if self.max_speed_mm_s is not None and not self.max_speed_mm_s > 0:
             raise ConfigError("max_speed_mm_s must be > 0")

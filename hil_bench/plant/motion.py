@@ -121,9 +121,11 @@ def clamp_to_box3(
     An axis already outside the box may only move back towards it. Plain floats.
     """
     inv_dt = 1.0 / dt_s
-    return (_clamp_axis(velocity[0], position[0], lower[0], upper[0], inv_dt),
-            _clamp_axis(velocity[1], position[1], lower[1], upper[1], inv_dt),
-            _clamp_axis(velocity[2], position[2], lower[2], upper[2], inv_dt))
+    return (
+        _clamp_axis(velocity[0], position[0], lower[0], upper[0], inv_dt),
+        _clamp_axis(velocity[1], position[1], lower[1], upper[1], inv_dt),
+        _clamp_axis(velocity[2], position[2], lower[2], upper[2], inv_dt),
+    )
 
 
 def _clamp_axis(v: float, x: float, lo: float, hi: float, inv_dt: float) -> float:
@@ -140,13 +142,15 @@ def clamp_to_box(
     velocity: FloatArray, position: FloatArray, lower: FloatArray, upper: FloatArray, dt_s: float
 ) -> FloatArray:
     """:func:`clamp_to_box3` on (3,) arrays."""
-    return np.array(clamp_to_box3(
-        np.asarray(velocity, dtype=np.float64).tolist(),
-        np.asarray(position, dtype=np.float64).tolist(),
-        np.asarray(lower, dtype=np.float64).tolist(),
-        np.asarray(upper, dtype=np.float64).tolist(),
-        dt_s,
-    ))
+    return np.array(
+        clamp_to_box3(
+            np.asarray(velocity, dtype=np.float64).tolist(),
+            np.asarray(position, dtype=np.float64).tolist(),
+            np.asarray(lower, dtype=np.float64).tolist(),
+            np.asarray(upper, dtype=np.float64).tolist(),
+            dt_s,
+        )
+    )
 
 
 def resolve_joint_rates(
@@ -175,7 +179,8 @@ def resolve_joint_rates(
             if not active[i]:
                 qdot[i] = 0.0
             elif (rate > 0.0 and q[i] + rate * dt_s > upper[i]) or (
-                    rate < 0.0 and q[i] + rate * dt_s < lower[i]):
+                rate < 0.0 and q[i] + rate * dt_s < lower[i]
+            ):
                 crossing = True
                 active[i] = False
                 qdot[i] = 0.0
@@ -207,13 +212,15 @@ def resolve_rates(
     damping: float = DEFAULT_DAMPING,
 ) -> FloatArray:
     """:func:`resolve_joint_rates` on numpy arrays: ``jacobian`` (3, n), the rest (n,)."""
-    return np.array(resolve_joint_rates(
-        np.asarray(jacobian, dtype=np.float64).tolist(),
-        np.asarray(velocity_m_s, dtype=np.float64).tolist(),
-        np.asarray(q, dtype=np.float64).tolist(),
-        np.asarray(lower, dtype=np.float64).tolist(),
-        np.asarray(upper, dtype=np.float64).tolist(),
-        np.asarray(max_rate, dtype=np.float64).tolist(),
-        dt_s,
-        damping,
-    ))
+    return np.array(
+        resolve_joint_rates(
+            np.asarray(jacobian, dtype=np.float64).tolist(),
+            np.asarray(velocity_m_s, dtype=np.float64).tolist(),
+            np.asarray(q, dtype=np.float64).tolist(),
+            np.asarray(lower, dtype=np.float64).tolist(),
+            np.asarray(upper, dtype=np.float64).tolist(),
+            np.asarray(max_rate, dtype=np.float64).tolist(),
+            dt_s,
+            damping,
+        )
+    )

@@ -73,8 +73,11 @@ class AxisPairing:
 
     def to_controller_mm_s(self, velocity_mm_s: npt.ArrayLike) -> tuple[float, float]:
         """Cartesian U (3,) mm/s -> the (u_x, u_y) that the pairing would have sent."""
-        v = velocity_mm_s if isinstance(velocity_mm_s, tuple) else np.asarray(
-            velocity_mm_s, dtype=np.float64)
+        v = (
+            velocity_mm_s
+            if isinstance(velocity_mm_s, tuple)
+            else np.asarray(velocity_mm_s, dtype=np.float64)
+        )
         return float(self.x_sign * v[self.x_axis]), float(self.y_sign * v[self.y_axis])
 
     def effective_gains_px_per_mm(self, jacobian_px_per_mm: npt.ArrayLike) -> tuple[float, float]:

@@ -266,19 +266,29 @@ class Plant:
                 (v + gain * (r - h)) / 1000.0
                 for v, r, h in zip(v_mm_s, reference_mm, hand_mm, strict=True)
             ]
-            reference_mm = (reference_mm[0] + v_mm_s[0] * chunk_s,
-                            reference_mm[1] + v_mm_s[1] * chunk_s,
-                            reference_mm[2] + v_mm_s[2] * chunk_s)
+            reference_mm = (
+                reference_mm[0] + v_mm_s[0] * chunk_s,
+                reference_mm[1] + v_mm_s[1] * chunk_s,
+                reference_mm[2] + v_mm_s[2] * chunk_s,
+            )
             qdot = resolve_joint_rates(
-                world.hand_jacobian_rows(q), hand_velocity_m_s, q,
-                self._joint_lower, self._joint_upper, self._joint_max_rate, chunk_s,
+                world.hand_jacobian_rows(q),
+                hand_velocity_m_s,
+                q,
+                self._joint_lower,
+                self._joint_upper,
+                self._joint_max_rate,
+                chunk_s,
             )
             if self._kinematic:
-                world.set_joint_positions([
-                    min(max(qi + rate * chunk_s, lo), hi)
-                    for qi, rate, lo, hi in zip(
-                        q, qdot, self._joint_lower, self._joint_upper, strict=True)
-                ])
+                world.set_joint_positions(
+                    [
+                        min(max(qi + rate * chunk_s, lo), hi)
+                        for qi, rate, lo, hi in zip(
+                            q, qdot, self._joint_lower, self._joint_upper, strict=True
+                        )
+                    ]
+                )
             else:
                 world.command_joint_rates(qdot)
                 for _ in range(steps):
@@ -288,9 +298,11 @@ class Plant:
         if not self._kinematic:
             world.command_joint_rates([0.0] * len(qdot))
         elapsed_s = n_steps * dt_s
-        applied = ((hand_mm[0] - start_mm[0]) / elapsed_s,
-                   (hand_mm[1] - start_mm[1]) / elapsed_s,
-                   (hand_mm[2] - start_mm[2]) / elapsed_s)
+        applied = (
+            (hand_mm[0] - start_mm[0]) / elapsed_s,
+            (hand_mm[1] - start_mm[1]) / elapsed_s,
+            (hand_mm[2] - start_mm[2]) / elapsed_s,
+        )
         self.time_s += elapsed_s
         self.sample_index += 1
         self._last_velocity_mm_s = applied
@@ -366,8 +378,9 @@ class Plant:
         The noise part is the change of the injected noise between the last two
         observations divided by the last control period.
         """
-        noise_rate = (np.array(self._noise_px) - np.array(self._previous_noise_px)) \
-            / self._last_period_s
+        noise_rate = (
+            np.array(self._noise_px) - np.array(self._previous_noise_px)
+        ) / self._last_period_s
         return total_disturbance_px_s(
             self.true_image_jacobian_px_per_mm(),
             np.array(self._last_velocity_mm_s),

@@ -54,8 +54,10 @@ class RobotWorld:
     ) -> None:
         self.desc = desc
         if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise ConfigError("PyBullet's GUI needs a display, and DISPLAY is not set here; "
-                              "run without --gui (DIRECT mode)")
+            raise ConfigError(
+                "PyBullet's GUI needs a display, and DISPLAY is not set here; "
+                "run without --gui (DIRECT mode)"
+            )
         self.client_id: int = p.connect(p.GUI if gui else p.DIRECT)
         if self.client_id < 0:
             raise ConfigError("PyBullet could not open its GUI (only one GUI per process)")
@@ -69,11 +71,12 @@ class RobotWorld:
         self.joints = self._read_joints()
         self.marker_link = self._link_index(desc.marker_link)
         self.marker_offset_m = np.asarray(desc.marker_offset_mm, dtype=np.float64) / 1000.0
-        self._marker_offset = tuple(float(v) for v in self.marker_offset_m) \
-            if self.marker_offset_m.any() else None
+        self._marker_offset = (
+            tuple(float(v) for v in self.marker_offset_m) if self.marker_offset_m.any() else None
+        )
         self._masked_columns = [  # (dof column, 1.0 for translation joints else 0.0)
-            (c, float(m)) for c, m in zip(self.joints.dof_columns, self.joints.translation_mask,
-                                          strict=True)
+            (c, float(m))
+            for c, m in zip(self.joints.dof_columns, self.joints.translation_mask, strict=True)
         ]
         self._zero_dofs = [0.0] * self.joints.n_dof
         self._q_cache: tuple[float, ...] | None = None
@@ -159,8 +162,11 @@ class RobotWorld:
         if len(values) != len(self.joints.indices):
             raise ValueError(f"{len(values)} joint positions for {len(self.joints.indices)} joints")
         p.resetJointStatesMultiDof(
-            self.robot_id, self._joint_index_list, [[v] for v in values],
-            targetVelocities=self._zero_rates, physicsClientId=self.client_id,
+            self.robot_id,
+            self._joint_index_list,
+            [[v] for v in values],
+            targetVelocities=self._zero_rates,
+            physicsClientId=self.client_id,
         )
         self._q_cache = tuple(values)
         self._hand_cache = None
@@ -192,7 +198,9 @@ class RobotWorld:
         """The hand point in the marker link's centre-of-mass frame (constant: both are
         fixed to the link), the local position ``calculateJacobian`` needs."""
         state = p.getLinkState(
-            self.robot_id, self.marker_link, computeForwardKinematics=True,
+            self.robot_id,
+            self.marker_link,
+            computeForwardKinematics=True,
             physicsClientId=self.client_id,
         )
         com = np.asarray(state[0], dtype=np.float64)
@@ -210,8 +218,13 @@ class RobotWorld:
         for column, value in zip(self.joints.dof_columns, q, strict=True):
             all_q[column] = float(value)
         linear, _ = p.calculateJacobian(
-            self.robot_id, self.marker_link, self._hand_local_m, all_q,
-            self._zero_dofs, self._zero_dofs, physicsClientId=self.client_id,
+            self.robot_id,
+            self.marker_link,
+            self._hand_local_m,
+            all_q,
+            self._zero_dofs,
+            self._zero_dofs,
+            physicsClientId=self.client_id,
         )
         columns = self._masked_columns
         return [[row[c] * m for c, m in columns] for row in linear]

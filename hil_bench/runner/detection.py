@@ -43,6 +43,7 @@ class FrameDetector:
         if obs.frame is None or (obs.hand_px is not None and obs.target_px is not None):
             return obs
         return dataclasses.replace(
-            obs, hand_px=self._find(obs, self.hand),
-            target_px=self._find(obs, self.target, occluder=self.hand)
+            obs,
+            hand_px=self._find(obs, self.hand),
+            target_px=self._find(obs, self.target, occluder=self.hand),
         )

@@ -68,8 +68,11 @@ class RowBuilder:
         row["applied_s"] = state.last_applied_stamp_s
         if seq <= self._newest_applied or seq not in self._capture_by_command:
             return
-        floor = self._newest_applied if self._newest_applied >= 0 else (
-            self._first_command if self._first_command is not None else seq) - 1
+        floor = (
+            self._newest_applied
+            if self._newest_applied >= 0
+            else (self._first_command if self._first_command is not None else seq) - 1
+        )
         self.lost_commands += sum(1 for s in range(floor + 1, seq) if s in self._capture_by_command)
         self._newest_applied = seq
         capture_s = self._capture_by_command.pop(seq)
@@ -112,7 +115,8 @@ class RowBuilder:
                 row["true_ref_x_px"], row["true_ref_y_px"] = true_target
                 row["true_error_px"] = math.dist(truth.hand_px_true, true_target)
             row["dist_true_x_px_s"], row["dist_true_y_px_s"] = _true_disturbance_px_s(
-                obs, controller)
+                obs, controller
+            )
         self._applied(obs, row)
         if not outcome.final:
             ax, ay = controller.adrc.x, controller.adrc.y

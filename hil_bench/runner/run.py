@@ -82,8 +82,10 @@ def scenario_pairing(scenario: Scenario) -> AxisPairing:
     pairing = scenario.controller.pairing
     if pairing == "default":
         if scenario.plant.camera not in CAMERA_PRESETS:
-            raise ScenarioError(f"plant.camera: unknown camera preset {scenario.plant.camera!r}; "
-                                f"known: {', '.join(sorted(CAMERA_PRESETS))}")
+            raise ScenarioError(
+                f"plant.camera: unknown camera preset {scenario.plant.camera!r}; "
+                f"known: {', '.join(sorted(CAMERA_PRESETS))}"
+            )
         return default_pairing(scenario.plant.camera)
     return AxisPairing.from_names(pairing.x, pairing.y)
 
@@ -102,11 +104,16 @@ def build_driver(
     scenario: Scenario, base_dir: Path | None = None, driver_kwargs: dict[str, Any] | None = None
 ) -> Driver:
     """The scenario's driver (UNCONFIGURED), wrapped in a :class:`FaultyDriver` if it has faults."""
-    driver = create_driver(scenario.run.driver, scenario=scenario, base_dir=base_dir,
-                           **(driver_kwargs or {}))
+    driver = create_driver(
+        scenario.run.driver, scenario=scenario, base_dir=base_dir, **(driver_kwargs or {})
+    )
     if scenario.faults.active():
-        driver = FaultyDriver(driver, scenario.faults, period_s=scenario.controller.period_s,
-                              seed=scenario.run.seed + 7919)
+        driver = FaultyDriver(
+            driver,
+            scenario.faults,
+            period_s=scenario.controller.period_s,
+            seed=scenario.run.seed + 7919,
+        )
     return driver
 
 
@@ -132,7 +139,9 @@ def run_scenario(
     run = scenario.run
     params = controller_params(scenario, base_dir)
     controller = EyeHandController(
-        params, scenario.controller.period_s, scenario_pairing(scenario),
+        params,
+        scenario.controller.period_s,
+        scenario_pairing(scenario),
         scenario.controller.stale_policy,
     )
     driver = build_driver(scenario, base_dir, driver_kwargs)
@@ -141,8 +150,11 @@ def run_scenario(
     except BaseException:
         driver.close()
         raise
-    mode = (TimeMode.REALTIME if run.time_mode == "realtime" or not driver.lockstep
-            else TimeMode.LOCKSTEP)
+    mode = (
+        TimeMode.REALTIME
+        if run.time_mode == "realtime" or not driver.lockstep
+        else TimeMode.LOCKSTEP
+    )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     meta: dict[str, Any] = {
@@ -175,10 +187,14 @@ def run_scenario(
         try:
             with driver:
                 loop = FixedPeriodLoop(
-                    driver, controller.control, period_s=scenario.controller.period_s,
-                    mode=mode, detect=FrameDetector(*marker_features(scenario)),
+                    driver,
+                    controller.control,
+                    period_s=scenario.controller.period_s,
+                    mode=mode,
+                    detect=FrameDetector(*marker_features(scenario)),
                     stop=_threshold_stop(run.threshold_px) if run.stop_on_threshold else None,
-                    on_tick=on_tick, duration_s=run.duration_s,
+                    on_tick=on_tick,
+                    duration_s=run.duration_s,
                 )
                 loop_result = loop.run()
                 reason = loop_result.reason.value
@@ -234,8 +250,9 @@ def _finish(
     figures: bool,
 ) -> RunResult:
     columns = read_run_log(log_path)
-    summary = summarize_run(columns, threshold_px=scenario.run.threshold_px,
-                            tail_s=scenario.run.tail_s)
+    summary = summarize_run(
+        columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
+    )
     meta.update({"stop_reason": reason, "wall_s": wall_s, "summary": summary_to_dict(summary)})
     write_run_meta(out, meta)
     written: list[Path] = []

@@ -103,9 +103,7 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = "<scenario>") -
         raise ScenarioError(_format_errors(source, exc)) from None
 
 
-def load_scenario(
-    name_or_path: str | Path, overrides: Iterable[str] = ()
-) -> tuple[Scenario, Path]:
+def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> tuple[Scenario, Path]:
     """Load, override and validate a scenario; return it with its file's path."""
     path = resolve(name_or_path)
     data = apply_overrides(_read(path), overrides)

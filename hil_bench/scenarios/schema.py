@@ -202,7 +202,8 @@ def _parse_duration(value: object) -> Duration:
         match = _DURATION.match(value)
         if match is None:
             raise ValueError(
-                f"{value!r} is not a duration: use e.g. 3, '3 samples', '40ms', '0.04s'")
+                f"{value!r} is not a duration: use e.g. 3, '3 samples', '40ms', '0.04s'"
+            )
         amount, unit = float(match.group(1)), match.group(2) or "samples"
         if unit.startswith("sample"):
             if amount != int(amount):
@@ -225,8 +226,9 @@ class Duration:
             return int(self.amount)
         count = self.amount / period_s
         if abs(count - round(count)) > 1e-6:
-            raise ValueError(f"{self.amount * 1e3:g} ms is not a whole number of "
-                             f"{period_s * 1e3:g} ms periods")
+            raise ValueError(
+                f"{self.amount * 1e3:g} ms is not a whole number of {period_s * 1e3:g} ms periods"
+            )
         return round(count)
 
     def seconds(self, period_s: float) -> float:
@@ -239,8 +241,9 @@ class Duration:
         return f"{self.amount * 1e3:g}ms"
 
 
-DurationField = Annotated[Duration, BeforeValidator(_parse_duration),
-                          PlainSerializer(str, return_type=str)]
+DurationField = Annotated[
+    Duration, BeforeValidator(_parse_duration), PlainSerializer(str, return_type=str)
+]
 Rate = Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)]
 
 
@@ -273,10 +276,20 @@ class FaultsSpec(_Strict):
 
     def active(self) -> bool:
         """Whether any fault or delay is set."""
-        return any((
-            self.camera_latency.amount, self.camera_jitter.amount, self.command_latency.amount,
-            self.command_jitter.amount, self.frame_drop_rate, self.command_drop_rate,
-            self.duplicate_rate, self.reorder_rate, self.freeze, self.burst))
+        return any(
+            (
+                self.camera_latency.amount,
+                self.camera_jitter.amount,
+                self.command_latency.amount,
+                self.command_jitter.amount,
+                self.frame_drop_rate,
+                self.command_drop_rate,
+                self.duplicate_rate,
+                self.reorder_rate,
+                self.freeze,
+                self.burst,
+            )
+        )
 
 
 class Scenario(_Strict):

@@ -88,23 +88,30 @@ class PlantServerCore:
             self.refused_sessions += 1
             raise BusyError(
                 f"the robot is held by another controller ({self.holder}); "
-                "only one controller may command it at a time")
+                "only one controller may command it at a time"
+            )
         if options.lockstep:
             if options.period_s is None or not (
-                    math.isfinite(options.period_s) and options.period_s > 0.0):
+                math.isfinite(options.period_s) and options.period_s > 0.0
+            ):
                 raise ConfigError("a lockstep session needs a period_s > 0")
             period_s = options.period_s
         else:
             period_s = self.servo_period_s
         config = plant_config_from_scenario(self.scenario, self.base_dir)
         config = dataclasses.replace(
-            config, physics_step_s=physics_step_for(period_s, self.scenario.plant.physics_step_s),
-            render_mode=options.render_mode)
+            config,
+            physics_step_s=physics_step_for(period_s, self.scenario.plant.physics_step_s),
+            render_mode=options.render_mode,
+        )
         plant = Plant(config)
         plant.reset_hand_px(self.scenario.plant.hand_start_px)
         self._session = ServoSession(
-            plant, servo_period_s=self.servo_period_s, watchdog_s=self.watchdog_s,
-            max_accel_mm_s2=self.max_accel_mm_s2)
+            plant,
+            servo_period_s=self.servo_period_s,
+            watchdog_s=self.watchdog_s,
+            max_accel_mm_s2=self.max_accel_mm_s2,
+        )
         self.holder = client
         self.options = options
         return self._session

@@ -137,7 +137,8 @@ class ServoSession:
         if seq <= self._last_command_seq:
             self.refused += 1
             raise ProtocolError(
-                f"command {seq} refused: seq must increase (last {self._last_command_seq})")
+                f"command {seq} refused: seq must increase (last {self._last_command_seq})"
+            )
 
     def set_velocity(self, seq: int, velocity_mm_s: object) -> None:
         """A hand velocity set-point (mm/s, base frame), held until the next one."""
@@ -173,8 +174,10 @@ class ServoSession:
         plant = self.plant
         if self.enabled and plant.time_s - self._last_command_time_s > self.watchdog_s + 1e-9:
             waited_ms = (plant.time_s - self._last_command_time_s) * 1e3
-            self.disable(f"watchdog: no valid command for {waited_ms:.0f} ms "
-                         f"(limit {self.watchdog_s * 1e3:.0f} ms)")
+            self.disable(
+                f"watchdog: no valid command for {waited_ms:.0f} ms "
+                f"(limit {self.watchdog_s * 1e3:.0f} ms)"
+            )
             self._watchdog_stop = True
         target = self._setpoint if self.enabled else _ZERO
         step = self.max_accel_mm_s2 * period_s

@@ -214,10 +214,15 @@ class RunLogWriter:
                 + (f" (also unknown: {', '.join(unknown[1:])})" if len(unknown) > 1 else "")
             )
         float_repr, other = float.__repr__, _format_cell
-        file.write(",".join([
-            float_repr(c) if type(c) is float else ("" if c is None else other(c))
-            for c in map(row.get, self._columns)
-        ]) + "\n")
+        file.write(
+            ",".join(
+                [
+                    float_repr(c) if type(c) is float else ("" if c is None else other(c))
+                    for c in map(row.get, self._columns)
+                ]
+            )
+            + "\n"
+        )
         file.flush()
         self._rows_written += 1
         if self._fsync_every_rows is not None and self._rows_written % self._fsync_every_rows == 0:

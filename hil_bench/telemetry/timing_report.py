@@ -59,15 +59,26 @@ class Distribution:
         if high - low <= 1e-9 * max(1.0, abs(high)):  # one value (up to rounding)
             low, high = low - 0.5, high + 0.5
         counts, edges = np.histogram(finite, bins=_HISTOGRAM_BINS, range=(low, high))
-        return cls(unit, int(finite.size), float(np.mean(finite)), p50, p95, p99,
-                   float(np.max(finite)), [float(e) for e in edges], [int(c) for c in counts])
+        return cls(
+            unit,
+            int(finite.size),
+            float(np.mean(finite)),
+            p50,
+            p95,
+            p99,
+            float(np.max(finite)),
+            [float(e) for e in edges],
+            [int(c) for c in counts],
+        )
 
     def line(self, name: str) -> str:
         """One line of text: ``name  p50 / p95 / p99 / max unit (n)``."""
         if self.count == 0:
             return f"{name:22s} n/a"
-        return (f"{name:22s} p50 {self.p50:9.3f}  p95 {self.p95:9.3f}  p99 {self.p99:9.3f}  "
-                f"max {self.max:9.3f} {self.unit}  (n={self.count})")
+        return (
+            f"{name:22s} p50 {self.p50:9.3f}  p95 {self.p95:9.3f}  p99 {self.p99:9.3f}  "
+            f"max {self.max:9.3f} {self.unit}  (n={self.count})"
+        )
 
 
 @dataclass(frozen=True)
@@ -133,8 +144,13 @@ def format_timing_report(report: TimingReport) -> str:
     injected = counts.get("injected")
     if isinstance(injected, dict):
         nonzero = {k: v for k, v in injected.items() if v}
-        lines.append("  injected: " + (", ".join(f"{k} {v}" for k, v in nonzero.items())
-                                       or "no drops, duplicates, reorders, freezes or bursts"))
+        lines.append(
+            "  injected: "
+            + (
+                ", ".join(f"{k} {v}" for k, v in nonzero.items())
+                or "no drops, duplicates, reorders, freezes or bursts"
+            )
+        )
     return "\n".join(lines)
 
 
@@ -161,9 +177,18 @@ def _plot(report: TimingReport, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = [n for n in ("e2e_latency_ms", "command_latency_ms", "period_error_us",
-                         "stage_acquire_us", "stage_detect_us", "stage_control_us")
-             if report.distributions[n].count]
+    names = [
+        n
+        for n in (
+            "e2e_latency_ms",
+            "command_latency_ms",
+            "period_error_us",
+            "stage_acquire_us",
+            "stage_detect_us",
+            "stage_control_us",
+        )
+        if report.distributions[n].count
+    ]
     cols = 3
     rows = max(1, math.ceil(len(names) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(12, 3.2 * rows), squeeze=False)
@@ -178,7 +203,7 @@ def _plot(report: TimingReport, path: Path) -> Path:
         ax.set_title(name.replace("_", " "), fontsize=10)
         ax.set_xlabel(dist.unit)
         ax.set_ylabel("samples")
-    for ax in list(axes.flat)[len(names):]:
+    for ax in list(axes.flat)[len(names) :]:
         ax.axis("off")
     fig.suptitle(f"timing report, h = {report.period_s * 1e3:g} ms")
     fig.tight_layout()

@@ -127,9 +127,11 @@ class CameraModel:
         x, y, z = float(point_mm[0]), float(point_mm[1]), float(point_mm[2])
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._rows
         tx, ty, tz = self.t_mm
-        return (r00 * x + r01 * y + r02 * z + tx,
-                r10 * x + r11 * y + r12 * z + ty,
-                r20 * x + r21 * y + r22 * z + tz)
+        return (
+            r00 * x + r01 * y + r02 * z + tx,
+            r10 * x + r11 * y + r12 * z + ty,
+            r20 * x + r21 * y + r22 * z + tz,
+        )
 
     def project_point_mm(self, point_mm: Sequence[float]) -> tuple[float, float]:
         """One work-frame point (3,) mm -> centred image px (x, y); NaN at or behind the camera.
@@ -175,8 +177,10 @@ class CameraModel:
         (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self._rows
         gx = self.fx_px / (zc * zc)
         gy = -self.fy_px / (zc * zc)
-        return ((gx * (a0 * zc - xc * c0), gx * (a1 * zc - xc * c1), gx * (a2 * zc - xc * c2)),
-                (gy * (b0 * zc - yc * c0), gy * (b1 * zc - yc * c1), gy * (b2 * zc - yc * c2)))
+        return (
+            (gx * (a0 * zc - xc * c0), gx * (a1 * zc - xc * c1), gx * (a2 * zc - xc * c2)),
+            (gy * (b0 * zc - yc * c0), gy * (b1 * zc - yc * c1), gy * (b2 * zc - yc * c2)),
+        )
 
     def jacobian_px_per_mm(self, point_mm: npt.ArrayLike) -> FloatArray:
         """The image Jacobian d(p_px)/d(W_mm) at a work-frame point (3,): shape (2, 3)."""

@@ -67,8 +67,9 @@ def detect_feature_px(
     cv2.drawContours(filled, [best], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
     if occluder is not None:
         hull = np.zeros((h, w), dtype=np.uint8)
-        cv2.drawContours(hull, [cv2.convexHull(best)], -1, 255, thickness=cv2.FILLED,
-                         offset=(-x, -y))
+        cv2.drawContours(
+            hull, [cv2.convexHull(best)], -1, 255, thickness=cv2.FILLED, offset=(-x, -y)
+        )
         covered = _mask(frame[y : y + h, x : x + w], occluder)
         filled |= hull & covered
     moments = cv2.moments(filled, binaryImage=True)

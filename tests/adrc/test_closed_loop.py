@@ -45,7 +45,7 @@ def test_table1_static_approach_settles_within_10px_and_holds_below_2px(seed: in
     settled = next(k for k, e in enumerate(errors) if e < 10.0)
     assert settled * SIMULATION_PERIOD_S < 6.0
     assert max(errors[settled:]) < 10.0
-    last_2s = errors[-int(2.0 / SIMULATION_PERIOD_S):]
+    last_2s = errors[-int(2.0 / SIMULATION_PERIOD_S) :]
     assert sum(last_2s) / len(last_2s) < 2.0
 
 
@@ -69,8 +69,9 @@ def test_experiment_presets_reach_the_target_without_oscillation(seed: int) -> N
 def test_saturation_limits_the_control_and_the_observer_does_not_wind_up() -> None:
     params = controller_preset("table1")
     limit = 40.0
-    limited = type(params)(x=params.x.replace(u_max_mm_s=limit),
-                           y=params.y.replace(u_max_mm_s=limit))
+    limited = type(params)(
+        x=params.x.replace(u_max_mm_s=limit), y=params.y.replace(u_max_mm_s=limit)
+    )
     controller = ImageSpaceADRC(limited, SIMULATION_PERIOD_S)
     plant = IdealImagePlant(J_TRUE, (0.0, 0.0))
     p = (0.0, 0.0)

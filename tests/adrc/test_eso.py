@@ -15,8 +15,16 @@ def _observe(
 ) -> tuple[float, float]:
     """Run the Table I ESO on p' = a(t) + J_hat u; worst |z1 - p| and |z2 - a| after settle_s."""
     j_hat = TABLE1.j_hat_px_per_mm
-    eso = SecondOrderESO(TABLE1.eso_b1, TABLE1.eso_alpha1, TABLE1.eso_delta1_px,
-                         TABLE1.eso_b2, TABLE1.eso_alpha2, TABLE1.eso_delta2_px, j_hat, h)
+    eso = SecondOrderESO(
+        TABLE1.eso_b1,
+        TABLE1.eso_alpha1,
+        TABLE1.eso_delta1_px,
+        TABLE1.eso_b2,
+        TABLE1.eso_alpha2,
+        TABLE1.eso_delta2_px,
+        j_hat,
+        h,
+    )
     p, u_applied = 0.0, 0.0
     worst_p, worst_a = 0.0, 0.0
     for k in range(round(duration_s / h)):
@@ -52,9 +60,19 @@ def test_general_eso_of_order_two_matches_the_second_order_eso() -> None:
     p = TABLE1
     general = ExtendedStateObserver(
         [(p.eso_b1, p.eso_alpha1, p.eso_delta1_px), (p.eso_b2, p.eso_alpha2, p.eso_delta2_px)],
-        b0=p.j_hat_px_per_mm, h=0.02)
-    special = SecondOrderESO(p.eso_b1, p.eso_alpha1, p.eso_delta1_px, p.eso_b2, p.eso_alpha2,
-                             p.eso_delta2_px, p.j_hat_px_per_mm, 0.02)
+        b0=p.j_hat_px_per_mm,
+        h=0.02,
+    )
+    special = SecondOrderESO(
+        p.eso_b1,
+        p.eso_alpha1,
+        p.eso_delta1_px,
+        p.eso_b2,
+        p.eso_alpha2,
+        p.eso_delta2_px,
+        p.j_hat_px_per_mm,
+        0.02,
+    )
     for k in range(200):
         y, u = 30.0 * math.sin(0.1 * k), 5.0 * math.cos(0.2 * k)
         z_general = general.step(y, u)
@@ -65,8 +83,9 @@ def test_general_eso_of_order_two_matches_the_second_order_eso() -> None:
 def test_third_order_eso_observes_a_double_integrator_with_constant_disturbance() -> None:
     # x'' = a + b0 u with a = 3: z1 -> x, z2 -> x', z3 -> a
     h, b0, a = 0.001, 2.0, 3.0
-    eso = ExtendedStateObserver([(100.0, 0.9, 0.1), (300.0, 0.5, 0.1), (1000.0, 0.25, 0.1)],
-                                b0=b0, h=h)
+    eso = ExtendedStateObserver(
+        [(100.0, 0.9, 0.1), (300.0, 0.5, 0.1), (1000.0, 0.25, 0.1)], b0=b0, h=h
+    )
     x, v, u = 0.0, 0.0, 0.0
     for k in range(10000):
         z = eso.step(x, u)

@@ -57,10 +57,17 @@ def test_fal_object_matches_the_function(eps: float, alpha: float, delta: float)
     assert Fal(alpha, delta)(eps) == pytest.approx(fal(eps, alpha, delta), rel=1e-12, abs=1e-300)
 
 
-@pytest.mark.parametrize(("alpha", "delta", "bad"), [(0.0, 1.0, "alpha"), (1.0, 1.0, "alpha"),
-                                                      (0.5, 0.0, "delta"), (0.5, -1.0, "delta"),
-                                                      (math.nan, 1.0, "alpha"),
-                                                      (0.5, math.inf, "delta")])
+@pytest.mark.parametrize(
+    ("alpha", "delta", "bad"),
+    [
+        (0.0, 1.0, "alpha"),
+        (1.0, 1.0, "alpha"),
+        (0.5, 0.0, "delta"),
+        (0.5, -1.0, "delta"),
+        (math.nan, 1.0, "alpha"),
+        (0.5, math.inf, "delta"),
+    ],
+)
 def test_fal_object_refuses_bad_parameters(alpha: float, delta: float, bad: str) -> None:
     with pytest.raises(ParameterError, match=f"^{bad} ="):
         Fal(alpha, delta)

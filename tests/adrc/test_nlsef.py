@@ -30,11 +30,14 @@ def test_saturate_clamps_symmetrically_and_none_means_no_limit() -> None:
     assert saturate(1e9, None) == 1e9
 
 
-@pytest.mark.parametrize(("kwargs", "name"), [
-    ({"gains": [0.0], "alpha": 0.5, "delta": 1.0}, "nlsef_k0"),
-    ({"gains": [1.0], "alpha": 1.5, "delta": 1.0}, "nlsef_alpha"),
-    ({"gains": [1.0], "alpha": 0.5, "delta": -1.0}, "nlsef_delta_px"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"gains": [0.0], "alpha": 0.5, "delta": 1.0}, "nlsef_k0"),
+        ({"gains": [1.0], "alpha": 1.5, "delta": 1.0}, "nlsef_alpha"),
+        ({"gains": [1.0], "alpha": 0.5, "delta": -1.0}, "nlsef_delta_px"),
+    ],
+)
 def test_nlsef_refuses_bad_parameters_by_name(kwargs: dict, name: str) -> None:
     with pytest.raises(ParameterError, match=f"^{name} ="):
         NLSEF(**kwargs)

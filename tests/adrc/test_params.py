@@ -11,13 +11,27 @@ from hil_bench.errors import ConfigError, ParameterError
 TABLE1 = controller_preset("table1").x
 
 
-@pytest.mark.parametrize(("field", "value"), [
-    ("td_alpha", 0.0), ("td_alpha", 1.0), ("eso_alpha1", -0.1), ("eso_alpha2", 1.2),
-    ("nlsef_alpha", math.nan), ("td_delta_px", 0.0), ("eso_delta1_px", -1.0),
-    ("eso_delta2_px", math.inf), ("nlsef_delta_px", 0.0), ("td_r", 0.0), ("eso_b1", -5.0),
-    ("eso_b2", math.nan), ("nlsef_k0", 0.0), ("j_hat_px_per_mm", 0.0),
-    ("j_hat_px_per_mm", math.nan), ("u_max_mm_s", 0.0),
-])
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("td_alpha", 0.0),
+        ("td_alpha", 1.0),
+        ("eso_alpha1", -0.1),
+        ("eso_alpha2", 1.2),
+        ("nlsef_alpha", math.nan),
+        ("td_delta_px", 0.0),
+        ("eso_delta1_px", -1.0),
+        ("eso_delta2_px", math.inf),
+        ("nlsef_delta_px", 0.0),
+        ("td_r", 0.0),
+        ("eso_b1", -5.0),
+        ("eso_b2", math.nan),
+        ("nlsef_k0", 0.0),
+        ("j_hat_px_per_mm", 0.0),
+        ("j_hat_px_per_mm", math.nan),
+        ("u_max_mm_s", 0.0),
+    ],
+)
 def test_a_bad_parameter_is_refused_with_its_name(field: str, value: float) -> None:
     with pytest.raises(ParameterError, match=f"^{field} ="):
         TABLE1.replace(**{field: value})
@@ -42,16 +56,21 @@ def test_presets_hold_the_values_of_tables_one_to_three() -> None:
     assert (table1.x.eso_b1, table1.x.eso_b2, table1.x.nlsef_k0) == (10.0, 60.0, 30.0)
     experiment = controller_preset("experiment")
     assert (experiment.x.td_r, experiment.x.nlsef_k0, experiment.x.j_hat_px_per_mm) == (
-        130.0, 400.0, 0.4)
+        130.0,
+        400.0,
+        0.4,
+    )
     assert (experiment.y.eso_b1, experiment.y.eso_b2, experiment.y.nlsef_delta_px) == (
-        150.0, 200.0, 8.0)
+        150.0,
+        200.0,
+        8.0,
+    )
     assert experiment.y.j_hat_px_per_mm == 0.6
 
 
 def test_presets_load_from_a_user_file_with_base_and_overrides(tmp_path: Path) -> None:
     path = tmp_path / "mine.toml"
-    path.write_text(
-        '[controller.faster]\nx = { base = "table1", nlsef_k0 = 60.0 }\ny = "table3"\n')
+    path.write_text('[controller.faster]\nx = { base = "table1", nlsef_k0 = 60.0 }\ny = "table3"\n')
     library = load_presets(path)
     faster = library.controller("faster")
     assert faster.x == TABLE1.replace(nlsef_k0=60.0)

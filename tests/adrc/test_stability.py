@@ -18,9 +18,11 @@ def test_longest_periods_match_the_figures_in_the_docs() -> None:
     experiment = controller_preset("experiment")
     assert longest_period_s(table1, J_TRUE, resolution_s=5e-4) == pytest.approx(0.0315, abs=1e-3)
     assert longest_period_s(experiment, J_TRUE, resolution_s=5e-4) == pytest.approx(
-        0.0135, abs=1e-3)
-    assert longest_period_s(experiment, J_TRUE, non_alternating=False,
-                            resolution_s=5e-4) == pytest.approx(0.0235, abs=1e-3)
+        0.0135, abs=1e-3
+    )
+    assert longest_period_s(
+        experiment, J_TRUE, non_alternating=False, resolution_s=5e-4
+    ) == pytest.approx(0.0235, abs=1e-3)
 
 
 def test_a_period_past_the_limit_is_reported_unstable() -> None:

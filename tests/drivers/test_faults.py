@@ -92,7 +92,8 @@ def test_duplicated_and_reordered_commands_are_refused_by_the_robot_side() -> No
     _run(driver, 200)
     injected = driver.injected
     assert injected.commands_refused_downstream == (
-        injected.commands_duplicated + injected.commands_reordered)
+        injected.commands_duplicated + injected.commands_reordered
+    )
 
 
 def test_the_same_seed_injects_the_same_faults() -> None:
@@ -118,8 +119,12 @@ def test_in_real_time_delays_are_milliseconds_on_the_clock() -> None:
     clock = _WallClock()
     scenario, _ = load_scenario("paper-static")
     inner = SimDriver(scenario=scenario, time_mode="realtime", clock=clock)
-    driver = FaultyDriver(inner, FaultsSpec(camera_latency="30ms", command_latency="10ms"),
-                          period_s=PERIOD_S, clock=clock)
+    driver = FaultyDriver(
+        inner,
+        FaultsSpec(camera_latency="30ms", command_latency="10ms"),
+        period_s=PERIOD_S,
+        clock=clock,
+    )
     seen, applied = [], []
     with driver:
         assert not driver.lockstep

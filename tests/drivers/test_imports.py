@@ -6,9 +6,23 @@ import sys
 import pytest
 
 
-@pytest.mark.parametrize("module", ["drivers.camera", "drivers.socket", "drivers.can",
-                                    "drivers.sim", "drivers.faults", "drivers.tcp"])
+@pytest.mark.parametrize(
+    "module",
+    [
+        "drivers.camera",
+        "drivers.socket",
+        "drivers.can",
+        "drivers.sim",
+        "drivers.faults",
+        "drivers.tcp",
+    ],
+)
 def test_a_driver_package_imports_first_in_a_fresh_interpreter(module: str) -> None:
-    done = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True,
-                          text=True, timeout=60, check=False)
+    done = subprocess.run(
+        [sys.executable, "-c", f"import {module}"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert done.returncode == 0, done.stderr[-2000:]

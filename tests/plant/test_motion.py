@@ -50,6 +50,13 @@ def test_dls_stays_accurate_for_a_rank_deficient_jacobian_with_large_entries() -
 
 
 def test_a_joint_without_a_rate_limit_does_not_move() -> None:
-    qdot = resolve_rates(np.eye(3), np.array([1.0, 1.0, 0.0]), np.zeros(3), np.full(3, -1.0),
-                         np.full(3, 1.0), np.array([0.0, 2.0, 2.0]), 0.01)
+    qdot = resolve_rates(
+        np.eye(3),
+        np.array([1.0, 1.0, 0.0]),
+        np.zeros(3),
+        np.full(3, -1.0),
+        np.full(3, 1.0),
+        np.array([0.0, 2.0, 2.0]),
+        0.01,
+    )
     assert_allclose(qdot, 0.0)

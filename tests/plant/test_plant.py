@@ -67,10 +67,19 @@ def test_joint_limits_hold_when_pushed_outward(plant: Plant) -> None:
     assert np.linalg.norm(plant.hand_position_mm()[:2]) <= 600.0 + 0.5
 
 
-@pytest.mark.parametrize("bad", [
-    [np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0], "123", b"abc", {1.0, 2.0, 3.0},
-    np.ones((3, 1)), np.array([1.0, np.nan, 0.0]),
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        [np.nan, 0.0, 0.0],
+        [0.0, np.inf, 0.0],
+        [1.0, 2.0],
+        "123",
+        b"abc",
+        {1.0, 2.0, 3.0},
+        np.ones((3, 1)),
+        np.array([1.0, np.nan, 0.0]),
+    ],
+)
 def test_non_finite_or_malformed_command_is_a_limit_error(plant: Plant, bad: object) -> None:
     with pytest.raises(LimitError):
         plant.apply_velocity(bad, PERIOD_S)

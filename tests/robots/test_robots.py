@@ -63,10 +63,17 @@ def test_kuka_moves_the_hand_as_commanded() -> None:
 
 def test_a_joint_without_limits_is_unbounded_not_pinned(tmp_path: Path) -> None:
     scara = robot_description("scara_604s")
-    text = scara.urdf_path.read_text(encoding="utf-8").replace(
-        '<joint name="joint4_roll" type="revolute">', '<joint name="joint4_roll" type="continuous">'
-    ).replace('<limit lower="-6.2832" upper="6.2832" velocity="20.94" effort="100"/>',
-              '<limit velocity="20.94" effort="100"/>')
+    text = (
+        scara.urdf_path.read_text(encoding="utf-8")
+        .replace(
+            '<joint name="joint4_roll" type="revolute">',
+            '<joint name="joint4_roll" type="continuous">',
+        )
+        .replace(
+            '<limit lower="-6.2832" upper="6.2832" velocity="20.94" effort="100"/>',
+            '<limit velocity="20.94" effort="100"/>',
+        )
+    )
     urdf = tmp_path / "scara_continuous.urdf"
     urdf.write_text(text, encoding="utf-8")
     world = RobotWorld(dataclasses.replace(scara, urdf_path=urdf), 1 / 240, gravity=False)

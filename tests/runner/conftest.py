@@ -9,8 +9,9 @@ from hil_bench.scenarios import load_scenario
 from hil_bench.telemetry import read_run_log
 
 
-def run_shipped(name: str, out: Path, overrides: tuple[str, ...] = (),
-                figures: bool = False) -> tuple[RunResult, dict]:
+def run_shipped(
+    name: str, out: Path, overrides: tuple[str, ...] = (), figures: bool = False
+) -> tuple[RunResult, dict]:
     scenario, path = load_scenario(name, overrides)
     result = run_scenario(scenario, out, base_dir=path.parent, figures=figures)
     return result, read_run_log(result.log_path)
@@ -23,5 +24,6 @@ def static_analytic(tmp_path_factory: pytest.TempPathFactory) -> tuple[RunResult
 
 @pytest.fixture(scope="session")
 def static_rendered(tmp_path_factory: pytest.TempPathFactory) -> tuple[RunResult, dict]:
-    return run_shipped("paper-static", tmp_path_factory.mktemp("static-rendered"),
-                       ("run.mode=rendered",))
+    return run_shipped(
+        "paper-static", tmp_path_factory.mktemp("static-rendered"), ("run.mode=rendered",)
+    )

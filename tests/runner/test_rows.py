@@ -20,14 +20,17 @@ _TICK = Tick(0, 0, 0.0, 0.02, 0.02)
 
 def _row(truth: Truth) -> dict[str, object]:
     controller = EyeHandController(controller_preset("table1"), 0.02, AxisPairing())
-    obs = Observation(seq=0, stamp_s=0.0, hand_px=(10.0, 0.0), target_px=(100.4, -0.3),
-                      truth=truth)
+    obs = Observation(seq=0, stamp_s=0.0, hand_px=(10.0, 0.0), target_px=(100.4, -0.3), truth=truth)
     return RowBuilder(controller).row(TickOutcome(_TICK, obs, None, _TIMING, final=True))
 
 
 def test_the_true_target_is_logged_from_the_truth_not_from_the_detection() -> None:
-    truth = Truth((10.0, 0.0), ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)), (0.0, 0.0, 0.0),
-                  target_px_true=(100.0, 0.0))
+    truth = Truth(
+        (10.0, 0.0),
+        ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+        (0.0, 0.0, 0.0),
+        target_px_true=(100.0, 0.0),
+    )
     row = _row(truth)
     assert (row["ref_x_px"], row["ref_y_px"]) == (100.4, -0.3)  # what the camera measured
     assert (row["true_ref_x_px"], row["true_ref_y_px"]) == (100.0, 0.0)

@@ -13,11 +13,14 @@ from tests.runner.conftest import run_shipped
 PERIOD_S = 0.02
 
 
-@pytest.mark.parametrize(("faults", "samples"), [
-    (("faults.camera_latency=3",), 3),
-    (("faults.command_latency=2",), 2),
-    (('faults.camera_latency="40ms"', "faults.command_latency=1"), 3),
-])
+@pytest.mark.parametrize(
+    ("faults", "samples"),
+    [
+        (("faults.camera_latency=3",), 3),
+        (("faults.command_latency=2",), 2),
+        (('faults.camera_latency="40ms"', "faults.command_latency=1"), 3),
+    ],
+)
 def test_an_injected_latency_of_k_samples_is_measured_as_exactly_k(
     tmp_path: Path, faults: tuple[str, ...], samples: int
 ) -> None:
@@ -47,8 +50,9 @@ def test_with_10_percent_command_drops_the_run_converges_and_every_drop_is_count
 def test_a_frozen_camera_is_seen_as_stale_the_controller_holds_and_recovers(
     tmp_path: Path,
 ) -> None:
-    result, columns = run_shipped("paper-static", tmp_path,
-                                  ("faults.freeze=[{start = 100, length = 5}]",))
+    result, columns = run_shipped(
+        "paper-static", tmp_path, ("faults.freeze=[{start = 100, length = 5}]",)
+    )
     assert result.counts["stale_observations"] == 5
     assert result.counts["injected"]["frozen_reads"] == 5
     stale = columns["stale"] == 1
@@ -64,8 +68,9 @@ def test_a_frozen_camera_is_seen_as_stale_the_controller_holds_and_recovers(
 def test_a_latency_sweep_writes_the_table_and_plot_and_worsens_with_latency(
     tmp_path: Path,
 ) -> None:
-    rows = run_sweep("paper-static", [parse_vary("latency=0,40,80ms")], tmp_path,
-                     jobs=2, progress=False)
+    rows = run_sweep(
+        "paper-static", [parse_vary("latency=0,40,80ms")], tmp_path, jobs=2, progress=False
+    )
     assert (tmp_path / "sweep.csv").read_text().startswith("latency,samples_to_threshold")
     assert (tmp_path / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [r["latency"] for r in rows] == ["0ms", "40ms", "80ms"]

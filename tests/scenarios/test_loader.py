@@ -26,8 +26,10 @@ def test_the_paper_scenarios_ship_and_load() -> None:
 
 
 def test_overrides_set_nested_fields_with_toml_values() -> None:
-    scenario, _ = load_scenario("paper-static", ["controller.period_s=0.01", "run.mode=rendered",
-                                                 "plant.target.position_px=[150, 20]"])
+    scenario, _ = load_scenario(
+        "paper-static",
+        ["controller.period_s=0.01", "run.mode=rendered", "plant.target.position_px=[150, 20]"],
+    )
     assert scenario.controller.period_s == 0.01
     assert scenario.run.mode == "rendered"
     assert scenario.plant.target.position_px == (150.0, 20.0)
@@ -40,16 +42,20 @@ def test_an_override_without_a_value_is_refused() -> None:
 
 def test_a_wrong_field_in_a_file_is_named_with_the_file(tmp_path: Path) -> None:
     path = tmp_path / "bad.toml"
-    path.write_text('name = "bad"\n[plant]\ntarget = { kind = "static", position_px = [1, 2] }\n'
-                    '[controller]\nperiod_s = -0.02\n')
+    path.write_text(
+        'name = "bad"\n[plant]\ntarget = { kind = "static", position_px = [1, 2] }\n'
+        "[controller]\nperiod_s = -0.02\n"
+    )
     with pytest.raises(ScenarioError, match=r"bad.toml: controller.period_s: .*greater than 0"):
         load_scenario(path)
 
 
 def test_an_unknown_field_is_refused_by_name(tmp_path: Path) -> None:
     path = tmp_path / "typo.toml"
-    path.write_text('name = "typo"\n[plant]\ntarget = { kind = "static", position_px = [1, 2] }\n'
-                    'camra = "paper"\n')
+    path.write_text(
+        'name = "typo"\n[plant]\ntarget = { kind = "static", position_px = [1, 2] }\n'
+        'camra = "paper"\n'
+    )
     with pytest.raises(ScenarioError, match=r"typo.toml: plant.camra: Extra inputs"):
         load_scenario(path)
 
@@ -63,8 +69,10 @@ def test_an_unknown_target_kind_is_refused(tmp_path: Path) -> None:
 
 def test_jumps_must_start_at_sample_zero_and_increase(tmp_path: Path) -> None:
     path = tmp_path / "jumps.toml"
-    path.write_text('name = "j"\n[plant]\ntarget = { kind = "jumps", '
-                    'positions_px = [[1, 2], [3, 4]], at_samples = [0, 0] }\n')
+    path.write_text(
+        'name = "j"\n[plant]\ntarget = { kind = "jumps", '
+        "positions_px = [[1, 2], [3, 4]], at_samples = [0, 0] }\n"
+    )
     with pytest.raises(ScenarioError, match="strictly increasing"):
         load_scenario(path)
 

@@ -38,8 +38,17 @@ def test_a_second_controller_is_refused_while_one_holds_the_robot(core: PlantSer
 def test_nan_and_inf_are_refused_and_never_applied(core: PlantServerCore) -> None:
     session = _session(core)
     start = session.state().hand_mm
-    bad_values = ([math.nan, 0, 0], [0, math.inf, 0], [1, 2], "fast", "123", b"abc",
-                  {1, 2, 3}, iter([1, 2, 3]), np.ones((3, 1)))
+    bad_values = (
+        [math.nan, 0, 0],
+        [0, math.inf, 0],
+        [1, 2],
+        "fast",
+        "123",
+        b"abc",
+        {1, 2, 3},
+        iter([1, 2, 3]),
+        np.ones((3, 1)),
+    )
     for bad in bad_values:
         with pytest.raises(LimitError):
             session.set_velocity(1, bad)

@@ -47,8 +47,9 @@ def test_rendered_target_outside_image_is_not_found(plant: Plant) -> None:
 def test_the_detected_target_has_no_off_axis_bias(target_px: tuple[float, float]) -> None:
     # a thick target shows a side face off-axis and its detected centre moves (0.49 px
     # at (200, -100) with a 2 mm tile); the plant's printed marker does not
-    with Plant(PlantConfig(camera_preset="workcell", noise_sigma_px=0.0,
-                           target=StaticTarget(target_px))) as workcell:
+    with Plant(
+        PlantConfig(camera_preset="workcell", noise_sigma_px=0.0, target=StaticTarget(target_px))
+    ) as workcell:
         workcell.reset_hand_px((-150.0, 150.0) if target_px[0] > 0 else (150.0, -150.0))
         rendered = workcell.observe("rendered")
         assert_allclose(rendered.target_px, target_px, atol=0.05)

@@ -41,16 +41,16 @@ def camera_server(overrides: list[str]) -> Iterator[SocketPlantServer]:
 
 def _uri(server: SocketPlantServer) -> str:
     assert server.camera is not None
-    return (f"socket://127.0.0.1:{server.address[1]}?camera=stream:"
-            f"{server.camera.address[1]}")
+    return f"socket://127.0.0.1:{server.address[1]}?camera=stream:{server.camera.address[1]}"
 
 
 def test_in_lockstep_each_read_carries_the_frame_of_that_step() -> None:
     with camera_server(RENDERED) as server:
         assert server.camera is not None
         for _ in range(2):  # a second session gets the camera again
-            driver = SocketDriver("127.0.0.1", server.address[1],
-                                  camera=f"stream:{server.camera.address[1]}")
+            driver = SocketDriver(
+                "127.0.0.1", server.address[1], camera=f"stream:{server.camera.address[1]}"
+            )
             with driver:
                 assert driver.camera_mode == "frames over TCP"
                 first = driver.read()
@@ -76,7 +76,8 @@ def test_in_lockstep_each_read_carries_the_frame_of_that_step() -> None:
 
 
 def test_paper_static_over_the_camera_stream_converges_like_the_in_process_render(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     overrides = ["run.duration_s=6.0", *RENDERED]
     local, path = load_scenario("paper-static", overrides)
     sim = run_scenario(local, tmp_path / "sim", base_dir=path.parent, figures=False)
@@ -103,11 +104,12 @@ def test_paper_static_over_the_camera_stream_converges_like_the_in_process_rende
     assert local_meta["camera_mode"] == "in-process render"
 
 
-def test_without_a_camera_option_the_socket_run_is_logged_as_a_smart_camera(
-        tmp_path: Path) -> None:
+def test_without_a_camera_option_the_socket_run_is_logged_as_a_smart_camera(tmp_path: Path) -> None:
     with camera_server([]) as server:
-        scenario, path = load_scenario("paper-static", [
-            "run.duration_s=0.2", f"run.driver=socket://127.0.0.1:{server.address[1]}"])
+        scenario, path = load_scenario(
+            "paper-static",
+            ["run.duration_s=0.2", f"run.driver=socket://127.0.0.1:{server.address[1]}"],
+        )
         run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
         assert server.camera is not None
         assert server.camera.rendered == 0

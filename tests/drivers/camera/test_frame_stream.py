@@ -48,7 +48,8 @@ def _connect(server: tuple[FrameStreamServer, threading.Event]) -> FrameStreamSo
 
 
 def test_frames_arrive_in_order_with_their_seq_and_capture_time(
-        server: tuple[FrameStreamServer, threading.Event]) -> None:
+    server: tuple[FrameStreamServer, threading.Event],
+) -> None:
     source = _connect(server)
     srv = server[0]
     assert isinstance(source, CameraSource)
@@ -79,7 +80,8 @@ def test_png_frames_decode_to_the_same_pixels() -> None:
 
 
 def test_a_second_camera_client_is_closed_and_the_first_keeps_the_stream(
-        server: tuple[FrameStreamServer, threading.Event]) -> None:
+    server: tuple[FrameStreamServer, threading.Event],
+) -> None:
     first = _connect(server)
     srv = server[0]
     second = FrameStreamSource(*srv.address)
@@ -111,7 +113,7 @@ def test_a_garbled_and_truncated_stream_is_counted_and_never_handed_out() -> Non
     bad_size = bytearray(encode_frame(2, 0.06, _frame(60)))
     bad_size[21] ^= 0x01  # width no longer matches the raw payload size
     bad_png = bytearray(encode_frame(3, 0.08, _frame(80), PNG))
-    bad_png[HEADER_BYTES + 1:HEADER_BYTES + 9] = b"garbage!"  # the payload no longer decodes
+    bad_png[HEADER_BYTES + 1 : HEADER_BYTES + 9] = b"garbage!"  # the payload no longer decodes
     truncated = encode_frame(4, 0.10, _frame(90))[:-5]
     with socket.create_server(("127.0.0.1", 0)) as listener:
         source = FrameStreamSource(*listener.getsockname()[:2])

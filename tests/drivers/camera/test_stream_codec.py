@@ -29,7 +29,10 @@ from hil_bench.errors import ProtocolError
 
 frames = st.builds(
     lambda h, w, seed: np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8),
-    st.integers(1, 12), st.integers(1, 12), st.integers(0, 2**32 - 1))
+    st.integers(1, 12),
+    st.integers(1, 12),
+    st.integers(0, 2**32 - 1),
+)
 seqs = st.integers(0, 2**32 - 1)
 times = st.floats(allow_nan=False, allow_infinity=False)
 
@@ -39,8 +42,9 @@ def _split(data: bytes) -> tuple[FrameHeader, bytes]:
 
 
 @given(frames, seqs, times, st.sampled_from([RAW, PNG]))
-def test_every_frame_round_trips_exactly(frame: np.ndarray, seq: int, t: float,
-                                         encoding: int) -> None:
+def test_every_frame_round_trips_exactly(
+    frame: np.ndarray, seq: int, t: float, encoding: int
+) -> None:
     header, payload = _split(encode_frame(seq, t, frame, encoding))
     assert (header.seq, header.capture_s, header.encoding) == (seq, t, encoding)
     assert (header.height_px, header.width_px) == frame.shape[:2]
@@ -59,24 +63,38 @@ def test_the_header_is_28_bytes_big_endian() -> None:
 
 
 def _header(**fields: object) -> bytes:
-    values = {"magic": MAGIC, "version": 1, "encoding": RAW, "reserved": 0, "seq": 0,
-              "capture_s": 0.0, "width": 4, "height": 2, "size": 24, **fields}
+    values = {
+        "magic": MAGIC,
+        "version": 1,
+        "encoding": RAW,
+        "reserved": 0,
+        "seq": 0,
+        "capture_s": 0.0,
+        "width": 4,
+        "height": 2,
+        "size": 24,
+        **fields,
+    }
     return HEADER.pack(*values.values())
 
 
-@pytest.mark.parametrize(("fields", "says"), [
-    ({"magic": b"HBCX"}, "bad magic"),
-    ({"version": 2}, "version 2"),
-    ({"reserved": 1}, "reserved"),
-    ({"encoding": 9}, "unknown encoding 9"),
-    ({"width": 0, "size": 0}, "impossible width 0"),
-    ({"height": 9000}, "impossible height 9000"),
-    ({"size": 23}, "raw payload of 23 bytes"),
-    ({"encoding": PNG, "size": 0}, "PNG payload of 0 bytes"),
-    ({"capture_s": math.nan}, "not finite"),
-])
-def test_a_bad_header_is_refused_saying_what_and_where(fields: dict[str, object],
-                                                       says: str) -> None:
+@pytest.mark.parametrize(
+    ("fields", "says"),
+    [
+        ({"magic": b"HBCX"}, "bad magic"),
+        ({"version": 2}, "version 2"),
+        ({"reserved": 1}, "reserved"),
+        ({"encoding": 9}, "unknown encoding 9"),
+        ({"width": 0, "size": 0}, "impossible width 0"),
+        ({"height": 9000}, "impossible height 9000"),
+        ({"size": 23}, "raw payload of 23 bytes"),
+        ({"encoding": PNG, "size": 0}, "PNG payload of 0 bytes"),
+        ({"capture_s": math.nan}, "not finite"),
+    ],
+)
+def test_a_bad_header_is_refused_saying_what_and_where(
+    fields: dict[str, object], says: str
+) -> None:
     with pytest.raises(ProtocolError, match=says) as info:
         decode_header(_header(**fields), offset=1234)
     assert "offset 1234" in str(info.value)
@@ -111,7 +129,8 @@ def test_arbitrary_bytes_raise_only_protocol_error(data: bytes, offset: int) -> 
 @settings(max_examples=200)
 @given(frames, st.binary(max_size=64), st.integers(0, 10**4), st.integers(1, 50))
 def test_the_splitter_refuses_garbage_and_resynchronises_on_the_next_frame(
-        frame: np.ndarray, garbage: bytes, flip: int, chunk: int) -> None:
+    frame: np.ndarray, garbage: bytes, flip: int, chunk: int
+) -> None:
     good = encode_frame(1, 0.25, frame)
     corrupt = bytearray(encode_frame(0, 0.0, frame))
     corrupt[flip % HEADER_BYTES] ^= 0xFF  # one header byte garbled
@@ -119,7 +138,7 @@ def test_the_splitter_refuses_garbage_and_resynchronises_on_the_next_frame(
     splitter = FrameSplitter()
     out: list[Frame | ProtocolError] = []
     for i in range(0, len(stream), chunk):
-        out += splitter.feed(stream[i:i + chunk])
+        out += splitter.feed(stream[i : i + chunk])
     decoded = [item for item in out if isinstance(item, Frame)]
     assert all(isinstance(item, Frame | ProtocolError) for item in out)
     # the good frame always comes through intact; a garbled one never does unless the

@@ -20,8 +20,9 @@ WIDTH_PX, HEIGHT_PX, FRAMES = 160, 120, 5
 
 def _write_video(path: Path, bgr_marker: tuple[int, int, int]) -> list[tuple[int, int]]:
     """A grey video whose marker moves right 10 px a frame; its centres (col, row) px."""
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), 10.0,
-                             (WIDTH_PX, HEIGHT_PX))
+    writer = cv2.VideoWriter(
+        str(path), cv2.VideoWriter.fourcc(*"MJPG"), 10.0, (WIDTH_PX, HEIGHT_PX)
+    )
     assert writer.isOpened()
     centres = []
     for k in range(FRAMES):
@@ -59,8 +60,9 @@ def test_frames_of_a_video_file_come_out_rgb_and_the_marker_is_found(tmp_path: P
 def test_marker_thresholds_come_from_the_scenario_camera_table(tmp_path: Path) -> None:
     default, _ = load_scenario("paper-static", [])
     assert marker_features(default) == (HAND_MARKER, TARGET)
-    scenario, _ = load_scenario("paper-static", [
-        "camera.hand.rgb=[255,200,0]", "camera.hand.tolerance=50"])
+    scenario, _ = load_scenario(
+        "paper-static", ["camera.hand.rgb=[255,200,0]", "camera.hand.tolerance=50"]
+    )
     hand, target = marker_features(scenario)
     assert (hand.rgb, hand.tolerance, target) == ((255, 200, 0), 50, TARGET)
     path = tmp_path / "yellow.avi"
@@ -78,12 +80,15 @@ def test_a_camera_that_cannot_be_opened_is_a_config_error(tmp_path: Path) -> Non
         VideoCaptureSource(str(tmp_path / "missing.avi"))
 
 
-@pytest.mark.parametrize(("text", "option"), [
-    ("stream", CameraOption("stream")),
-    ("stream:5001", CameraOption("stream", port=5001)),
-    ("video:0", CameraOption("video", target=0)),
-    ("video:/tmp/a.mp4", CameraOption("video", target="/tmp/a.mp4")),
-])
+@pytest.mark.parametrize(
+    ("text", "option"),
+    [
+        ("stream", CameraOption("stream")),
+        ("stream:5001", CameraOption("stream", port=5001)),
+        ("video:0", CameraOption("video", target=0)),
+        ("video:/tmp/a.mp4", CameraOption("video", target="/tmp/a.mp4")),
+    ],
+)
 def test_the_camera_option_parses(text: str, option: CameraOption) -> None:
     assert parse_camera_option(text) == option
 

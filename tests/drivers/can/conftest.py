@@ -52,8 +52,9 @@ class VirtualNode:
 
 
 @contextmanager
-def virtual_node(overrides: tuple[str, ...] = (), log_path: Path | None = None,
-                 **core_kwargs: Any) -> Iterator[VirtualNode]:
+def virtual_node(
+    overrides: tuple[str, ...] = (), log_path: Path | None = None, **core_kwargs: Any
+) -> Iterator[VirtualNode]:
     """``serve_can`` on a fresh virtual channel, in a thread, until the block ends."""
     scenario, path = load_scenario("paper-static", list(overrides))
     core = PlantServerCore(scenario, base_dir=path.parent, **core_kwargs)
@@ -70,9 +71,15 @@ def virtual_node(overrides: tuple[str, ...] = (), log_path: Path | None = None,
 
     def run() -> None:
         try:
-            serve_can(core, interface="virtual", channel=channel, bitrate=None,
-                      log_path=None if log_path is None else str(log_path), announce=announce,
-                      stop=stop)
+            serve_can(
+                core,
+                interface="virtual",
+                channel=channel,
+                bitrate=None,
+                log_path=None if log_path is None else str(log_path),
+                announce=announce,
+                stop=stop,
+            )
         except BaseException as exc:
             errors.append(exc)
             ready.set()
@@ -99,8 +106,9 @@ def node() -> Iterator[VirtualNode]:
 
 
 # -- across processes --------------------------------------------------------------------------
-def _read_until(stream: IO[str], pattern: str, proc: subprocess.Popen[str],
-                seen: list[str]) -> re.Match[str]:
+def _read_until(
+    stream: IO[str], pattern: str, proc: subprocess.Popen[str], seen: list[str]
+) -> re.Match[str]:
     """Read lines until one matches ``pattern`` (bounded by a watchdog that kills ``proc``)."""
     timer = threading.Timer(START_TIMEOUT_S, proc.kill)
     timer.start()
@@ -120,10 +128,14 @@ def _drain(stream: IO[str], seen: list[str]) -> None:
         seen.append(line.rstrip())
 
 
-def _start(args: list[str], pattern: str) -> tuple[subprocess.Popen[str],
-                                                                     re.Match[str], list[str]]:
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            cwd=Path(__file__).resolve().parents[3])
+def _start(args: list[str], pattern: str) -> tuple[subprocess.Popen[str], re.Match[str], list[str]]:
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=Path(__file__).resolve().parents[3],
+    )
     assert proc.stdout is not None
     seen: list[str] = []
     match = _read_until(proc.stdout, pattern, proc, seen)
@@ -158,15 +170,42 @@ class RemoteBus:
 def remote_bus(tmp: Path, plant_args: tuple[str, ...] = ()) -> Iterator[RemoteBus]:
     """``python -m can_remote`` on 127.0.0.1 (free port) + ``hil-bench plant`` on it."""
     server, match, server_seen = _start(
-        [sys.executable, "-m", "can_remote", "-i", "virtual", "-c", fresh_channel("remote"),
-         "-H", "127.0.0.1", "-p", "0"], r"ws://localhost:(\d+)/")
+        [
+            sys.executable,
+            "-m",
+            "can_remote",
+            "-i",
+            "virtual",
+            "-c",
+            fresh_channel("remote"),
+            "-H",
+            "127.0.0.1",
+            "-p",
+            "0",
+        ],
+        r"ws://localhost:(\d+)/",
+    )
     url = f"ws://127.0.0.1:{match.group(1)}"
     plant_log = tmp / "plant.blf"
     try:
         plant, _, plant_seen = _start(
-            [sys.executable, "-m", "hil_bench.cli", "plant", "--transport", "can",
-             "--can-interface", "remote", "--can-channel", url, "--can-log", str(plant_log),
-             *plant_args], r"CAN node on remote")
+            [
+                sys.executable,
+                "-m",
+                "hil_bench.cli",
+                "plant",
+                "--transport",
+                "can",
+                "--can-interface",
+                "remote",
+                "--can-channel",
+                url,
+                "--can-log",
+                str(plant_log),
+                *plant_args,
+            ],
+            r"CAN node on remote",
+        )
         try:
             yield RemoteBus(url, plant_log, plant_seen, server_seen, plant)
         finally:

@@ -29,19 +29,30 @@ def test_can_driver_meets_the_contract_in_lockstep(node: VirtualNode) -> None:
 
 def test_can_driver_meets_the_contract_in_real_time() -> None:
     with virtual_node(servo_period_s=0.016) as n:
-        check_driver(lambda: CanDriver("virtual", n.channel, client_id=3, time_mode="realtime",
-                                       fresh_wait_s=0.1),
-                     ContractOptions(reads_to_apply=5))
+        check_driver(
+            lambda: CanDriver(
+                "virtual", n.channel, client_id=3, time_mode="realtime", fresh_wait_s=0.1
+            ),
+            ContractOptions(reads_to_apply=5),
+        )
 
 
 def test_a_uri_with_options_makes_a_driver_from_the_scenario() -> None:
-    scenario, _ = load_scenario("paper-static", ["run.time_mode=realtime",
-                                                 "controller.period_s=0.01"])
-    d = create_driver("can://remote/ws://127.0.0.1:1?bitrate=500000&client_id=9&timeout_s=0.5",
-                      scenario=scenario, base_dir=Path("."))
+    scenario, _ = load_scenario(
+        "paper-static", ["run.time_mode=realtime", "controller.period_s=0.01"]
+    )
+    d = create_driver(
+        "can://remote/ws://127.0.0.1:1?bitrate=500000&client_id=9&timeout_s=0.5",
+        scenario=scenario,
+        base_dir=Path("."),
+    )
     assert isinstance(d, CanDriver)
     assert (d.interface, d.channel, d.bitrate, d.client_id) == (
-        "remote", "ws://127.0.0.1:1", 500000, 9)
+        "remote",
+        "ws://127.0.0.1:1",
+        500000,
+        9,
+    )
     assert not d.lockstep
     assert d.period_s == 0.01
     assert d.timeout_s == 0.5
@@ -92,15 +103,22 @@ def test_paper_static_in_lockstep_over_can_matches_sim(tmp_path: Path) -> None:
     scenario, _ = load_scenario("paper-static", ["run.duration_s=6"])
     sim = run_scenario(scenario, tmp_path / "sim", figures=False)
     with virtual_node(("run.duration_s=6",)) as n:
-        over_can = scenario.model_copy(update={"run": scenario.run.model_copy(
-            update={"driver": f"can://virtual/{n.channel}?client_id=7"})})
+        over_can = scenario.model_copy(
+            update={
+                "run": scenario.run.model_copy(
+                    update={"driver": f"can://virtual/{n.channel}?client_id=7"}
+                )
+            }
+        )
         result = run_scenario(over_can, tmp_path / "can", figures=False)
     a, b = read_run_log(sim.log_path), read_run_log(result.log_path)
     err_sim = np.asarray(a["error_px"], dtype=float)  # measured error: CAN carries no truth
     err_can = np.asarray(b["error_px"], dtype=float)
     threshold = scenario.run.threshold_px
-    n_sim, n_can = _samples_to_threshold(err_sim, threshold), _samples_to_threshold(err_can,
-                                                                                    threshold)
+    n_sim, n_can = (
+        _samples_to_threshold(err_sim, threshold),
+        _samples_to_threshold(err_can, threshold),
+    )
     assert n_sim > 0
     assert abs(n_sim - n_can) <= 1
     assert len(err_sim) == len(err_can)

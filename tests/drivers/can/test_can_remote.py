@@ -41,11 +41,13 @@ def _first_below(error_px: np.ndarray, threshold_px: float) -> int:
     return int(below[0]) if below.size else -1
 
 
-def test_paper_static_in_lockstep_across_processes_matches_sim(remote: RemoteBus,
-                                                               tmp_path: Path) -> None:
+def test_paper_static_in_lockstep_across_processes_matches_sim(
+    remote: RemoteBus, tmp_path: Path
+) -> None:
     sim = run_scenario(SCENARIO, tmp_path / "sim", figures=False)
-    over_can = run_scenario(_with_driver(f"can://remote/{remote.url}?client_id=11"),
-                            tmp_path / "can", figures=False)
+    over_can = run_scenario(
+        _with_driver(f"can://remote/{remote.url}?client_id=11"), tmp_path / "can", figures=False
+    )
     a, b = read_run_log(sim.log_path), read_run_log(over_can.log_path)
     err_sim, err_can = (np.asarray(c["error_px"], dtype=float) for c in (a, b))
     threshold = SCENARIO.run.threshold_px
@@ -54,9 +56,14 @@ def test_paper_static_in_lockstep_across_processes_matches_sim(remote: RemoteBus
 
 
 def test_a_real_time_run_across_processes_reaches_the_threshold_with_latency(
-        remote: RemoteBus, tmp_path: Path) -> None:
-    scenario = _with_driver(f"can://remote/{remote.url}?client_id=12", "run.time_mode=realtime",
-                            "run.stop_on_threshold=true", "run.duration_s=10")
+    remote: RemoteBus, tmp_path: Path
+) -> None:
+    scenario = _with_driver(
+        f"can://remote/{remote.url}?client_id=12",
+        "run.time_mode=realtime",
+        "run.stop_on_threshold=true",
+        "run.duration_s=10",
+    )
     result = run_scenario(scenario, tmp_path / "rt", figures=False)
     assert result.reason == "stop_condition", result.summary
     latency_s = np.asarray(read_run_log(result.log_path)["latency_s"], dtype=float)
@@ -79,12 +86,18 @@ _KILLED = textwrap.dedent("""
 
 
 def test_a_killed_controller_leaves_the_robot_stopped_within_the_watchdog_time(
-        remote: RemoteBus) -> None:
+    remote: RemoteBus,
+) -> None:
     listener = CanLink(open_bus("remote", remote.url))
     listener.start_receiver()
     try:
-        out = subprocess.run([sys.executable, "-c", _KILLED, remote.url], capture_output=True,
-                             text=True, timeout=60, cwd=Path(__file__).resolve().parents[3])
+        out = subprocess.run(
+            [sys.executable, "-c", _KILLED, remote.url],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            cwd=Path(__file__).resolve().parents[3],
+        )
         assert "moving" in out.stdout, out.stderr
         last_command_s = stopped_s = heartbeat_lost_s = None
         reason = None
@@ -122,8 +135,21 @@ def test_the_plant_node_log_reads_back_and_replays(remote: RemoteBus, tmp_path: 
     ids = {f.arbitration_id for f in frames}
     assert {frame_id(VelocityCommand), frame_id(StateStatus), frame_id(NodeStatus)} <= ids
     player = subprocess.run(
-        [sys.executable, "-m", "can.player", "-i", "virtual", "-c", "replay",
-         "--ignore-timestamps", "-v", str(remote.plant_log)],
-        capture_output=True, text=True, timeout=60)
+        [
+            sys.executable,
+            "-m",
+            "can.player",
+            "-i",
+            "virtual",
+            "-c",
+            "replay",
+            "--ignore-timestamps",
+            "-v",
+            str(remote.plant_log),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert player.returncode == 0, player.stderr
     assert player.stdout.count("ID:") >= min(len(frames), 100)

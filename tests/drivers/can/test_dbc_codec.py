@@ -44,8 +44,9 @@ def test_stop_has_the_highest_priority_and_ids_are_unique_standard_ids() -> None
     ids = [m.frame_id for m in DB.messages]
     assert len(set(ids)) == len(ids)
     assert min(ids) == frame_id(Stop)
-    assert all(0 <= i < 0x800 and not m.is_extended_frame for i, m in zip(ids, DB.messages,
-                                                                          strict=True))
+    assert all(
+        0 <= i < 0x800 and not m.is_extended_frame for i, m in zip(ids, DB.messages, strict=True)
+    )
     names = [m.name for m in sorted(DB.messages, key=lambda m: m.frame_id)]
     assert names[:3] == ["STOP", "ENABLE", "ERROR"]
     assert names.index("COMMAND") < names.index("STATE_STATUS") < names.index("CTRL_HEARTBEAT")
@@ -128,13 +129,16 @@ def test_a_value_outside_its_dbc_range_is_refused_on_encode() -> None:
 def test_truncated_oversized_unknown_and_odd_frames_are_refused_on_decode() -> None:
     good = encode(VelocityCommand(1.0, 2.0, 3.0, counter=1, seq=2))
     cases = {
-        "truncated": can.Message(arbitration_id=good.arbitration_id, data=good.data[:5],
-                                 is_extended_id=False),
+        "truncated": can.Message(
+            arbitration_id=good.arbitration_id, data=good.data[:5], is_extended_id=False
+        ),
         "extended": can.Message(arbitration_id=good.arbitration_id, data=good.data),
-        "remote": can.Message(arbitration_id=good.arbitration_id, is_remote_frame=True, dlc=8,
-                              is_extended_id=False),
-        "short status": can.Message(arbitration_id=frame_id(NodeStatus), data=b"\0",
-                                    is_extended_id=False),
+        "remote": can.Message(
+            arbitration_id=good.arbitration_id, is_remote_frame=True, dlc=8, is_extended_id=False
+        ),
+        "short status": can.Message(
+            arbitration_id=frame_id(NodeStatus), data=b"\0", is_extended_id=False
+        ),
     }
     for name, frame in cases.items():
         with pytest.raises(FrameError):
@@ -155,10 +159,14 @@ def test_a_code_outside_its_value_table_is_refused_on_decode() -> None:
 
 
 @settings(max_examples=1500, deadline=None)
-@given(st.integers(0, 0x7FF) | st.sampled_from([m.frame_id for m in DB.messages]),
-       st.binary(max_size=8), st.booleans())
-def test_random_frames_decode_or_raise_only_protocol_error(fid: int, data: bytes,
-                                                           extended: bool) -> None:
+@given(
+    st.integers(0, 0x7FF) | st.sampled_from([m.frame_id for m in DB.messages]),
+    st.binary(max_size=8),
+    st.booleans(),
+)
+def test_random_frames_decode_or_raise_only_protocol_error(
+    fid: int, data: bytes, extended: bool
+) -> None:
     frame = can.Message(arbitration_id=fid, data=data, is_extended_id=extended)
     with contextlib.suppress(ProtocolError):
         decode(frame)

@@ -188,8 +188,10 @@ def test_rolling_counter_skips_are_counted_but_valid_commands_still_apply() -> N
 
 
 # -- malformed frames ------------------------------------------------------------------------
-_NODE_BOUND = [DB.get_message_by_name(n) for n in
-               ("STOP", "ENABLE", "COMMAND", "ALTER", "STEP", "HELLO", "CTRL_HEARTBEAT")]
+_NODE_BOUND = [
+    DB.get_message_by_name(n)
+    for n in ("STOP", "ENABLE", "COMMAND", "ALTER", "STEP", "HELLO", "CTRL_HEARTBEAT")
+]
 
 
 @st.composite
@@ -198,14 +200,22 @@ def malformed_frame(draw: st.DrawFn) -> can.Message:
     kind = draw(st.sampled_from(["length", "range", "extended", "remote"]))
     if kind == "length":
         size = draw(st.integers(0, 8).filter(lambda n: n != spec.length))
-        return can.Message(arbitration_id=spec.frame_id, data=draw(st.binary(min_size=size,
-                           max_size=size)), is_extended_id=False)
+        return can.Message(
+            arbitration_id=spec.frame_id,
+            data=draw(st.binary(min_size=size, max_size=size)),
+            is_extended_id=False,
+        )
     if kind in ("extended", "remote"):
-        return can.Message(arbitration_id=spec.frame_id, is_extended_id=kind == "extended",
-                           is_remote_frame=kind == "remote", dlc=spec.length,
-                           data=None if kind == "remote" else bytes(spec.length))
-    spec = draw(st.sampled_from([DB.get_message_by_name("COMMAND"),
-                                 DB.get_message_by_name("ALTER")]))
+        return can.Message(
+            arbitration_id=spec.frame_id,
+            is_extended_id=kind == "extended",
+            is_remote_frame=kind == "remote",
+            dlc=spec.length,
+            data=None if kind == "remote" else bytes(spec.length),
+        )
+    spec = draw(
+        st.sampled_from([DB.get_message_by_name("COMMAND"), DB.get_message_by_name("ALTER")])
+    )
     values: dict[str, float] = {s.name: 0 for s in spec.signals}
     signal = draw(st.sampled_from([s for s in spec.signals if s.is_signed]))
     top = (2 ** (signal.length - 1) - 1) * signal.scale
@@ -243,8 +253,10 @@ def test_random_frames_never_crash_the_node() -> None:
     h.open()
 
     @settings(max_examples=400, deadline=None)
-    @given(st.sampled_from([m.frame_id for m in DB.messages]) | st.integers(0, 0x7FF),
-           st.binary(max_size=8))
+    @given(
+        st.sampled_from([m.frame_id for m in DB.messages]) | st.integers(0, 0x7FF),
+        st.binary(max_size=8),
+    )
     def prop(fid: int, data: bytes) -> None:
         h.node.handle(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
 

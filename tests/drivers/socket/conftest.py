@@ -21,8 +21,9 @@ TIMEOUT_S = 5.0  # every blocking read in these tests gives up after this
 
 
 @contextmanager
-def running_server(overrides: tuple[str, ...] = (), **core_kwargs: Any) -> Iterator[
-        SocketPlantServer]:
+def running_server(
+    overrides: tuple[str, ...] = (), **core_kwargs: Any
+) -> Iterator[SocketPlantServer]:
     """A :class:`SocketPlantServer` serving in a thread until the block ends."""
     scenario, path = load_scenario("paper-static", list(overrides))
     core_kwargs.setdefault("servo_period_s", SERVO_PERIOD_S)

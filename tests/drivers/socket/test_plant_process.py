@@ -26,9 +26,21 @@ class PlantProcess:
 
     def __init__(self, *args: str) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "hil_bench.cli", "plant", "--transport", "socket",
-             "--port", "0", *args],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            [
+                sys.executable,
+                "-m",
+                "hil_bench.cli",
+                "plant",
+                "--transport",
+                "socket",
+                "--port",
+                "0",
+                *args,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         self.lines: queue.Queue[str | None] = queue.Queue()
         self.seen: list[str] = []
         threading.Thread(target=self._pump, daemon=True).start()
@@ -65,12 +77,14 @@ def plant() -> Iterator[PlantProcess]:
 
 
 def test_the_plant_process_announces_its_port_serves_a_run_and_stops_on_sigterm(
-        plant: PlantProcess, tmp_path: Path) -> None:
+    plant: PlantProcess, tmp_path: Path
+) -> None:
     match = plant.wait_for(r"listening on (\S+):(\d+)")
     host, port = match.group(1), int(match.group(2))
     assert host == "127.0.0.1"
-    scenario, path = load_scenario("paper-static", [
-        f'run.driver="socket://{host}:{port}"', "run.duration_s=1.0"])
+    scenario, path = load_scenario(
+        "paper-static", [f'run.driver="socket://{host}:{port}"', "run.duration_s=1.0"]
+    )
     result = run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
     assert result.reason == "duration"
     assert result.summary.samples == 50
@@ -79,8 +93,7 @@ def test_the_plant_process_announces_its_port_serves_a_run_and_stops_on_sigterm(
     plant.wait_for("hil-bench plant: stopped")
 
 
-def test_a_controller_killed_mid_run_leaves_the_plant_stopped_and_free(
-        plant: PlantProcess) -> None:
+def test_a_controller_killed_mid_run_leaves_the_plant_stopped_and_free(plant: PlantProcess) -> None:
     match = plant.wait_for(r"listening on (\S+):(\d+)")
     host, port = match.group(1), int(match.group(2))
     script = (
@@ -90,9 +103,15 @@ def test_a_controller_killed_mid_run_leaves_the_plant_stopped_and_free(
         f"d = SocketDriver({host!r}, {port}, time_mode='realtime')\n"
         "d.configure(); d.activate(); d.write(Command(0, (50.0, 0.0, 0.0), 0.0)); d.read()\n"
         "print('moving', flush=True)\n"
-        "os.kill(os.getpid(), 9)\n")
-    controller = subprocess.run([sys.executable, "-c", script], capture_output=True,
-                                text=True, timeout=STARTUP_TIMEOUT_S, check=False)
+        "os.kill(os.getpid(), 9)\n"
+    )
+    controller = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=STARTUP_TIMEOUT_S,
+        check=False,
+    )
     assert "moving" in controller.stdout
     assert controller.returncode == -signal.SIGKILL
     plant.wait_for("link closed; robot stopped")

@@ -47,14 +47,27 @@ pairs = st.tuples(reals, reals)
 text = st.text(st.characters(min_codepoint=0x20, max_codepoint=0x7E), max_size=60)
 
 states = st.builds(
-    State, seqs, times, res, times, vec3, st.lists(small, max_size=7).map(tuple),
-    st.integers(0, 31), res, times | st.just(math.nan), st.none() | pairs, st.none() | pairs,
-    times | st.just(math.nan), text.filter(lambda s: " reason=" not in s),
-    st.none() | st.builds(StateTruth, pairs, st.tuples(vec3, vec3), vec3, st.none() | pairs))
+    State,
+    seqs,
+    times,
+    res,
+    times,
+    vec3,
+    st.lists(small, max_size=7).map(tuple),
+    st.integers(0, 31),
+    res,
+    times | st.just(math.nan),
+    st.none() | pairs,
+    st.none() | pairs,
+    times | st.just(math.nan),
+    text.filter(lambda s: " reason=" not in s),
+    st.none() | st.builds(StateTruth, pairs, st.tuples(vec3, vec3), vec3, st.none() | pairs),
+)
 
 messages = st.one_of(
-    st.builds(Hello, seqs, times, st.just("hilbench/1"), st.just("lockstep"),
-              st.floats(1e-4, 10.0)),
+    st.builds(
+        Hello, seqs, times, st.just("hilbench/1"), st.just("lockstep"), st.floats(1e-4, 10.0)
+    ),
     st.builds(Hello, seqs, times, st.just("hilbench/1"), st.just("realtime"), st.just(0.0)),
     st.builds(Welcome, seqs, times, res, st.just("hilbench/1"), times, times, times),
     st.builds(Vel, seqs, times, vec3),
@@ -78,8 +91,10 @@ def test_every_message_round_trips_exactly(message: Message) -> None:
     assert len(line) <= MAX_LINE_BYTES
     decoded = decode(line[:-1])
     assert _same(decoded, message)
-    if not (isinstance(message, State) and (
-            math.isnan(message.applied_time_s) or math.isnan(message.capture_time_s))):
+    if not (
+        isinstance(message, State)
+        and (math.isnan(message.applied_time_s) or math.isnan(message.capture_time_s))
+    ):
         assert decoded == message
 
 
@@ -99,39 +114,43 @@ def test_random_bytes_decode_or_raise_only_protocol_error(data: bytes) -> None:
 @given(messages, st.integers(0, 200), st.binary(max_size=8))
 @settings(max_examples=300)
 def test_corrupted_lines_never_raise_anything_but_protocol_error(
-        message: Message, cut: int, junk: bytes) -> None:
+    message: Message, cut: int, junk: bytes
+) -> None:
     line = encode(message)[:-1]
     for variant in (line[:cut], line[:cut] + junk + line[cut:], line.replace(b" ", junk, 1)):
         with contextlib.suppress(MessageError):
             decode(variant)
 
 
-@pytest.mark.parametrize(("line", "code"), [
-    (b"VEL 1 0.0 nan 0 0", "nonfinite"),
-    (b"VEL 1 0.0 0 -inf 0", "nonfinite"),
-    (b"VEL 1 0.0 0 1e999 0", "nonfinite"),
-    (b"VEL 1 0.0 1e6 0 0", "range"),
-    (b"VEL 1 0.0 1 2", "truncated"),
-    (b"VEL 1 0.0 1 2 3 4", "malformed"),
-    (b"VEL 1 0.0 1_0 2 3", "malformed"),
-    (b"VEL 1 0.0 0x10 2 3", "malformed"),
-    (b"VEL 1 0.0 1e 2 3", "malformed"),
-    (b"VEL 1 0.0 nanx 2 3", "malformed"),
-    (b"VEL 1 0.0 Infinity 2 3", "nonfinite"),
-    (b"VEL 1 0.0 1\t 2 3", "malformed"),
-    (b"VEL 1  0.0 1 2 3", "malformed"),
-    (b"VEL -1 0.0 1 2 3", "range"),
-    (b"VEL 2147483648 0.0 1 2 3", "range"),
-    (b"VEL", "truncated"),
-    (b"FLY 1 0.0", "unknown"),
-    (b"", "unknown"),
-    (b"HELLO 1 0.0 hilbench/1 lockstep 0", "range"),
-    (b"HELLO 1 0.0 hilbench/1 sideways 0.02", "range"),
-    (b"ENABLE 1 0.0 \xff", "malformed"),
-    (b"ERR 1 0.0 -1 whatever text", "malformed"),
-    (b"STATE 1 0.0 -1 t=0.0", "truncated"),
-    (b"VEL 1 0.0 " + b"1" * MAX_LINE_BYTES, "oversized"),
-])
+@pytest.mark.parametrize(
+    ("line", "code"),
+    [
+        (b"VEL 1 0.0 nan 0 0", "nonfinite"),
+        (b"VEL 1 0.0 0 -inf 0", "nonfinite"),
+        (b"VEL 1 0.0 0 1e999 0", "nonfinite"),
+        (b"VEL 1 0.0 1e6 0 0", "range"),
+        (b"VEL 1 0.0 1 2", "truncated"),
+        (b"VEL 1 0.0 1 2 3 4", "malformed"),
+        (b"VEL 1 0.0 1_0 2 3", "malformed"),
+        (b"VEL 1 0.0 0x10 2 3", "malformed"),
+        (b"VEL 1 0.0 1e 2 3", "malformed"),
+        (b"VEL 1 0.0 nanx 2 3", "malformed"),
+        (b"VEL 1 0.0 Infinity 2 3", "nonfinite"),
+        (b"VEL 1 0.0 1\t 2 3", "malformed"),
+        (b"VEL 1  0.0 1 2 3", "malformed"),
+        (b"VEL -1 0.0 1 2 3", "range"),
+        (b"VEL 2147483648 0.0 1 2 3", "range"),
+        (b"VEL", "truncated"),
+        (b"FLY 1 0.0", "unknown"),
+        (b"", "unknown"),
+        (b"HELLO 1 0.0 hilbench/1 lockstep 0", "range"),
+        (b"HELLO 1 0.0 hilbench/1 sideways 0.02", "range"),
+        (b"ENABLE 1 0.0 \xff", "malformed"),
+        (b"ERR 1 0.0 -1 whatever text", "malformed"),
+        (b"STATE 1 0.0 -1 t=0.0", "truncated"),
+        (b"VEL 1 0.0 " + b"1" * MAX_LINE_BYTES, "oversized"),
+    ],
+)
 def test_bad_lines_get_the_documented_error_code(line: bytes, code: str) -> None:
     with pytest.raises(MessageError) as caught:
         decode(line)
@@ -149,8 +168,7 @@ def test_a_carriage_return_before_the_newline_is_accepted() -> None:
 
 
 def test_unknown_state_fields_are_ignored_for_forward_compatibility() -> None:
-    line = (b"STATE 1 0.5 -1 t=0.5 hand_mm=1,2,3 joints=- status=3 applied=-1 applied_t=- "
-            b"x_vendor=7")
+    line = b"STATE 1 0.5 -1 t=0.5 hand_mm=1,2,3 joints=- status=3 applied=-1 applied_t=- x_vendor=7"
     state = decode(line)
     assert isinstance(state, State)
     assert state.hand_mm == (1.0, 2.0, 3.0)
@@ -185,8 +203,10 @@ def test_a_non_finite_number_cannot_be_sent() -> None:
 
 
 def test_a_state_truth_without_the_true_target_still_decodes() -> None:
-    line = (b"STATE 3 0.5 -1 t=0.02 hand_mm=1.0,2.0,3.0 joints=- status=3 applied=2 "
-            b"applied_t=0.0 true_px=1.5,2.5 jac=1,0,0,0,1,0 applied_v=0,0,0")
+    line = (
+        b"STATE 3 0.5 -1 t=0.02 hand_mm=1.0,2.0,3.0 joints=- status=3 applied=2 "
+        b"applied_t=0.0 true_px=1.5,2.5 jac=1,0,0,0,1,0 applied_v=0,0,0"
+    )
     state = decode(line)
     assert isinstance(state, State)
     assert state.truth is not None

@@ -26,18 +26,26 @@ verbs = st.sampled_from(["VEL", "ALTER"])
 
 bad_lines = st.one_of(
     st.binary(max_size=120).filter(lambda b: b"\n" not in b),  # garbage
-    st.builds(lambda v, s: f"{v} 200 0.0 {s} 0 0".encode(), verbs,
-              st.sampled_from(["nan", "inf", "-inf", "NaN", "1e999", "-1e400"])),  # NaN/Inf
+    st.builds(
+        lambda v, s: f"{v} 200 0.0 {s} 0 0".encode(),
+        verbs,
+        st.sampled_from(["nan", "inf", "-inf", "NaN", "1e999", "-1e400"]),
+    ),  # NaN/Inf
     st.builds(lambda v, s: f"{v} 201 0.0 0 {s} 0".encode(), verbs, huge),  # out of range
-    st.builds(lambda v, n: f"{v} 202 0.0 {' '.join(['1'] * n)}".encode(), verbs,
-              st.integers(0, 2)),  # truncated
+    st.builds(
+        lambda v, n: f"{v} 202 0.0 {' '.join(['1'] * n)}".encode(), verbs, st.integers(0, 2)
+    ),  # truncated
     st.builds(lambda n: b"VEL 203 0.0 1 2 " + b"3" * n, st.integers(MAX_LINE_BYTES, 3000)),
     st.builds(lambda s: f"VEL {s} 0.0 50 0 0".encode(), st.integers(0, APPLIED_SEQ)),  # stale
     st.builds(lambda v, f: f"{v} 204 {f} 50 0 0".encode(), verbs, floats),  # bad timestamp
-    st.builds(lambda w: f"{w} 205 0.0 50 0 0".encode(),
-              st.text("ABCDEFGHIJKLMNOPQRSTUVWXYZ?", min_size=1, max_size=8)),  # unknown verb
-    st.builds(lambda s: f"VEL {s} 0.0 50 0 0".encode(),
-              st.sampled_from(["-3", "1.5", "x", "2147483648", "", "0x10"])),  # bad seq
+    st.builds(
+        lambda w: f"{w} 205 0.0 50 0 0".encode(),
+        st.text("ABCDEFGHIJKLMNOPQRSTUVWXYZ?", min_size=1, max_size=8),
+    ),  # unknown verb
+    st.builds(
+        lambda s: f"VEL {s} 0.0 50 0 0".encode(),
+        st.sampled_from(["-3", "1.5", "x", "2147483648", "", "0x10"]),
+    ),  # bad seq
 )
 
 
@@ -82,21 +90,26 @@ def test_bad_lines_get_an_err_reply_and_never_move_the_robot(server: SocketPlant
     client.close()
 
 
-@pytest.mark.parametrize(("line", "code"), [
-    ("VEL 5 0.0 1 0 0", "lifecycle"),  # before HELLO
-    ("STEP 5 0.0", "lifecycle"),
-    ("HELLO 5 0.0 hilbench/2 lockstep 0.02", "version"),
-    ("WELCOME 5 0.0 1 hilbench/1 0.016 0.048 1000", "unknown"),
-])
+@pytest.mark.parametrize(
+    ("line", "code"),
+    [
+        ("VEL 5 0.0 1 0 0", "lifecycle"),  # before HELLO
+        ("STEP 5 0.0", "lifecycle"),
+        ("HELLO 5 0.0 hilbench/2 lockstep 0.02", "version"),
+        ("WELCOME 5 0.0 1 hilbench/1 0.016 0.048 1000", "unknown"),
+    ],
+)
 def test_requests_out_of_order_are_refused_with_a_code(
-        raw_client: Callable[[], RawClient], line: str, code: str) -> None:
+    raw_client: Callable[[], RawClient], line: str, code: str
+) -> None:
     reply = raw_client().request(line)
     assert isinstance(reply, Err)
     assert reply.code == code
 
 
 def test_motion_before_enable_and_step_in_real_time_are_refused(
-        raw_client: Callable[[], RawClient]) -> None:
+    raw_client: Callable[[], RawClient],
+) -> None:
     client = raw_client()
     assert isinstance(client.request("HELLO 1 0.0 hilbench/1 realtime 0"), Welcome)
     refused = client.request("VEL 1 0.0 10 0 0")
@@ -111,8 +124,7 @@ def test_motion_before_enable_and_step_in_real_time_are_refused(
     assert again.code == "lifecycle"
 
 
-def test_a_second_connection_is_told_busy_and_closed(
-        raw_client: Callable[[], RawClient]) -> None:
+def test_a_second_connection_is_told_busy_and_closed(raw_client: Callable[[], RawClient]) -> None:
     first = raw_client()
     assert isinstance(first.request("HELLO 1 0.0 hilbench/1 lockstep 0.02"), Welcome)
     second = raw_client()
@@ -177,8 +189,7 @@ def test_a_dropped_link_stops_the_robot_and_frees_it(server: SocketPlantServer) 
     assert server.stats.errors.get("truncated") == 1
 
 
-def test_ten_times_the_speed_limit_moves_the_hand_at_the_limit(
-        server: SocketPlantServer) -> None:
+def test_ten_times_the_speed_limit_moves_the_hand_at_the_limit(server: SocketPlantServer) -> None:
     host, port = server.address
     period_s = 0.02
     with SocketDriver(host, port, period_s=period_s) as driver:

@@ -22,7 +22,8 @@ from tests.drivers.socket.conftest import running_server
 
 @pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__)
 def test_each_contract_rule_over_the_socket_in_lockstep(
-        server: SocketPlantServer, check: Callable[..., None]) -> None:
+    server: SocketPlantServer, check: Callable[..., None]
+) -> None:
     host, port = server.address
     check(lambda: SocketDriver(host, port, period_s=0.02), ContractOptions(period_s=0.02))
 
@@ -40,7 +41,8 @@ def test_paper_static_over_the_socket_matches_sim(tmp_path: Path) -> None:
     with running_server() as server:
         host, port = server.address
         scenario, _ = load_scenario(
-            "paper-static", [*overrides, f'run.driver="socket://{host}:{port}"'])
+            "paper-static", [*overrides, f'run.driver="socket://{host}:{port}"']
+        )
         over = run_scenario(scenario, tmp_path / "socket", base_dir=path.parent, figures=False)
     a, b = sim.summary, over.summary
     assert a.samples_to_threshold is not None
@@ -58,9 +60,15 @@ def test_a_realtime_run_over_the_socket_reaches_the_threshold(tmp_path: Path) ->
     near_target = "plant.target.position_px=[60.0, -30.0]"  # the server's plant half
     with running_server((near_target,)) as server:
         host, port = server.address
-        scenario, path = load_scenario("paper-static", [
-            f'run.driver="socket://{host}:{port}"', 'run.time_mode="realtime"',
-            "run.duration_s=4.0", "run.stop_on_threshold=true"])
+        scenario, path = load_scenario(
+            "paper-static",
+            [
+                f'run.driver="socket://{host}:{port}"',
+                'run.time_mode="realtime"',
+                "run.duration_s=4.0",
+                "run.stop_on_threshold=true",
+            ],
+        )
         result = run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
     assert result.reason == "stop_condition"
     assert result.summary.latency_p50_us is not None
@@ -68,8 +76,7 @@ def test_a_realtime_run_over_the_socket_reaches_the_threshold(tmp_path: Path) ->
     assert 0.0 < result.summary.latency_p50_us < 16_000 + 5_000
 
 
-def test_realtime_reads_are_fresh_states_and_latency_is_measured(
-        server: SocketPlantServer) -> None:
+def test_realtime_reads_are_fresh_states_and_latency_is_measured(server: SocketPlantServer) -> None:
     host, port = server.address
     with SocketDriver(host, port, time_mode="realtime") as driver:
         stamps = []
@@ -90,7 +97,8 @@ def test_realtime_reads_are_fresh_states_and_latency_is_measured(
 
 
 def test_a_second_controller_is_refused_while_one_holds_the_robot(
-        server: SocketPlantServer) -> None:
+    server: SocketPlantServer,
+) -> None:
     host, port = server.address
     with SocketDriver(host, port) as first:
         second = SocketDriver(host, port)
@@ -127,12 +135,17 @@ def test_the_uri_and_the_scenario_choose_mode_period_and_command() -> None:
     assert isinstance(driver, SocketDriver)
     assert not driver.lockstep
     assert driver.period_s == 0.02
-    driver = create_driver("socket://127.0.0.1:5000?time_mode=lockstep&period_s=0.01"
-                           "&command=alter&timeout_s=1", scenario=scenario)
+    driver = create_driver(
+        "socket://127.0.0.1:5000?time_mode=lockstep&period_s=0.01&command=alter&timeout_s=1",
+        scenario=scenario,
+    )
     assert isinstance(driver, SocketDriver)
     assert (driver.lockstep, driver.period_s, driver.command) == (True, 0.01, "alter")
-    for bad in ("socket://127.0.0.1:5000?speed=3", "socket://127.0.0.1:5000?command=warp",
-                "socket://127.0.0.1:5000?period_s=fast"):
+    for bad in (
+        "socket://127.0.0.1:5000?speed=3",
+        "socket://127.0.0.1:5000?command=warp",
+        "socket://127.0.0.1:5000?period_s=fast",
+    ):
         with pytest.raises(ConfigError):
             create_driver(bad)
 
