@@ -26,14 +26,12 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from drivers.loopback import LoopbackDriver
-from drivers.types import Command, Observation, Vector3
+from drivers.types import Command, Observation
 from hil_bench.clock import MonotonicClock
 from hil_bench.loop import FixedPeriodLoop, Tick, TimeMode
-
-FloatArray = npt.NDArray[np.float64]
+from hil_bench.types import FloatArray, Vector3
 
 
 def busy_wait_s(duration_s: float) -> None:

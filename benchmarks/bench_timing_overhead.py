@@ -24,8 +24,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from drivers.registry import create_driver
+from drivers.registry import default_registry
 from hil_bench.runner import EyeHandController, run_scenario
+from hil_bench.runner.drivers import driver_context
 from hil_bench.runner.run import controller_params, scenario_pairing
 from hil_bench.runtime.loop import FixedPeriodLoop
 from hil_bench.runtime.timing import TimeMode
@@ -42,7 +43,7 @@ def _bare_loop_s(ticks: int) -> float:
     controller = EyeHandController(
         controller_params(scenario), PERIOD_S, scenario_pairing(scenario)
     )
-    driver = create_driver("loopback", scenario=scenario)
+    driver = default_registry().create("loopback", driver_context(scenario))
     with driver:
         loop = FixedPeriodLoop(
             driver, controller.control, period_s=PERIOD_S, mode=TimeMode.LOCKSTEP, max_ticks=ticks

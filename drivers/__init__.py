@@ -1,29 +1,24 @@
 """Drivers: one plant (simulated or real) behind one transport.
 
 :mod:`drivers.base` holds the :class:`Driver` base and its lifecycle,
-:mod:`drivers.types` the messages, :mod:`drivers.registry` the names and URIs
-(``sim``, ``loopback``, ``socket://host:port``, ``can://interface/channel``),
+:mod:`drivers.types` the messages, :mod:`drivers.context` what a driver is built
+from, :mod:`drivers.registry` the schemes (``sim``, ``loopback``,
+``socket://host:port``, ``can://interface/channel``, and plug-ins),
 :mod:`drivers.contract` the contract suite every driver passes. Transports
 (``drivers.sim``, ``drivers.loopback``, ...) are imported only when chosen, so
 importing this package imports no transport.
 """
 
 from .base import Driver, DriverState, DriverStats
-from .registry import (
-    DEFAULT_REGISTRY,
-    DriverEntry,
-    DriverSpec,
-    Registry,
-    UriForm,
-    create_driver,
-    parse_driver_uri,
-)
-from .types import Command, Observation, RobotState, RobotStatus, Truth
+from .context import DriverContext
+from .registry import DriverEntry, Registry, default_registry
+from .types import Command, Observation, RobotState, Truth
+from .uri import DriverSpec, UriForm
 
 __all__ = [
-    "DEFAULT_REGISTRY",
     "Command",
     "Driver",
+    "DriverContext",
     "DriverEntry",
     "DriverSpec",
     "DriverState",
@@ -31,9 +26,7 @@ __all__ = [
     "Observation",
     "Registry",
     "RobotState",
-    "RobotStatus",
     "Truth",
     "UriForm",
-    "create_driver",
-    "parse_driver_uri",
+    "default_registry",
 ]

@@ -37,14 +37,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, ParamSpec, TypeVar
+from typing import TYPE_CHECKING, ClassVar, ParamSpec, TypeVar
 
 from hil_bench.errors import ConfigError, LifecycleError, LimitError, StaleDataError
 
 from .types import Command, Observation
+from .uri import UriForm
 
 if TYPE_CHECKING:
-    from .registry import DriverSpec
+    from .context import DriverContext
+    from .uri import DriverSpec
 
 __all__ = ["Driver", "DriverState", "DriverStats"]
 
@@ -93,6 +95,8 @@ class Driver(ABC):
 
     #: Short name used in messages and logs; subclasses override.
     name: str = "driver"
+    #: What follows the scheme in this driver's URIs (a registry entry may say it too).
+    uri_form: ClassVar[UriForm] = UriForm.NAME
 
     def __init__(self) -> None:
         self._state = DriverState.UNCONFIGURED
@@ -109,19 +113,22 @@ class Driver(ABC):
     # -- construction from a registry URI ------------------------------------------------
 
     @classmethod
-    def from_spec(cls: type[_D], spec: DriverSpec, **kwargs: Any) -> _D:
-        """Build a driver from a parsed URI; the default accepts a bare name only.
+    def from_spec(cls: type[_D], spec: DriverSpec, context: DriverContext) -> _D:
+        """Build a driver from a parsed URI and the run's :class:`DriverContext`.
 
-        Transports with a host, port, channel or options override this.
+        The default accepts a bare name, no options, and calls ``cls()``; transports
+        with a host, port, channel or options override this.
 
         Raises:
-            ConfigError: the URI carries parts this driver does not understand.
+            ConfigError: the URI or the context's options carry what this driver does
+                not understand.
         """
         if spec.host is not None or spec.port is not None or spec.path or spec.options:
             raise ConfigError(
                 f"driver URI {spec.uri!r}: {cls.__name__} takes no address or options"
             )
-        return cls(**kwargs)
+        context.refuse_unknown_options(spec.scheme)
+        return cls()
 
     # -- introspection ---------------------------------------------------------------------
 

@@ -27,9 +27,10 @@ from functools import partial
 import numpy as np
 
 from hil_bench.errors import LifecycleError, LimitError
+from hil_bench.types import RobotStatus
 
 from .base import Driver, DriverState
-from .types import Command, Observation, RobotState, RobotStatus, Truth
+from .types import Command, Observation, RobotState, Truth
 
 __all__ = ["CHECKS", "ContractOptions", "assert_well_formed", "check_driver"]
 

@@ -2,7 +2,7 @@
 
 Like python-can's ``virtual`` bus or ros2_control's mock hardware, it mirrors
 each command into the next observation. The plant is the paper's image-space
-model with a constant Jacobian::
+model with a constant Jacobian, :class:`~hil_bench.ideal_plant.IdealImagePlant`::
 
     p(t + h) = p(t) + h * (J u + w)        p, w in px and px/s, u in mm/s, J in px/mm
     hand_mm(t + h) = hand_mm(t) + h * u
@@ -20,23 +20,32 @@ from __future__ import annotations
 
 import math
 import random
+import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
 from hil_bench.errors import ConfigError
+from hil_bench.ideal_plant import IdealImagePlant
+from hil_bench.types import FrameU8, PixelXY, RobotStatus, Vector3
 
 from .base import Driver
-from .registry import DriverSpec
-from .types import Command, FrameU8, Observation, PixelXY, RobotState, RobotStatus, Truth, Vector3
+from .context import DriverContext
+from .types import Command, Observation, RobotState, Truth
+from .uri import DriverSpec
 
 __all__ = ["DEFAULT_JACOBIAN_PX_PER_MM", "LoopbackDriver"]
 
 DEFAULT_JACOBIAN_PX_PER_MM: tuple[Vector3, Vector3] = ((0.8, 0.1, 0.05), (-0.1, 0.6, 0.05))
 """A well-conditioned Jacobian with the paper's magnitudes (0.4-0.9 px/mm), px/mm."""
 
-_OPTION_TYPES: Mapping[str, Callable[[str], Any]] = {"seed": int, "noise_px": float}
+_OPTION_TYPES: Mapping[str, Callable[[str], Any]] = {
+    "seed": int,
+    "noise_px": float,
+    "disturbance_clip_px_s": float,
+}
+_JACOBIAN_KEY = re.compile(r"j[12][123]")
 _ZERO3: Vector3 = (0.0, 0.0, 0.0)
 
 
@@ -49,8 +58,10 @@ class LoopbackDriver(Driver):
         target_px: static target image position, px (ignored with ``target_path``).
         hand_mm: initial hand position in the base frame, mm.
         disturbance_px_s: constant image-space disturbance ``w``, px/s.
+        disturbance_clip_px_s: a seeded random disturbance of the motion, clipped to
+            this per axis, px/s (the paper's simulated ``w``; 0 for none).
         noise_px: half-width of the uniform noise on the observed hand, px (>= 0).
-        seed: seed of the noise generator.
+        seed: seed of the disturbance (as given) and of the measurement noise.
         target_path: optional ``plant_time_s -> target_px`` for a moving target.
         frame_shape_hw: if given, each observation carries a black ``(H, W, 3)``
             ``uint8`` frame of this ``(H, W)`` (for pass-through tests).
@@ -66,6 +77,7 @@ class LoopbackDriver(Driver):
         target_px: PixelXY = (200.0, -100.0),
         hand_mm: Vector3 = _ZERO3,
         disturbance_px_s: PixelXY = (0.0, 0.0),
+        disturbance_clip_px_s: float = 0.0,
         noise_px: float = 0.0,
         seed: int = 0,
         target_path: Callable[[float], PixelXY] | None = None,
@@ -75,7 +87,6 @@ class LoopbackDriver(Driver):
         rows = tuple(tuple(float(v) for v in row) for row in jacobian_px_per_mm)
         if len(rows) != 2 or any(len(r) != 3 for r in rows):
             raise ConfigError(f"jacobian_px_per_mm = {jacobian_px_per_mm!r}: must be 2x3")
-        _require_finite("jacobian_px_per_mm", rows[0] + rows[1])
         _require_finite("hand_px", hand_px, 2)
         _require_finite("target_px", target_px, 2)
         _require_finite("hand_mm", hand_mm, 3)
@@ -84,20 +95,22 @@ class LoopbackDriver(Driver):
             raise ConfigError(f"noise_px = {noise_px!r}: must be finite and >= 0")
         if frame_shape_hw is not None and (len(frame_shape_hw) != 2 or min(frame_shape_hw) < 1):
             raise ConfigError(f"frame_shape_hw = {frame_shape_hw!r}: must be (H, W), both >= 1")
-        self._jacobian: tuple[Vector3, Vector3] = (
-            (rows[0][0], rows[0][1], rows[0][2]),
-            (rows[1][0], rows[1][1], rows[1][2]),
+        self._plant = IdealImagePlant(
+            rows,
+            hand_px,
+            w0_mm=hand_mm,
+            noise_clip_px_s=disturbance_clip_px_s,
+            constant_disturbance_px_s=disturbance_px_s,
+            seed=seed,
         )
+        self._jacobian = self._plant.jacobian_rows
         self._target_px = (float(target_px[0]), float(target_px[1]))
-        self._disturbance_px_s = (float(disturbance_px_s[0]), float(disturbance_px_s[1]))
         self._noise_px = float(noise_px)
         self._target_path = target_path
         self._frame_shape_hw = frame_shape_hw
-        self._rng = random.Random(seed)
+        self._rng = random.Random(f"loopback measurement noise {seed}")
         self._plant_time_s = 0.0
         self._seq = -1
-        self._hand_px = [float(hand_px[0]), float(hand_px[1])]
-        self._hand_mm = [float(v) for v in hand_mm]
         self._held_mm_s: Vector3 = _ZERO3  # applied from the next advance on
         self._applied_mm_s: Vector3 = _ZERO3  # applied over the last advance
         self._pending: Command | None = None
@@ -106,31 +119,36 @@ class LoopbackDriver(Driver):
         self._status = RobotStatus.NONE
 
     @classmethod
-    def from_spec(cls, spec: DriverSpec, **kwargs: Any) -> LoopbackDriver:
-        """``loopback?seed=3&noise_px=5``: options ``seed`` (int) and ``noise_px`` (float).
+    def from_spec(cls, spec: DriverSpec, context: DriverContext) -> LoopbackDriver:
+        """``loopback?seed=3&noise_px=5``: options ``seed`` (int), ``noise_px`` (float),
+        ``disturbance_clip_px_s`` (float) and ``j11`` .. ``j23`` (the Jacobian, px/mm).
 
-        Given a ``scenario`` (as ``hil-bench run`` does), the hand starts at its
-        ``plant.hand_start_px``, a static target is placed at its position, and
-        the run's seed seeds the noise; other targets and the plant's robot and
-        camera mean nothing to this ideal image-space double.
+        From ``context``: the hand starts at ``hand_start_px``, the run's seed seeds the
+        noise, and the plant's target path (if any) gives the target; the plant's robot
+        and camera mean nothing to this ideal image-space double.
         """
         if spec.host is not None or spec.path:
             raise ConfigError(f"driver URI {spec.uri!r}: loopback takes no address")
-        scenario = kwargs.pop("scenario", None)
-        kwargs.pop("base_dir", None)
-        if scenario is not None:
-            kwargs.setdefault("hand_px", scenario.plant.hand_start_px)
-            kwargs.setdefault("seed", scenario.run.seed)
-            if scenario.plant.target.kind == "static":
-                kwargs.setdefault("target_px", scenario.plant.target.position_px)
+        context.refuse_unknown_options("loopback")
+        kwargs: dict[str, Any] = {"hand_px": context.hand_start_px, "seed": context.seed}
+        if context.plant is not None:
+            path = context.plant.target
+            period_s = context.period_s
+            kwargs["target_path"] = lambda t_s: path.image_px(t_s, round(t_s / period_s))
+        rows = [list(r) for r in DEFAULT_JACOBIAN_PX_PER_MM]
         for key, text in spec.options.items():
             convert = _OPTION_TYPES.get(key)
-            if convert is None:
+            if convert is None and not _JACOBIAN_KEY.fullmatch(key):
                 raise ConfigError(f"driver URI {spec.uri!r}: unknown option {key!r}")
             try:
-                kwargs[key] = convert(text)
+                value = (convert or float)(text)
             except ValueError:
                 raise ConfigError(f"driver URI {spec.uri!r}: option {key}={text!r}") from None
+            if convert is None:
+                rows[int(key[1]) - 1][int(key[2]) - 1] = value
+            else:
+                kwargs[key] = value
+        kwargs["jacobian_px_per_mm"] = (tuple(rows[0]), tuple(rows[1]))
         return cls(**kwargs)
 
     @property
@@ -168,19 +186,13 @@ class LoopbackDriver(Driver):
             self._applied_seq = self._pending.seq
             self._applied_stamp_s = self._plant_time_s
             self._pending = None
-        ux, uy, uz = self._applied_mm_s = self._held_mm_s
-        (j11, j12, j13), (j21, j22, j23) = self._jacobian
-        wx, wy = self._disturbance_px_s
-        self._hand_px[0] += period_s * (j11 * ux + j12 * uy + j13 * uz + wx)
-        self._hand_px[1] += period_s * (j21 * ux + j22 * uy + j23 * uz + wy)
-        self._hand_mm[0] += period_s * ux
-        self._hand_mm[1] += period_s * uy
-        self._hand_mm[2] += period_s * uz
+        self._applied_mm_s = self._held_mm_s
+        self._plant.step(self._held_mm_s, period_s)
         self._plant_time_s += period_s
 
     def _read(self) -> Observation:
         self._seq += 1
-        true_px = (self._hand_px[0], self._hand_px[1])
+        true_px = (self._plant.p_px[0], self._plant.p_px[1])
         n = self._noise_px
         if n > 0.0:
             hand_px = (
@@ -201,7 +213,7 @@ class LoopbackDriver(Driver):
             target_px=(float(target[0]), float(target[1])),
             frame=frame,
             robot_state=RobotState(
-                hand_mm=(self._hand_mm[0], self._hand_mm[1], self._hand_mm[2]),
+                hand_mm=(self._plant.w_mm[0], self._plant.w_mm[1], self._plant.w_mm[2]),
                 joints_rad=(),
                 status=self._status,
                 last_applied_seq=self._applied_seq,

@@ -1,84 +1,62 @@
-"""Driver names and URIs mapped to ``"module:Class"`` strings, imported only when chosen.
+"""Driver schemes mapped to ``"module:Class"`` strings, imported only when chosen.
 
-URI forms (one per scheme, see ``docs/drivers.md``)::
+A :class:`Registry` is an immutable value (no process-wide mutable state):
+:meth:`Registry.with_entry` returns a new one. :func:`default_registry` holds the
+shipped schemes (``sim``, ``loopback``, ``socket``, ``can``) plus whatever installed
+packages add through the ``hil_bench.drivers`` entry-point group, as python-can's
+``can.interface`` group adds buses: a vendor package declares, in its own
+``pyproject.toml``::
 
-    sim                          a bare name          -> drivers.sim:SimDriver
-    loopback?seed=3&noise_px=5   a name with options  -> drivers.loopback:LoopbackDriver
-    socket://127.0.0.1:5000      host and port        -> drivers.socket:SocketDriver
-    can://virtual/vcan0          interface / channel  -> drivers.can:CanDriver
-    can://remote/ws://127.0.0.1:54701?bitrate=500000
+    [project.entry-points."hil_bench.drivers"]
+    mycell = "mycell_driver:MyCellDriver"
 
-Options follow ``?`` as ``key=value`` pairs joined by ``&``; they reach the
-driver's :meth:`Driver.from_spec` as strings. There is no process-wide mutable
-state: a :class:`Registry` is an immutable value, :data:`DEFAULT_REGISTRY`
-holds the shipped schemes, and :meth:`Registry.with_entry` returns a new one.
+and ``--driver mycell://...`` works with no change here. The class says its URI
+form in ``uri_form`` (:class:`~drivers.uri.UriForm`). A plug-in cannot replace a
+shipped scheme. The URI forms are in :mod:`drivers.uri`.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
-from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
-from enum import Enum
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
+from importlib.metadata import entry_points
 from types import MappingProxyType
-from typing import Any
 
 from hil_bench.errors import ConfigError
 
 from .base import Driver
+from .context import DriverContext
+from .uri import DriverSpec, UriForm, parse_uri, split_scheme
 
 __all__ = [
-    "DEFAULT_REGISTRY",
+    "ENTRY_POINT_GROUP",
     "DriverEntry",
-    "DriverSpec",
     "Registry",
-    "UriForm",
-    "create_driver",
-    "parse_driver_uri",
+    "default_registry",
+    "shipped_registry",
 ]
 
-
-class UriForm(Enum):
-    """What follows a scheme in a driver URI."""
-
-    NAME = "name"  # nothing: "sim", "loopback" (options allowed)
-    HOST_PORT = "host:port"  # "socket://host:port"
-    INTERFACE_CHANNEL = "interface/channel"  # "can://interface/channel"
+ENTRY_POINT_GROUP = "hil_bench.drivers"
+"""The entry-point group third-party packages add drivers to."""
 
 
 @dataclass(frozen=True, slots=True)
 class DriverEntry:
-    """One scheme: where its class lives and what its URIs look like."""
+    """One scheme: where its class lives and, if known without importing it, its URI form.
+
+    ``form`` None means "the class's ``uri_form``" (read when the scheme is chosen).
+    """
 
     scheme: str
     target: str  # "package.module:ClassName"
-    form: UriForm = UriForm.NAME
+    form: UriForm | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class DriverSpec:
-    """A parsed driver URI.
-
-    Attributes:
-        uri: the URI as given.
-        scheme: ``"sim"``, ``"socket"``, ``"can"``, ...
-        host: socket host or CAN interface; ``None`` for a bare name.
-        port: TCP port, 1..65535; ``None`` unless ``host:port``.
-        path: CAN channel (may itself contain ``/`` and ``:``); ``""`` if none.
-        options: ``?key=value&...`` pairs, values as strings.
-    """
-
-    uri: str
-    scheme: str
-    host: str | None = None
-    port: int | None = None
-    path: str = ""
-    options: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
-
-
-_DEFAULT_ENTRIES = (
-    DriverEntry("sim", "drivers.sim:SimDriver"),
-    DriverEntry("loopback", "drivers.loopback:LoopbackDriver"),
+_SHIPPED = (
+    DriverEntry("sim", "drivers.sim:SimDriver", UriForm.NAME),
+    DriverEntry("loopback", "drivers.loopback:LoopbackDriver", UriForm.NAME),
     DriverEntry("socket", "drivers.socket:SocketDriver", UriForm.HOST_PORT),
     DriverEntry("can", "drivers.can:CanDriver", UriForm.INTERFACE_CHANNEL),
 )
@@ -87,16 +65,17 @@ _DEFAULT_ENTRIES = (
 class Registry:
     """An immutable map from scheme to :class:`DriverEntry`."""
 
-    def __init__(self, entries: Mapping[str, DriverEntry] | None = None) -> None:
-        table = dict(entries) if entries is not None else {e.scheme: e for e in _DEFAULT_ENTRIES}
-        for scheme, entry in table.items():
-            if scheme != entry.scheme or not scheme.isidentifier() or ":" not in entry.target:
-                raise ConfigError(f"driver registry entry {scheme!r} -> {entry!r} is malformed")
+    def __init__(self, entries: Iterable[DriverEntry] = ()) -> None:
+        table: dict[str, DriverEntry] = {}
+        for entry in entries:
+            if not entry.scheme.isidentifier() or ":" not in entry.target:
+                raise ConfigError(f"driver registry entry {entry!r} is malformed")
+            table[entry.scheme] = entry
         self._entries: Mapping[str, DriverEntry] = MappingProxyType(table)
 
     def with_entry(self, entry: DriverEntry) -> Registry:
         """A new registry with ``entry`` added (or replacing its scheme)."""
-        return Registry({**self._entries, entry.scheme: entry})
+        return Registry([*self, entry])
 
     @property
     def schemes(self) -> tuple[str, ...]:
@@ -116,28 +95,13 @@ class Registry:
 
     def parse(self, uri: str) -> DriverSpec:
         """Parse ``uri`` by its scheme's form; :class:`ConfigError` naming it if bad."""
-        text = uri.strip()
-        scheme, sep, rest = text.partition("://")
-        if not sep:
-            scheme, _, query = text.partition("?")
-            rest = "?" + query if query else ""
+        scheme, _ = split_scheme(uri)
         try:
             entry = self.entry(scheme)
         except ConfigError as exc:
             raise ConfigError(f"driver URI {uri!r}: {exc}") from None
-        rest, _, query = rest.partition("?")
-        options = _parse_options(uri, query)
-        if entry.form is UriForm.NAME:
-            if rest:
-                raise ConfigError(f"driver URI {uri!r}: {scheme!r} takes no address")
-            return DriverSpec(uri, scheme, options=options)
-        if entry.form is UriForm.HOST_PORT:
-            host, port = _parse_host_port(uri, rest)
-            return DriverSpec(uri, scheme, host=host, port=port, options=options)
-        interface, slash, channel = rest.partition("/")
-        if not interface or not slash or not channel:
-            raise ConfigError(f"driver URI {uri!r}: expected {scheme}://interface/channel")
-        return DriverSpec(uri, scheme, host=interface, path=channel, options=options)
+        form = entry.form if entry.form is not None else self.load(scheme).uri_form
+        return parse_uri(uri, form)
 
     def load(self, scheme: str) -> type[Driver]:
         """Import the class of ``scheme`` (only now); :class:`ConfigError` if it fails."""
@@ -152,48 +116,32 @@ class Registry:
             raise ConfigError(f"driver {scheme!r}: {target} is not a Driver subclass")
         return cls
 
-    def create(self, uri: str, **kwargs: Any) -> Driver:
-        """Parse ``uri``, import its class and build an UNCONFIGURED driver."""
+    def create(self, uri: str, context: DriverContext | None = None) -> Driver:
+        """Parse ``uri``, import its class and build an UNCONFIGURED driver for ``context``."""
         spec = self.parse(uri)
         cls = self.load(spec.scheme)
         try:
-            return cls.from_spec(spec, **kwargs)
+            return cls.from_spec(spec, context if context is not None else DriverContext())
         except ConfigError as exc:
             if uri in str(exc):
                 raise
             raise ConfigError(f"driver URI {uri!r}: {exc}") from exc
 
 
-def _parse_options(uri: str, query: str) -> Mapping[str, str]:
-    options: dict[str, str] = {}
-    for pair in filter(None, query.split("&")):
-        key, eq, value = pair.partition("=")
-        if not key or not eq or key in options:
-            raise ConfigError(f"driver URI {uri!r}: bad or repeated option {pair!r}")
-        options[key] = value
-    return MappingProxyType(options)
+def shipped_registry() -> Registry:
+    """The shipped schemes only: ``sim``, ``loopback``, ``socket``, ``can``."""
+    return Registry(_SHIPPED)
 
 
-def _parse_host_port(uri: str, rest: str) -> tuple[str, int]:
-    if rest.startswith("["):  # [::1]:5000
-        host, bracket, port_text = rest[1:].partition("]")
-        port_text = port_text[1:] if bracket and port_text.startswith(":") else ""
-    else:
-        host, _, port_text = rest.rpartition(":")
-    if not host or "/" in host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
-        raise ConfigError(f"driver URI {uri!r}: expected host:port with port 1..65535")
-    return host, int(port_text)
+def plugin_entries(group: str = ENTRY_POINT_GROUP) -> list[DriverEntry]:
+    """The drivers installed packages declare in the entry-point ``group``."""
+    return [DriverEntry(ep.name, ep.value) for ep in entry_points(group=group)]
 
 
-DEFAULT_REGISTRY = Registry()
-"""The shipped schemes: ``sim``, ``loopback``, ``socket``, ``can``."""
-
-
-def parse_driver_uri(uri: str, *, registry: Registry = DEFAULT_REGISTRY) -> DriverSpec:
-    """Parse a driver name or URI; see the module docstring for the forms."""
-    return registry.parse(uri)
-
-
-def create_driver(uri: str, *, registry: Registry = DEFAULT_REGISTRY, **kwargs: Any) -> Driver:
-    """Build the UNCONFIGURED driver a name or URI names; ``kwargs`` go to its class."""
-    return registry.create(uri, **kwargs)
+@functools.cache
+def default_registry() -> Registry:
+    """The shipped schemes plus the installed plug-ins (read once; plug-ins never
+    replace a shipped scheme)."""
+    shipped = {entry.scheme for entry in _SHIPPED}
+    plugins = [entry for entry in plugin_entries() if entry.scheme not in shipped]
+    return Registry([*plugins, *_SHIPPED])

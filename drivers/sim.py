@@ -1,21 +1,29 @@
-"""The sim driver: the PyBullet plant in-process, behind the driver interface.
+"""The sim driver: the PyBullet plant in-process, through the same plant service as a server.
+
+The driver is an in-process client of :class:`~hil_bench.server.PlantServerCore`:
+``configure`` opens a session (a fresh plant, the hand at its start pixel),
+``activate``/``deactivate`` enable and disable it, ``write`` is a velocity
+set-point, and ``read`` maps the session's one state record
+(:class:`~hil_bench.server.PlantSample`) to an :class:`Observation`. So a run over
+``sim`` has the same session rules, watchdog, velocity and acceleration limits and
+state report as a run over ``socket`` or ``can`` (``docs/drivers.md``).
 
 Two time modes:
 
 * ``lockstep`` -- plant time moves only on :meth:`~drivers.base.Driver.advance`,
-  by exactly one period per tick, holding the last command (zero-order hold);
-  as fast as the machine allows, deterministic for a seed.
+  by exactly one period per tick, holding the last set-point; as fast as the
+  machine allows, deterministic for a seed. The watchdog runs in plant time.
 * ``realtime`` -- plant time follows the wall clock: before each read and each
-  write the plant is advanced by the whole physics steps that elapsed since the
-  driver was activated, under the command that was in force, so the loop's
-  pacing (and its lateness) shows up in the plant as it would on a robot.
+  write the session is advanced by the whole physics steps that elapsed since
+  the driver was activated, under the set-point in force, so the loop's pacing
+  (and its lateness) shows up in the plant as it would on a robot.
 
-Observation modes: ``analytic`` projects the hand and target through the camera
-model; ``rendered`` renders a TinyRenderer frame and detects both markers with
-OpenCV inside the driver, like a smart camera (``deliver_frames=True`` also
-passes the frame on). The plant's seeded image noise is added to the hand in
-both modes, so the two differ only by rendering and detection. A marker that
-is not visible gives ``hand_px`` and ``target_px`` of ``None``.
+Observation modes (the plant config's ``render_mode``): ``analytic`` projects the
+hand and target through the camera model; ``rendered`` renders a TinyRenderer
+frame and detects both markers inside the plant service, like a smart camera
+(option ``deliver_frames`` also passes the frame on). The seeded image noise is
+added to the hand in both modes. A marker that is not visible gives ``hand_px``
+and ``target_px`` of ``None``.
 """
 
 from __future__ import annotations
@@ -24,82 +32,62 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable
-from pathlib import Path
-from typing import Any
 
-from hil_bench.errors import ConfigError, FeatureNotFoundError
-from hil_bench.plant import Plant, PlantConfig
-from hil_bench.plant.targets import (
-    CircleTarget,
-    JumpTarget,
-    StaticTarget,
-    TargetPath,
-    read_csv_path,
+from hil_bench.errors import ConfigError
+from hil_bench.plant import PlantConfig
+from hil_bench.server import (
+    PlantSample,
+    PlantServerCore,
+    ServiceConfig,
+    ServoSession,
+    SessionOptions,
 )
-from hil_bench.scenarios.schema import PlantSpec, Scenario
+from hil_bench.types import PixelXY
 
 from .base import Driver
-from .registry import DriverSpec
-from .types import Command, Observation, RobotState, RobotStatus, Truth, Vector3
+from .context import DriverContext
+from .types import Command, Observation, RobotState, Truth
+from .uri import DriverSpec
 
-__all__ = ["SimDriver", "plant_config_from_scenario", "target_path_from_spec"]
+__all__ = ["SimDriver", "observation_from_sample"]
 
-_ZERO3: Vector3 = (0.0, 0.0, 0.0)
-
-
-def target_path_from_spec(plant: PlantSpec, base_dir: Path | None = None) -> TargetPath:
-    """The plant's target path for a scenario's ``[plant].target``."""
-    spec = plant.target
-    if spec.kind == "static":
-        return StaticTarget(spec.position_px)
-    if spec.kind == "circle":
-        return CircleTarget(spec.radius_px, spec.tau_s, spec.centre_px)
-    if spec.kind == "jumps":
-        return JumpTarget(tuple(zip(spec.at_samples, spec.positions_px, strict=True)))
-    path = Path(spec.path)
-    if not path.is_absolute() and base_dir is not None:
-        path = base_dir / path
-    return read_csv_path(path)
+_CLIENT = "sim"
+_OPTIONS = ("gui", "deliver_frames", "clock")
 
 
-def physics_step_for(period_s: float, max_step_s: float) -> float:
-    """The longest physics step of at most ``max_step_s`` that divides ``period_s`` exactly."""
-    return period_s / math.ceil(period_s / max_step_s - 1e-9)
-
-
-def plant_config_from_scenario(scenario: Scenario, base_dir: Path | None = None) -> PlantConfig:
-    """The :class:`PlantConfig` of a scenario's plant half (and its run's seed and mode).
-
-    The physics step is the scenario's ``physics_step_s`` shortened, if need be, to
-    divide the controller's sampling period into whole sub-steps (20 ms -> 5 x 4 ms
-    for the default 1/240 s), so that plant time and loop time never drift apart.
-    """
-    plant = scenario.plant
-    return PlantConfig(
-        robot=plant.robot,
-        camera_preset=plant.camera,
-        physics_step_s=physics_step_for(scenario.controller.period_s, plant.physics_step_s),
-        noise_sigma_px=plant.noise.sigma_px,
-        noise_clip_px=plant.noise.clip_px,
-        seed=scenario.run.seed,
-        render_mode=scenario.run.mode,
-        render_robot=plant.render_robot,
-        dynamics=plant.dynamics,
-        target=target_path_from_spec(plant, base_dir),
+def observation_from_sample(seq: int, sample: PlantSample) -> Observation:
+    """The :class:`Observation` (numbered ``seq``) of a plant service's sample."""
+    return Observation(
+        seq=seq,
+        stamp_s=sample.capture_time_s,
+        hand_px=sample.hand_px,
+        target_px=sample.target_px,
+        frame=sample.frame,
+        robot_state=RobotState(
+            hand_mm=sample.hand_mm,
+            joints_rad=sample.joints,
+            status=sample.status,
+            last_applied_seq=sample.last_applied_seq,
+            last_applied_stamp_s=sample.last_applied_time_s,
+        ),
+        truth=Truth(
+            hand_px_true=sample.hand_px_true,
+            jacobian_px_per_mm=sample.jacobian_px_per_mm,
+            applied_velocity_mm_s=sample.applied_velocity_mm_s,
+            target_px_true=sample.target_px_true,
+        ),
     )
 
 
 class SimDriver(Driver):
-    """The in-process PyBullet plant.
+    """The in-process PyBullet plant behind the plant service.
 
     Args:
-        plant_config: the plant; or give ``scenario`` (its plant half is used).
-        scenario: a scenario; its run's ``time_mode`` and ``mode`` are used unless
-            given explicitly.
-        base_dir: folder for relative paths in the scenario (target files).
-        hand_start_px: where the hand starts in the image, px (default: the
-            scenario's, else the image centre).
+        plant_config: the plant (``physics_step_s`` is the longest physics step).
+        service: the plant service's servo cycle, watchdog and limits.
+        hand_start_px: where the hand starts in the image, px.
         time_mode: ``"lockstep"`` or ``"realtime"``.
+        period_s: the lockstep period, s (the controller's sampling period).
         clock: seconds from a monotonic clock (real-time mode), injectable.
         deliver_frames: rendered mode: also pass the frame in the observation.
         gui: open PyBullet's GUI instead of DIRECT (needs a display).
@@ -110,54 +98,57 @@ class SimDriver(Driver):
     def __init__(
         self,
         plant_config: PlantConfig | None = None,
+        service: ServiceConfig | None = None,
         *,
-        scenario: Scenario | None = None,
-        base_dir: Path | None = None,
-        hand_start_px: tuple[float, float] | None = None,
-        time_mode: str | None = None,
+        hand_start_px: PixelXY = (0.0, 0.0),
+        time_mode: str = "lockstep",
+        period_s: float = 0.02,
         clock: Callable[[], float] = time.monotonic,
         deliver_frames: bool = False,
         gui: bool = False,
     ) -> None:
         super().__init__()
-        if plant_config is None:
-            if scenario is None:
-                raise ConfigError("the sim driver needs a plant_config or a scenario")
-            plant_config = plant_config_from_scenario(scenario, base_dir)
-        self.plant_config = plant_config
-        if hand_start_px is None:
-            hand_start_px = scenario.plant.hand_start_px if scenario is not None else (0.0, 0.0)
-        self.hand_start_px = (float(hand_start_px[0]), float(hand_start_px[1]))
-        mode = time_mode or (scenario.run.time_mode if scenario is not None else "lockstep")
-        if mode not in ("lockstep", "realtime"):
-            raise ConfigError(f"time_mode = {mode!r}: must be 'lockstep' or 'realtime'")
-        self.time_mode = mode
-        self._lockstep = mode == "lockstep"
+        if time_mode not in ("lockstep", "realtime"):
+            raise ConfigError(f"time_mode = {time_mode!r}: must be 'lockstep' or 'realtime'")
+        if not (math.isfinite(period_s) and period_s > 0.0):
+            raise ConfigError(f"period_s = {period_s!r}: must be finite and > 0")
+        config = plant_config if plant_config is not None else PlantConfig()
         if gui:
-            plant_config = dataclasses.replace(plant_config, gui=True)
-            self.plant_config = plant_config
+            config = dataclasses.replace(config, gui=True)
+        self.plant_config = config
+        self.hand_start_px = (float(hand_start_px[0]), float(hand_start_px[1]))
+        self.time_mode = time_mode
+        self.period_s = float(period_s)
+        self._lockstep = time_mode == "lockstep"
+        self._core = PlantServerCore(config, service, hand_start_px=self.hand_start_px)
         self._clock = clock
-        self._deliver_frames = deliver_frames
-        self._plant: Plant | None = None
-        self._held_mm_s: Vector3 = _ZERO3
-        self._held_seq = -1
-        self._applied_seq = -1
-        self._applied_stamp_s = math.nan
+        self._with_frame = deliver_frames and config.render_mode == "rendered"
+        self._session: ServoSession | None = None
         self._seq = -1
-        self._status = RobotStatus.NONE
         self._t_activated = 0.0
         self._steps_done = 0
+        self._running = False  # real time: the plant follows the wall clock while True
 
     @classmethod
-    def from_spec(cls, spec: DriverSpec, **kwargs: Any) -> SimDriver:
-        """``sim`` or ``sim?time_mode=realtime``."""
+    def from_spec(cls, spec: DriverSpec, context: DriverContext) -> SimDriver:
+        """``sim`` or ``sim?time_mode=realtime``; the plant and its service from ``context``."""
         if spec.host is not None or spec.path:
             raise ConfigError(f"driver URI {spec.uri!r}: sim takes no address")
+        time_mode: str = context.time_mode
         for key, value in spec.options.items():
             if key != "time_mode":
                 raise ConfigError(f"driver URI {spec.uri!r}: unknown option {key!r}")
-            kwargs["time_mode"] = value
-        return cls(**kwargs)
+            time_mode = value
+        context.refuse_unknown_options("sim", _OPTIONS)
+        extra = dict(context.options)
+        return cls(
+            context.plant,
+            context.service,
+            hand_start_px=context.hand_start_px,
+            time_mode=time_mode,
+            period_s=context.period_s,
+            **extra,  # type: ignore[arg-type]  # names checked above
+        )
 
     @property
     def lockstep(self) -> bool:
@@ -165,96 +156,63 @@ class SimDriver(Driver):
         return self._lockstep
 
     @property
-    def plant(self) -> Plant:
-        """The plant (after ``configure``)."""
-        if self._plant is None:
+    def session(self) -> ServoSession:
+        """The plant service's session (after ``configure``)."""
+        if self._session is None:
             raise ConfigError("the sim driver is not configured")
-        return self._plant
+        return self._session
+
+    @property
+    def core(self) -> PlantServerCore:
+        """The in-process plant service."""
+        return self._core
 
     # -- hooks -------------------------------------------------------------------------
     def _configure(self) -> None:
-        self._plant = Plant(self.plant_config)
-        self._plant.reset_hand_px(self.hand_start_px)
-        self._status = RobotStatus.POWERED
+        options = SessionOptions(
+            lockstep=self._lockstep,
+            period_s=self.period_s if self._lockstep else None,
+            features=self.plant_config.render_mode,
+        )
+        self._session = self._core.open_session(_CLIENT, options)
 
     def _activate(self) -> None:
-        self._status = RobotStatus.POWERED | RobotStatus.ENABLED
+        self.session.enable()
         self._t_activated = self._clock()
         self._steps_done = 0
+        self._running = True
 
     def _deactivate(self) -> None:
         self._catch_up()
-        self._held_mm_s = _ZERO3
-        self._status = RobotStatus.POWERED
+        self._running = False
+        self.session.disable()
 
     def _close(self) -> None:
-        if self._plant is not None:
-            self._plant.close()
-        self._status = RobotStatus.NONE
-
-    def _apply(self, period_s: float) -> None:
-        plant = self.plant
-        if self._held_seq != self._applied_seq:
-            self._applied_seq = self._held_seq
-            self._applied_stamp_s = plant.time_s
-        plant.apply_velocity3(self._held_mm_s, period_s)
+        self._core.close()
+        self._session = None
 
     def _catch_up(self) -> None:
-        """Real time: advance the plant by the physics steps elapsed on the wall clock."""
-        if self._lockstep or self._plant is None or not self._status & RobotStatus.ENABLED:
+        """Real time: advance the session by the physics steps elapsed on the wall clock."""
+        session = self._session
+        if self._lockstep or session is None or not self._running:
             return
-        step_s = self.plant_config.physics_step_s
+        step_s = session.plant.config.physics_step_s
         due = math.floor((self._clock() - self._t_activated) / step_s) - self._steps_done
         if due > 0:
-            self._apply(due * step_s)
+            session.advance(due * step_s)
             self._steps_done += due
 
     def _advance(self, period_s: float) -> None:
         if self._lockstep:
-            self._apply(period_s)
+            self.session.advance(period_s)
 
     def _write(self, cmd: Command) -> None:
         if not self._lockstep:
             self._catch_up()
-        self._held_mm_s = cmd.velocity_mm_s
-        self._held_seq = cmd.seq
+        self.session.set_velocity(cmd.seq, cmd.velocity_mm_s)
 
     def _read(self) -> Observation:
         if not self._lockstep:
             self._catch_up()
-        plant = self.plant
         self._seq += 1
-        frame = None
-        try:
-            measured = plant.observe()
-            hand_px: tuple[float, float] | None = measured.hand_px
-            target_px: tuple[float, float] | None = measured.target_px
-            hand_true = measured.hand_true_px
-        except FeatureNotFoundError:
-            hand_px = target_px = None
-            hand_true = plant.camera.project_point_mm(plant.hand_point_mm())
-        if self._deliver_frames and self.plant_config.render_mode == "rendered":
-            frame = plant.render_frame()
-        jac = plant.true_image_jacobian_rows()
-        state = RobotState(
-            hand_mm=plant.hand_point_mm(),
-            joints_rad=plant.joint_position_tuple(),
-            status=self._status,
-            last_applied_seq=self._applied_seq,
-            last_applied_stamp_s=self._applied_stamp_s,
-        )
-        truth = Truth(
-            hand_px_true=hand_true,
-            jacobian_px_per_mm=jac,
-            applied_velocity_mm_s=plant.last_applied_velocity3,
-            target_px_true=plant.target_point_px(),
-        )
-        return Observation(
-            seq=self._seq,
-            stamp_s=plant.time_s,
-            hand_px=hand_px,
-            target_px=target_px,
-            frame=frame,
-            robot_state=state,
-            truth=truth,
-        )
+        return observation_from_sample(self._seq, self.session.sample(with_frame=self._with_frame))

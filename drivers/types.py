@@ -18,47 +18,10 @@ Conventions (the paper's, see ``docs/drivers.md``):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import IntFlag
 
-import numpy as np
-import numpy.typing as npt
+from hil_bench.types import FrameU8, JacobianRows, PixelXY, RobotStatus, Vector3
 
-__all__ = [
-    "Command",
-    "FrameU8",
-    "Observation",
-    "PixelXY",
-    "RobotState",
-    "RobotStatus",
-    "Truth",
-    "Vector3",
-]
-
-PixelXY = tuple[float, float]
-"""An image position ``(u, v)`` in px, origin at the image centre."""
-
-Vector3 = tuple[float, float, float]
-"""A Cartesian vector ``(x, y, z)`` in the robot base frame (mm or mm/s)."""
-
-FrameU8 = npt.NDArray[np.uint8]
-"""A camera frame: ``uint8`` array of shape ``(H, W, 3)``, RGB."""
-
-
-class RobotStatus(IntFlag):
-    """Status bits a robot (or its simulation) reports in :class:`RobotState`.
-
-    ``NONE`` is "powered off, nothing to report". The bits mirror what a real
-    cell reports: power, whether motion commands are accepted, whether the
-    command watchdog stopped the robot, whether a joint or workspace limit is
-    clamping the motion, and a latched fault.
-    """
-
-    NONE = 0
-    POWERED = 1
-    ENABLED = 2
-    WATCHDOG_STOP = 4
-    LIMIT_ACTIVE = 8
-    FAULT = 16
+__all__ = ["Command", "Observation", "RobotState", "Truth"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,7 +63,7 @@ class Truth:
     """
 
     hand_px_true: PixelXY
-    jacobian_px_per_mm: tuple[Vector3, Vector3]
+    jacobian_px_per_mm: JacobianRows
     applied_velocity_mm_s: Vector3
     target_px_true: PixelXY | None = None
 

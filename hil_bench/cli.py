@@ -119,14 +119,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if args.out
         else Path("runs") / scenario.name / time.strftime("%Y%m%d-%H%M%S")
     )
-    driver_kwargs = {"gui": True} if args.gui else None
+    driver_options = {"gui": True} if args.gui else None
     result = run_scenario(
         scenario,
         out,
         base_dir=path.parent,
         figures=not args.no_figures,
         progress=not args.no_progress,
-        driver_kwargs=driver_kwargs,
+        driver_options=driver_options,
     )
     print(
         f"{scenario.name}: {scenario.run.mode} mode, {scenario.run.time_mode}, "
@@ -185,18 +185,18 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     import threading
 
     from hil_bench.scenarios import load_scenario
-    from hil_bench.server import PlantServerCore
+    from hil_bench.scenarios.plant import plant_core_from_scenario, service_config_from_scenario
 
     scenario, path = load_scenario(args.scenario, list(args.set))
-    servo_period_s = 1.0 / (args.servo_rate_hz or scenario.plant.servo_rate_hz)
-    watchdog_s = None if args.watchdog_ms is None else args.watchdog_ms / 1000.0
-    core = PlantServerCore(
+    service = service_config_from_scenario(
         scenario,
-        base_dir=path.parent,
-        servo_period_s=servo_period_s,
-        watchdog_s=watchdog_s,
+        servo_rate_hz=args.servo_rate_hz,
+        watchdog_ms=args.watchdog_ms,
         max_accel_mm_s2=args.max_accel_mm_s2,
     )
+    core = plant_core_from_scenario(scenario, path.parent, service)
+    servo_period_s = service.servo_period_s
+    watchdog_s = service.watchdog_s
     stop = threading.Event()
 
     def on_signal(signum: int, frame: object) -> None:

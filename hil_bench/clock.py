@@ -21,7 +21,7 @@ from typing import Protocol, runtime_checkable
 
 from hil_bench.errors import ConfigError
 
-__all__ = ["Clock", "FakeClock", "MonotonicClock"]
+__all__ = ["Clock", "FakeClock", "MonotonicClock", "next_slot"]
 
 
 @runtime_checkable
@@ -113,3 +113,22 @@ class FakeClock:
             self._t_s = deadline_s
             self.waits += 1
         return self.now_s()
+
+
+_ROUNDING_S = 1e-9
+"""A cycle ending within this of the next deadline is on time (float rounding of k*h), s."""
+
+
+def next_slot(slot: int, elapsed_s: float, period_s: float) -> int:
+    """The deadline slot to run after ``slot`` under the absolute-deadline rule.
+
+    Deadlines are ``t0 + k * period_s``. A cycle (a loop tick, a servo cycle) run in
+    ``slot`` that ended ``elapsed_s`` after ``t0`` is followed by ``slot + 1``; if it
+    ended after that deadline it overran, and the next slot is the first whose
+    deadline is still ahead (the missed ones are skipped, never run back to back).
+    A result above ``slot + 1`` is an overrun (the loop and the servo cycle count it).
+    """
+    following = slot + 1
+    if elapsed_s > following * period_s + _ROUNDING_S:
+        return max(following + 1, math.floor(elapsed_s / period_s) + 1)
+    return following

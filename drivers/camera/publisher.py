@@ -20,9 +20,9 @@ from collections.abc import Callable
 
 from drivers.tcp import listen_tcp
 from hil_bench.errors import ConfigError
+from hil_bench.types import FrameU8
 
 from ..socket.connection import is_loopback
-from ..types import FrameU8
 from .stream import RAW, encode_frame
 
 __all__ = ["FrameStreamServer"]

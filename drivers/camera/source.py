@@ -25,8 +25,8 @@ from typing import Protocol, runtime_checkable
 
 from drivers.tcp import connect_tcp
 from hil_bench.errors import ProtocolError
+from hil_bench.types import FrameU8
 
-from ..types import FrameU8
 from .stream import Frame, FrameError, FrameSplitter
 
 __all__ = ["CameraSource", "FrameStreamSource", "SourceFrame"]

@@ -30,8 +30,7 @@ import cv2
 import numpy as np
 
 from hil_bench.errors import ProtocolError
-
-from ..types import FrameU8
+from hil_bench.types import FrameU8
 
 __all__ = [
     "ENCODINGS",

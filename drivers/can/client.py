@@ -32,11 +32,11 @@ from pathlib import Path
 from typing import Any
 
 from hil_bench.errors import BusyError, ConfigError, DeadlineError, ProtocolError
-from hil_bench.scenarios.schema import Scenario
 
 from ..base import Driver
-from ..registry import DriverSpec
+from ..context import DriverContext
 from ..types import Command, Observation, RobotState
+from ..uri import DriverSpec
 from .bus import CanLink, open_bus
 from .codec import CounterCheck, RollingCounter, decode, encode, frame_id, protocol_version
 from .latency import LatencyMeter
@@ -71,7 +71,6 @@ class CanDriver(Driver):
 
     Args:
         interface, channel, bitrate: the python-can bus (``virtual``/``remote``/``socketcan``).
-        scenario: its ``run.time_mode`` and ``controller.period_s`` are used unless given.
         base_dir: folder a relative ``log_path`` is relative to.
         time_mode: ``"lockstep"`` or ``"realtime"``.
         period_s: the lockstep period, s.
@@ -89,7 +88,6 @@ class CanDriver(Driver):
         channel: str = "hilbench",
         *,
         bitrate: int | None = None,
-        scenario: Scenario | None = None,
         base_dir: Path | None = None,
         time_mode: str | None = None,
         period_s: float | None = None,
@@ -99,10 +97,10 @@ class CanDriver(Driver):
         fresh_wait_s: float = 0.0,
     ) -> None:
         super().__init__()
-        mode = time_mode or (scenario.run.time_mode if scenario is not None else "lockstep")
+        mode = time_mode or "lockstep"
         if mode not in ("lockstep", "realtime"):
             raise ConfigError(f"time_mode = {mode!r}: must be 'lockstep' or 'realtime'")
-        period = period_s or (scenario.controller.period_s if scenario is not None else 0.02)
+        period = period_s or 0.02
         cid = client_id if client_id is not None else os.getpid() % 255 + 1
         if not 1 <= cid <= 255:
             raise ConfigError(f"client_id = {cid}: must be 1..255")
@@ -136,15 +134,24 @@ class CanDriver(Driver):
         self.bad_frames = 0
 
     @classmethod
-    def from_spec(cls, spec: DriverSpec, **kwargs: Any) -> CanDriver:
+    def from_spec(cls, spec: DriverSpec, context: DriverContext) -> CanDriver:
         """``can://virtual/NAME``, ``can://remote/ws://127.0.0.1:PORT``, ``can://socketcan/can0``.
 
         Options: ``bitrate``, ``client_id``, ``timeout_s``, ``time_mode``, ``period_s``,
-        ``log`` (a .blf/.asc path), ``fresh_wait_s``.
+        ``log`` (a .blf/.asc path), ``fresh_wait_s``. Without them the time mode and
+        the lockstep period come from ``context``.
         """
         if spec.host is None or not spec.path:
             raise ConfigError(f"driver URI {spec.uri!r}: expected can://interface/channel")
-        return cls(spec.host, spec.path, **_options(spec), **kwargs)
+        if context.options.get("gui"):
+            raise ConfigError("--gui is not available over CAN: the plant is a separate node")
+        context.refuse_unknown_options("can", ("gui",))
+        kwargs: dict[str, Any] = {
+            "time_mode": context.time_mode,
+            "period_s": context.period_s,
+            "base_dir": context.base_dir,
+        }
+        return cls(spec.host, spec.path, **{**kwargs, **_options(spec)})
 
     @property
     def lockstep(self) -> bool:

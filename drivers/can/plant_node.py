@@ -31,10 +31,11 @@ from collections.abc import Callable
 
 import can
 
-from drivers.types import RobotStatus
 from hil_bench.errors import BusyError, ConfigError, LifecycleError, LimitError, ProtocolError
 from hil_bench.server.core import PlantServerCore, SessionOptions
-from hil_bench.server.session import ServerState, ServoSession
+from hil_bench.server.sample import PlantSample
+from hil_bench.server.session import ServoSession
+from hil_bench.types import RobotStatus
 
 from .codec import (
     CounterCheck,
@@ -191,7 +192,7 @@ class CanPlantNode:
         if session.enabled and silent_s > self.consumer_timeout_s + 1e-9:
             self._heartbeat_stop(session, silent_s)
         session.advance(period_s)
-        self.publish_state(session.state(), step=msg.seq)
+        self.publish_state(session.sample(), step=msg.seq)
 
     def _hello(self, msg: Hello, fid: int) -> None:
         cid = msg.client_id
@@ -234,7 +235,7 @@ class CanPlantNode:
             )
         )
         if lockstep:  # the state before the first step; real time: the servo loop publishes
-            self.publish_state(session.state(), step=0)
+            self.publish_state(session.sample(), step=0)
         self.send_status()
 
     def _enable(self, msg: Enable, fid: int) -> None:
@@ -282,7 +283,7 @@ class CanPlantNode:
         self.send_status()
 
     # -- frames out ------------------------------------------------------------------------
-    def publish_state(self, state: ServerState, step: int = 0) -> None:
+    def publish_state(self, state: PlantSample, step: int = 0) -> None:
         """Send the five STATE frames of ``state`` (the servo loop's publish callback)."""
         heartbeat = self._cause is StopReason.HEARTBEAT
         code = stop_reason_code(state.stop_reason, heartbeat, self._cause is StopReason.STOP_FRAME)

@@ -1,6 +1,6 @@
 """A state report as five STATE frames, and the five frames back as one state.
 
-The node turns each :class:`~hil_bench.server.session.ServerState` into
+The node turns each :class:`~hil_bench.server.sample.PlantSample` into
 STATE_STATUS, STATE_APPLIED, STATE_POSE, STATE_HAND_PX and STATE_TARGET_PX, all
 carrying the same report number (modulo 256) and a rolling counter
 (:func:`state_frames`). The controller's :class:`StateAssembler` collects them
@@ -18,8 +18,8 @@ import math
 from dataclasses import dataclass
 from typing import cast
 
-from drivers.types import PixelXY, RobotStatus, Vector3
-from hil_bench.server.session import ServerState
+from hil_bench.server.sample import PlantSample
+from hil_bench.types import PixelXY, RobotStatus, Vector3
 
 from .messages import (
     StateApplied,
@@ -78,7 +78,7 @@ def _clip_mm(value: float) -> float:
 
 
 def state_frames(
-    state: ServerState,
+    state: PlantSample,
     *,
     counter: int,
     step: int,

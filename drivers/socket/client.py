@@ -44,16 +44,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 from hil_bench.errors import BusyError, ConfigError, LifecycleError, LimitError, ProtocolError
-from hil_bench.scenarios.schema import Scenario
+from hil_bench.types import RobotStatus
 
 from ..base import Driver
 from ..camera.feed import CAMERA_MODES, CameraFeed, CameraOption, parse_camera_option
-from ..registry import DriverSpec
-from ..types import Command, Observation, RobotState, RobotStatus, Truth
+from ..context import DriverContext
+from ..types import Command, Observation, RobotState, Truth
+from ..uri import DriverSpec
 from .link import ClientLink, Received
 from .messages import (
     Alter,
@@ -138,27 +138,17 @@ class SocketDriver(Driver):
         self.server_errors: dict[str, int] = {}
 
     @classmethod
-    def from_spec(
-        cls,
-        spec: DriverSpec,
-        *,
-        scenario: Scenario | None = None,
-        base_dir: Path | None = None,
-        gui: bool = False,
-        **kwargs: Any,
-    ) -> SocketDriver:
+    def from_spec(cls, spec: DriverSpec, context: DriverContext) -> SocketDriver:
         """``socket://HOST:PORT?time_mode=..&period_s=..&command=vel|alter&timeout_s=..``.
 
-        Without options the time mode and the lockstep period come from the
-        scenario's ``run.time_mode`` and ``controller.period_s``.
+        Without options the time mode and the lockstep period come from ``context``.
         """
         if spec.host is None or spec.port is None:
             raise ConfigError(f"driver URI {spec.uri!r}: expected socket://HOST:PORT")
-        if gui:
+        if context.options.get("gui"):
             raise ConfigError("--gui is not available over a socket: the plant is a server")
-        if scenario is not None:
-            kwargs.setdefault("time_mode", scenario.run.time_mode)
-            kwargs.setdefault("period_s", scenario.controller.period_s)
+        context.refuse_unknown_options("socket", ("gui",))
+        kwargs: dict[str, Any] = {"time_mode": context.time_mode, "period_s": context.period_s}
         for key, value in spec.options.items():
             try:
                 if key in ("time_mode", "command", "camera"):

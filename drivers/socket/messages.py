@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from drivers.types import PixelXY, Vector3
+from hil_bench.types import PixelXY, Vector3
 
 __all__ = [
     "Ack",

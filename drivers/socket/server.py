@@ -32,8 +32,7 @@ from hil_bench.errors import (
     ConfigError,
     HilBenchError,
 )
-from hil_bench.plant.config import RenderMode
-from hil_bench.server import PlantServerCore, ServerState, ServoSession, SessionOptions
+from hil_bench.server import PlantSample, PlantServerCore, ServoSession, SessionOptions
 from hil_bench.server.servo import ServoLoop
 
 from ..camera.plant_camera import PlantCamera
@@ -306,9 +305,8 @@ class SocketPlantServer:
         if self.core.holder == conn.name:
             raise p.MessageError(p.LIFECYCLE, "HELLO twice in one connection", hello.seq)
         lockstep = hello.mode == "lockstep"
-        render: RenderMode = "analytic" if self.camera is None else "rendered"
         session = self.core.open_session(
-            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None, render)
+            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None)
         )
         conn.lockstep, conn.period_s = lockstep, hello.period_s
         if not lockstep:
@@ -337,18 +335,15 @@ class SocketPlantServer:
 
     def _report(self, conn: Connection, session: ServoSession, re_: int) -> State:
         """A STATE reply, its frame sent first on the camera stream (if a client is on it)."""
-        state = self._state(conn, session.state(), session, re_)
+        state = self._state(conn, session.sample(), re_)
         if self.camera is not None:
             self.camera.report(session)
         return state
 
-    def _state(self, conn: Connection, s: ServerState, session: ServoSession, re_: int) -> State:
-        plant = session.plant
+    def _state(self, conn: Connection, s: PlantSample, re_: int) -> State:
+        """The STATE line of a plant sample (its ground truth included)."""
         truth = StateTruth(
-            plant.camera.project_point_mm(plant.hand_point_mm()),
-            plant.true_image_jacobian_rows(),
-            s.applied_velocity_mm_s,
-            plant.target_point_px(),
+            s.hand_px_true, s.jacobian_px_per_mm, s.applied_velocity_mm_s, s.target_px_true
         )
         return State(
             conn.next_seq(),
@@ -367,7 +362,7 @@ class SocketPlantServer:
             truth,
         )
 
-    def _publish(self, state: ServerState) -> None:
+    def _publish(self, state: PlantSample) -> None:
         """Servo thread: push the cycle's STATE to the real-time controller."""
         try:
             with self._idle:
@@ -378,7 +373,7 @@ class SocketPlantServer:
                 session = self.core.realtime_session
                 if session is None or self.core.holder != conn.name:
                     return
-                message = self._state(conn, state, session, -1)
+                message = self._state(conn, state, -1)
                 if self.camera is not None:
                     self.camera.report(session, periodic=True)
             conn.send(message)

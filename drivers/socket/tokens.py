@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 import re
 
-from drivers.types import Vector3
 from hil_bench.errors import ProtocolError
+from hil_bench.types import Vector3
 
 VERSION = "hilbench/1"
 MAX_LINE_BYTES = 1024

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -57,3 +58,8 @@ class PlantConfig:
             raise ConfigError(f"dynamics must be 'kinematic' or 'physics', not {self.dynamics!r}")
         if self.max_speed_mm_s is not None and not self.max_speed_mm_s > 0:
             raise ConfigError("max_speed_mm_s must be > 0")
+
+
+def physics_step_for(period_s: float, max_step_s: float) -> float:
+    """The longest physics step of at most ``max_step_s`` that divides ``period_s`` exactly, s."""
+    return period_s / math.ceil(period_s / max_step_s - 1e-9)

@@ -16,12 +16,9 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-import numpy.typing as npt
 
 from hil_bench.errors import LimitError
-
-FloatArray = npt.NDArray[np.float64]
-Vector3 = tuple[float, float, float]
+from hil_bench.types import Vector3
 
 DEFAULT_DAMPING = 0.01
 
@@ -86,15 +83,7 @@ def dls_rates(
     return [a * s0 + b * s1 + c * s2 for a, b, c in zip(*jacobian_rows, strict=True)]
 
 
-def dls_joint_velocity(
-    jacobian: FloatArray, velocity_m_s: FloatArray, damping: float = DEFAULT_DAMPING
-) -> FloatArray:
-    """Joint rates (n,) for a linear hand velocity (3,) through a (3, n) Jacobian."""
-    rows = np.asarray(jacobian, dtype=np.float64).tolist()
-    return np.array(dls_rates(rows, np.asarray(velocity_m_s, dtype=np.float64).tolist(), damping))
-
-
-def clamp_speed3(velocity: Vector3, max_speed: float) -> Vector3:
+def clamp_speed(velocity: Vector3, max_speed: float) -> Vector3:
     """Scale ``velocity`` down to norm ``max_speed`` if it is faster (plain floats)."""
     speed = math.hypot(*velocity)
     if speed > max_speed:
@@ -103,13 +92,7 @@ def clamp_speed3(velocity: Vector3, max_speed: float) -> Vector3:
     return velocity
 
 
-def clamp_speed(velocity: FloatArray, max_speed: float) -> FloatArray:
-    """Scale ``velocity`` (3,) down to norm ``max_speed`` if it is faster."""
-    v = np.asarray(velocity, dtype=np.float64)
-    return np.array(clamp_speed3((float(v[0]), float(v[1]), float(v[2])), max_speed))
-
-
-def clamp_to_box3(
+def clamp_to_box(
     velocity: Sequence[float],
     position: Sequence[float],
     lower: Sequence[float],
@@ -136,21 +119,6 @@ def _clamp_axis(v: float, x: float, lo: float, hi: float, inv_dt: float) -> floa
     if v_min > 0.0:
         v_min = 0.0
     return v_max if v > v_max else (v_min if v < v_min else v)
-
-
-def clamp_to_box(
-    velocity: FloatArray, position: FloatArray, lower: FloatArray, upper: FloatArray, dt_s: float
-) -> FloatArray:
-    """:func:`clamp_to_box3` on (3,) arrays."""
-    return np.array(
-        clamp_to_box3(
-            np.asarray(velocity, dtype=np.float64).tolist(),
-            np.asarray(position, dtype=np.float64).tolist(),
-            np.asarray(lower, dtype=np.float64).tolist(),
-            np.asarray(upper, dtype=np.float64).tolist(),
-            dt_s,
-        )
-    )
 
 
 def resolve_joint_rates(
@@ -199,28 +167,3 @@ def resolve_joint_rates(
     if ratio > 1.0:
         qdot = [v / ratio for v in qdot]
     return qdot
-
-
-def resolve_rates(
-    jacobian: FloatArray,
-    velocity_m_s: FloatArray,
-    q: FloatArray,
-    lower: FloatArray,
-    upper: FloatArray,
-    max_rate: FloatArray,
-    dt_s: float,
-    damping: float = DEFAULT_DAMPING,
-) -> FloatArray:
-    """:func:`resolve_joint_rates` on numpy arrays: ``jacobian`` (3, n), the rest (n,)."""
-    return np.array(
-        resolve_joint_rates(
-            np.asarray(jacobian, dtype=np.float64).tolist(),
-            np.asarray(velocity_m_s, dtype=np.float64).tolist(),
-            np.asarray(q, dtype=np.float64).tolist(),
-            np.asarray(lower, dtype=np.float64).tolist(),
-            np.asarray(upper, dtype=np.float64).tolist(),
-            np.asarray(max_rate, dtype=np.float64).tolist(),
-            dt_s,
-            damping,
-        )
-    )

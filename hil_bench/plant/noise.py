@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import numpy.typing as npt
-
-FloatArray = npt.NDArray[np.float64]
 
 _BLOCK_PAIRS = 256  # draws are taken from the generator this many pairs at a time
 
@@ -31,10 +28,6 @@ class ImageNoise:
         self._rng = np.random.default_rng(self.seed)
         self._block = []
         self._next = 0
-
-    def sample_px(self) -> FloatArray:
-        """One noise vector (2,) px."""
-        return np.array(self.sample_pair_px())
 
     def sample_pair_px(self) -> tuple[float, float]:
         """One noise vector as two plain floats, px."""

@@ -17,25 +17,20 @@ import numpy.typing as npt
 from hil_bench.errors import ConfigError, FeatureNotFoundError, LimitError
 from hil_bench.plant.config import PlantConfig, RenderMode
 from hil_bench.plant.motion import (
-    Vector3,
-    clamp_speed3,
-    clamp_to_box3,
-    dls_joint_velocity,
+    clamp_speed,
+    clamp_to_box,
+    dls_rates,
     finite_vector3,
     resolve_joint_rates,
 )
 from hil_bench.plant.noise import ImageNoise
-from hil_bench.plant.pairing import AxisPairing
 from hil_bench.plant.targets import TargetPath
-from hil_bench.plant.truth import total_disturbance_px_s
 from hil_bench.plant.world import RobotWorld
+from hil_bench.types import FloatArray, JacobianRows, PixelXY, Vector3
 from hil_bench.vision.camera import CameraModel
 from hil_bench.vision.detect import detect_hand_and_target
 from hil_bench.vision.render import Renderer
 from robots import robot_description
-
-FloatArray = npt.NDArray[np.float64]
-PixelXY = tuple[float, float]
 
 _DRIFT_GAIN_PER_CHUNK = 0.5  # fraction of the position lag corrected per rate update
 _RESOLVE_PERIOD_S = 0.02  # longest time joint rates are held before they are resolved again
@@ -44,7 +39,7 @@ _IK_ITERATIONS = 200
 
 
 @dataclass(frozen=True)
-class Observation:
+class Measurement:
     """One sample: measured hand and target px (x, y), the truth, the noise, the clock."""
 
     hand_px: PixelXY
@@ -83,9 +78,7 @@ class Plant:
         self.time_s = 0.0
         self.sample_index = 0
         self._last_velocity_mm_s: Vector3 = (0.0, 0.0, 0.0)
-        self._last_period_s = cfg.physics_step_s
         self._noise_px: tuple[float, float] = (0.0, 0.0)
-        self._previous_noise_px: tuple[float, float] = (0.0, 0.0)
         self._target_mm = np.zeros(3)
         self._target_point_mm: Vector3 = (0.0, 0.0, 0.0)
         self._target_px: PixelXY = (0.0, 0.0)
@@ -107,33 +100,22 @@ class Plant:
         """This plant's own PyBullet client id."""
         return self._world.client_id
 
-    def hand_position_mm(self) -> FloatArray:
-        """The hand point W (3,) mm in the work frame."""
-        return np.array(self.hand_point_mm())
-
-    def hand_point_mm(self) -> Vector3:
-        """The hand point W in mm as plain floats."""
+    def hand_position_mm(self) -> Vector3:
+        """The hand point W (x, y, z) mm in the work frame."""
         x, y, z = self._world.hand_point_m()
         return x * 1000.0, y * 1000.0, z * 1000.0
 
-    def joint_positions_rad(self) -> FloatArray:
-        """Driven joint positions (n,): rad for revolute joints, m for prismatic ones."""
-        return self._world.joint_positions()
+    def target_position_mm(self) -> Vector3:
+        """Where the target object is (x, y, z) mm, on the work plane."""
+        return self._target_point_mm
 
-    def target_position_mm(self) -> FloatArray:
-        """Where the target object is (3,) mm, on the work plane."""
-        return np.array(self._target_mm, dtype=np.float64)
+    def hand_image_px(self) -> PixelXY:
+        """The true (noise-free) image of the hand point, px."""
+        return self.camera.project_point_mm(self.hand_position_mm())
 
-    def hand_image_px(self) -> FloatArray:
-        """The true (noise-free) image of the hand point (2,) px."""
-        return np.array(self.camera.project_point_mm(self.hand_point_mm()))
-
-    def target_image_px(self) -> FloatArray:
-        """The true image of the target (2,) px (the path's value at this sample)."""
-        return np.array(self.target_point_px())
-
-    def target_point_px(self) -> PixelXY:
-        """:meth:`target_image_px` as two plain floats (projected when the target moves)."""
+    def target_image_px(self) -> PixelXY:
+        """The true image of the target, px (the path's value at this sample; projected
+        when the target moves)."""
         return self._target_px
 
     def substeps_for(self, period_s: float) -> int:
@@ -146,7 +128,6 @@ class Plant:
         self.sample_index = 0
         self._noise.reset()
         self._noise_px = (0.0, 0.0)
-        self._previous_noise_px = (0.0, 0.0)
         self._last_velocity_mm_s = (0.0, 0.0, 0.0)
         self._world.command_joint_rates(np.zeros(len(self._world.joints.indices)))
         self._place_target()
@@ -212,11 +193,11 @@ class Plant:
         miss_mm = np.inf
         for _ in range(_IK_ITERATIONS):
             world.set_joint_positions(q)
-            error_m = (goal_mm - self.hand_position_mm()) / 1000.0
+            error_m = (goal_mm - np.array(self.hand_position_mm())) / 1000.0
             miss_mm = float(np.linalg.norm(error_m)) * 1000.0
             if miss_mm < _IK_TOLERANCE_MM:
                 break
-            step = dls_joint_velocity(world.hand_jacobian(q), error_m, damping=0.02)
+            step = np.array(dls_rates(world.hand_jacobian_rows(q), error_m.tolist(), damping=0.02))
             q = np.clip(q + step, joints.lower, joints.upper)
         return q, miss_mm
 
@@ -228,28 +209,24 @@ class Plant:
         return self.reset_hand_mm(point)
 
     # ----- motion ------------------------------------------------------------------
-    def apply_velocity(self, velocity_mm_s: npt.ArrayLike, period_s: float) -> FloatArray:
+    def apply_velocity(
+        self, velocity_mm_s: Sequence[float] | FloatArray, period_s: float
+    ) -> Vector3:
         """Drive the hand at U (3,) mm/s for one control period of whole physics steps.
 
         U is clamped to the speed limit and to the workspace box; joints stop at their
         position limits and are slowed to their rate limits. Returns the realised mean
-        hand velocity (3,) mm/s over the period. Raises :class:`LimitError` if U or
+        hand velocity (x, y, z) mm/s over the period. Raises :class:`LimitError` if U or
         ``period_s`` is not finite.
         """
-        return np.array(self.apply_velocity3(velocity_mm_s, period_s))  # type: ignore[arg-type]
-
-    def apply_velocity3(
-        self, velocity_mm_s: Sequence[float] | FloatArray, period_s: float
-    ) -> Vector3:
-        """:meth:`apply_velocity`, returning the realised velocity as plain floats."""
         command = finite_vector3(velocity_mm_s, "velocity (mm/s)")
         if not (math.isfinite(period_s) and period_s > 0):
             raise LimitError(f"period_s must be finite and > 0, got {period_s!r}")
         world = self._world
         dt_s = self.config.physics_step_s
         n_steps = self.substeps_for(period_s)
-        command = clamp_speed3(command, self.max_speed_mm_s)
-        start_mm = hand_mm = self.hand_point_mm()
+        command = clamp_speed(command, self.max_speed_mm_s)
+        start_mm = hand_mm = self.hand_position_mm()
         reference_mm = start_mm
         # joint rates are resolved once per chunk of at most _RESOLVE_PERIOD_S and held
         # over it: integrated exactly (kinematic) or by the joint velocity motors over
@@ -260,7 +237,7 @@ class Plant:
             steps = min(chunk_steps, n_steps - done)
             chunk_s = steps * dt_s
             q = world.joint_position_tuple()
-            v_mm_s = clamp_to_box3(command, reference_mm, self._box_min, self._box_max, chunk_s)
+            v_mm_s = clamp_to_box(command, reference_mm, self._box_min, self._box_max, chunk_s)
             gain = _DRIFT_GAIN_PER_CHUNK / chunk_s
             hand_velocity_m_s = [  # the command plus a pull back onto the reference path
                 (v + gain * (r - h)) / 1000.0
@@ -294,7 +271,7 @@ class Plant:
                 for _ in range(steps):
                     world.step()
             done += steps
-            hand_mm = self.hand_point_mm()
+            hand_mm = self.hand_position_mm()
         if not self._kinematic:
             world.command_joint_rates([0.0] * len(qdot))
         elapsed_s = n_steps * dt_s
@@ -306,7 +283,6 @@ class Plant:
         self.time_s += elapsed_s
         self.sample_index += 1
         self._last_velocity_mm_s = applied
-        self._last_period_s = elapsed_s
         self._place_target()
         return applied
 
@@ -316,7 +292,7 @@ class Plant:
         self._world.sync_marker()
         return self._renderer.render()
 
-    def observe(self, mode: RenderMode | None = None) -> Observation:
+    def observe(self, mode: RenderMode | None = None) -> Measurement:
         """Measure hand and target px, adding the seeded noise to the hand.
 
         ``mode`` "analytic" projects the known positions; "rendered" renders a frame and
@@ -324,7 +300,7 @@ class Plant:
         feature that is outside the image or not detected.
         """
         mode = mode or self.config.render_mode
-        hand_true = self.camera.project_point_mm(self.hand_point_mm())
+        hand_true = self.camera.project_point_mm(self.hand_position_mm())
         if mode == "analytic":
             target = self._target_px
             for name, point in (("hand", hand_true), ("target", target)):
@@ -337,9 +313,8 @@ class Plant:
             target = (float(detection.target_px[0]), float(detection.target_px[1]))
         else:
             raise ConfigError(f"unknown observation mode {mode!r}")
-        self._previous_noise_px = self._noise_px
         self._noise_px = noise = self._noise.sample_pair_px()
-        return Observation(
+        return Measurement(
             hand_px=(hand_measured[0] + noise[0], hand_measured[1] + noise[1]),
             target_px=target,
             hand_true_px=hand_true,
@@ -349,45 +324,18 @@ class Plant:
         )
 
     # ----- ground truth ------------------------------------------------------------
-    def true_image_jacobian_px_per_mm(self) -> FloatArray:
-        """J(W) of eq. (19) at the current hand position, (2, 3) px/mm."""
-        return np.array(self.true_image_jacobian_rows())
+    def true_image_jacobian_px_per_mm(self) -> JacobianRows:
+        """J(W) of eq. (19) at the current hand position, two rows of three, px/mm."""
+        return self.camera.jacobian_rows_px_per_mm(self.hand_position_mm())
 
-    def true_image_jacobian_rows(self) -> tuple[Vector3, Vector3]:
-        """:meth:`true_image_jacobian_px_per_mm` as two rows of plain floats."""
-        return self.camera.jacobian_rows_px_per_mm(self.hand_point_mm())
-
-    def joint_position_tuple(self) -> tuple[float, ...]:
+    def joint_positions(self) -> tuple[float, ...]:
         """Driven joint positions (n,) as plain floats: rad, or m for prismatic joints."""
         return self._world.joint_position_tuple()
 
-    def last_applied_velocity_mm_s(self) -> FloatArray:
-        """The realised hand velocity (3,) mm/s of the last :meth:`apply_velocity`."""
-        return np.array(self._last_velocity_mm_s, dtype=np.float64)
-
     @property
-    def last_applied_velocity3(self) -> Vector3:
-        """:meth:`last_applied_velocity_mm_s` as plain floats."""
+    def last_applied_velocity_mm_s(self) -> Vector3:
+        """The realised hand velocity (x, y, z) mm/s of the last :meth:`apply_velocity`."""
         return self._last_velocity_mm_s
-
-    def true_disturbance_px_s(
-        self, pairing: AxisPairing, j_hat_px_per_mm: tuple[float, float]
-    ) -> FloatArray:
-        """The total disturbance a(t) (2,) px/s of eq. (24) for the last command.
-
-        The noise part is the change of the injected noise between the last two
-        observations divided by the last control period.
-        """
-        noise_rate = (
-            np.array(self._noise_px) - np.array(self._previous_noise_px)
-        ) / self._last_period_s
-        return total_disturbance_px_s(
-            self.true_image_jacobian_px_per_mm(),
-            np.array(self._last_velocity_mm_s),
-            pairing,
-            j_hat_px_per_mm,
-            noise_rate,
-        )
 
     def close(self) -> None:
         """Release the PyBullet client (idempotent)."""

@@ -14,11 +14,9 @@ from pathlib import Path
 from typing import Protocol
 
 import numpy as np
-import numpy.typing as npt
 
 from hil_bench.errors import ConfigError
-
-FloatArray = npt.NDArray[np.float64]
+from hil_bench.types import FloatArray
 
 
 class TargetPath(Protocol):

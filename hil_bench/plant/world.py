@@ -11,13 +11,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 import pybullet as p
 
 from hil_bench.errors import ConfigError
+from hil_bench.types import FloatArray
 from robots import RobotDescription
-
-FloatArray = npt.NDArray[np.float64]
 
 HAND_RGBA = (1.0, 0.0, 0.0, 1.0)  # (255, 0, 0): hil_bench.vision.detect.HAND_MARKER
 TARGET_RGBA = (0.0, 200.0 / 255.0, 0.0, 1.0)  # (0, 200, 0): detect.TARGET
@@ -143,10 +141,6 @@ class RobotWorld:
             n_dof=dof,
         )
 
-    def joint_positions(self) -> FloatArray:
-        """Driven joint positions (n,) in rad or m."""
-        return np.array(self.joint_position_tuple())
-
     def joint_position_tuple(self) -> tuple[float, ...]:
         """Driven joint positions (n,) in rad or m, as plain floats (cached until they change)."""
         if self._q_cache is None:
@@ -171,12 +165,9 @@ class RobotWorld:
         self._q_cache = tuple(values)
         self._hand_cache = None
 
-    def hand_position_m(self) -> FloatArray:
-        """The hand point W (3,) in metres (marker link origin plus the marker offset)."""
-        return np.array(self.hand_point_m())
-
     def hand_point_m(self) -> tuple[float, float, float]:
-        """The hand point W in metres as plain floats (cached until the joints move)."""
+        """The hand point W in metres (marker link origin plus the marker offset), cached
+        until the joints move."""
         if self._hand_cache is None:
             state = p.getLinkState(
                 self.robot_id,
@@ -205,15 +196,11 @@ class RobotWorld:
         )
         com = np.asarray(state[0], dtype=np.float64)
         com_rot = np.asarray(p.getMatrixFromQuaternion(state[1]), dtype=np.float64).reshape(3, 3)
-        return [float(v) for v in com_rot.T @ (self.hand_position_m() - com)]
-
-    def hand_jacobian(self, q: FloatArray | Sequence[float]) -> FloatArray:
-        """Linear Jacobian (3, n) of the hand point w.r.t. the driven joints (m/rad, m/m)."""
-        return np.array(self.hand_jacobian_rows(q))
+        return [float(v) for v in com_rot.T @ (np.array(self.hand_point_m()) - com)]
 
     def hand_jacobian_rows(self, q: FloatArray | Sequence[float]) -> list[list[float]]:
-        """:meth:`hand_jacobian` as 3 rows of n plain floats; columns of joints that are
-        not translation joints are zero."""
+        """Linear Jacobian of the hand point w.r.t. the driven joints, 3 rows of n plain
+        floats (m/rad, m/m); columns of joints that are not translation joints are zero."""
         all_q = self._zero_dofs.copy()
         for column, value in zip(self.joints.dof_columns, q, strict=True):
             all_q[column] = float(value)

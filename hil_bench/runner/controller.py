@@ -19,11 +19,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-from drivers.types import Observation, Vector3
+from drivers.types import Observation
 from hil_bench.adrc import ControllerParams, ImageSpaceADRC
+from hil_bench.controllers.pairing import AxisPairing
 from hil_bench.errors import ConfigError
-from hil_bench.plant.pairing import AxisPairing
 from hil_bench.runtime.loop import Tick
+from hil_bench.types import Vector3
 
 StalePolicy = Literal["zero", "hold"]
 _ZERO: Vector3 = (0.0, 0.0, 0.0)
@@ -83,5 +84,5 @@ class EyeHandController:
         self.held = False
         u_x, u_y = self.adrc.step(target, hand)
         self.u_mm_s = (u_x, u_y)
-        self.last_velocity_mm_s = self.pairing.to_robot_velocity3(u_x, u_y)
+        self.last_velocity_mm_s = self.pairing.to_robot_velocity_mm_s(u_x, u_y)
         return self.last_velocity_mm_s

@@ -1,11 +1,10 @@
 """One run-log row per tick (the columns of :data:`hil_bench.telemetry.RUN_LOG_COLUMNS`).
 
-The true total disturbance of eq. (24) is computed here, for the log only, from
-the simulation's ground truth: over the period that just ended the plant applied
-the hand velocity ``U`` and its true image Jacobian was ``J(W)``, so the hand's
-image moved at ``J U`` while the controller's model expected ``J_hat u``;
-``a = J U - J_hat u`` per image axis, with ``u`` the paired controls of ``U``.
-Image noise is measurement noise, not part of ``a``.
+The true total disturbance of eq. (24) is logged from the simulation's ground
+truth by :func:`hil_bench.adrc.disturbance.total_disturbance_px_s`: over the period
+that just ended the plant applied ``U`` with true image Jacobian ``J(W)``, and ``u``
+are the paired controls of ``U``. Image noise is measurement noise, not part of
+``a``.
 
 Timing (``docs/timing.md``): every command's seq is remembered with the capture
 time of the frame it was computed from. When the robot first reports a command
@@ -19,6 +18,7 @@ from __future__ import annotations
 import math
 
 from drivers.types import Observation
+from hil_bench.adrc.disturbance import total_disturbance_px_s
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runtime.loop import TickOutcome
 from hil_bench.telemetry import Cell
@@ -28,12 +28,13 @@ def _true_disturbance_px_s(obs: Observation, controller: EyeHandController) -> t
     truth = obs.truth
     if truth is None:
         return None, None
-    (jx0, jx1, jx2), (jy0, jy1, jy2) = truth.jacobian_px_per_mm
-    velocity = vx, vy, vz = truth.applied_velocity_mm_s
-    u_x, u_y = controller.pairing.to_controller_mm_s(velocity)
-    return (
-        jx0 * vx + jx1 * vy + jx2 * vz - controller.adrc.x.j_hat * u_x,
-        jy0 * vx + jy1 * vy + jy2 * vz - controller.adrc.y.j_hat * u_y,
+    velocity = truth.applied_velocity_mm_s
+    adrc = controller.adrc
+    return total_disturbance_px_s(
+        truth.jacobian_px_per_mm,
+        velocity,
+        controller.pairing.to_controller_mm_s(velocity),
+        (adrc.x.j_hat, adrc.y.j_hat),
     )
 
 

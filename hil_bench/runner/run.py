@@ -22,13 +22,14 @@ from typing import Any
 from drivers.base import Driver
 from drivers.camera.markers import marker_features
 from drivers.faults import FaultyDriver
-from drivers.registry import create_driver
+from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
+from hil_bench.controllers.pairing import AxisPairing, default_pairing
 from hil_bench.errors import ScenarioError
-from hil_bench.plant.pairing import AxisPairing, default_pairing
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.detection import FrameDetector
+from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.rows import RowBuilder
 from hil_bench.runtime.loop import FixedPeriodLoop, LoopResult, StopReason, Tick, TickOutcome
 from hil_bench.runtime.timing import TimeMode
@@ -100,23 +101,6 @@ def _threshold_stop(threshold_px: float) -> Callable[[Observation, Tick], bool]:
     return stop
 
 
-def build_driver(
-    scenario: Scenario, base_dir: Path | None = None, driver_kwargs: dict[str, Any] | None = None
-) -> Driver:
-    """The scenario's driver (UNCONFIGURED), wrapped in a :class:`FaultyDriver` if it has faults."""
-    driver = create_driver(
-        scenario.run.driver, scenario=scenario, base_dir=base_dir, **(driver_kwargs or {})
-    )
-    if scenario.faults.active():
-        driver = FaultyDriver(
-            driver,
-            scenario.faults,
-            period_s=scenario.controller.period_s,
-            seed=scenario.run.seed + 7919,
-        )
-    return driver
-
-
 def run_scenario(
     scenario: Scenario,
     out_dir: str | Path,
@@ -124,7 +108,8 @@ def run_scenario(
     base_dir: Path | None = None,
     figures: bool = True,
     progress: bool = False,
-    driver_kwargs: dict[str, Any] | None = None,
+    driver_options: dict[str, Any] | None = None,
+    registry: Registry | None = None,
 ) -> RunResult:
     """Run ``scenario``; write ``run.csv``, ``meta.json`` (with the summary) and the figures.
 
@@ -134,7 +119,8 @@ def run_scenario(
         base_dir: folder that relative paths in the scenario are relative to.
         figures: write the PNG figures.
         progress: show a progress bar (tqdm, on stderr).
-        driver_kwargs: extra keyword arguments for the driver's constructor.
+        driver_options: the caller's options for the driver (``{"gui": True}``).
+        registry: where ``run.driver`` is looked up (default: shipped drivers and plug-ins).
     """
     run = scenario.run
     params = controller_params(scenario, base_dir)
@@ -144,7 +130,7 @@ def run_scenario(
         scenario_pairing(scenario),
         scenario.controller.stale_policy,
     )
-    driver = build_driver(scenario, base_dir, driver_kwargs)
+    driver = build_driver(scenario, base_dir, driver_options, registry=registry)
     try:
         driver.configure()
     except BaseException:
@@ -266,7 +252,6 @@ def _finish(
 __all__ = [
     "RunResult",
     "StopReason",
-    "build_driver",
     "controller_params",
     "run_scenario",
     "scenario_pairing",

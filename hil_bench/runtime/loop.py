@@ -42,9 +42,10 @@ from dataclasses import dataclass
 from enum import Enum
 
 from drivers.base import Driver, DriverState
-from drivers.types import Command, Observation, Vector3
-from hil_bench.clock import Clock, MonotonicClock
+from drivers.types import Command, Observation
+from hil_bench.clock import Clock, MonotonicClock, next_slot
 from hil_bench.errors import ConfigError, LifecycleError
+from hil_bench.types import Vector3
 
 from .timing import TickTiming, TimeMode, TimingRecord
 
@@ -107,10 +108,6 @@ class LoopResult:
     skipped_deadlines: int
     record: TimingRecord
     last_observation: Observation | None
-
-
-_ROUNDING_S = 1e-9
-"""A tick ending within this of the next deadline is on time (float rounding of j*h), s."""
 
 
 def _pass_through(obs: Observation, tick: Tick) -> Observation:
@@ -246,9 +243,12 @@ class FixedPeriodLoop:
             append(slot, deadline_s, stamps)
             if final:
                 return StopReason.STOP_CONDITION
-            index, prev_slot, prev_start, slot = index + 1, slot, start, slot + 1
-            if realtime and end > slot * h + _ROUNDING_S:  # overrun: skip to the next deadline
-                next_slot = max(slot + 1, math.floor(end / h) + 1)
-                rec.overruns += 1
-                rec.skipped_deadlines += next_slot - slot
-                slot = next_slot
+            index, prev_slot, prev_start = index + 1, slot, start
+            if realtime:  # an overrun skips to the next deadline still ahead
+                following = next_slot(slot, end, h)
+                if following > slot + 1:
+                    rec.overruns += 1
+                    rec.skipped_deadlines += following - slot - 1
+                slot = following
+            else:
+                slot += 1

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
-import numpy.typing as npt
+
+from hil_bench.types import FloatArray
 
 __all__ = ["STAGES", "Percentiles", "TickTiming", "TimeMode", "TimingRecord", "TimingSummary"]
 
@@ -30,8 +31,6 @@ STAGES = ("acquire", "detect", "control", "send", "advance", "log")
 """Stage names in tick order; each is timed from the end of the one before."""
 STAMPS = ("start_s", "acquired_s", "detected_s", "controlled_s", "sent_s", "advanced_s", "end_s")
 """Record columns of clock readings, in tick order (``start_s`` = woken)."""
-
-FloatArray = npt.NDArray[np.float64]
 
 
 class TimeMode(Enum):

@@ -126,7 +126,10 @@ class PlantSpec(_Strict):
     physics_step_s: PositiveFloat = 1.0 / 240.0
     """Longest physics step, s; shortened to divide the sampling period exactly."""
     servo_rate_hz: PositiveFloat = 62.5
-    """A plant server's own servo rate (the Adept V+ trajectory cycle is 16 ms)."""
+    """The plant service's servo rate (the Adept V+ trajectory cycle is 16 ms)."""
+    watchdog_ms: PositiveFloat | None = None
+    """The plant's command watchdog, ms of plant time (default three servo cycles, 48 ms):
+    enabled and without a valid command for longer, the robot stops (category 2)."""
     render_robot: bool = True
     """Rendered mode: draw the robot's links (False draws only the markers: faster)."""
     dynamics: Literal["kinematic", "physics"] = "kinematic"

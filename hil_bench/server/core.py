@@ -1,16 +1,17 @@
 """Ownership of the robot: one controller session at a time, each with a fresh plant.
 
-A plant server (socket or CAN) holds one :class:`PlantServerCore`. A controller
-opens a session (the hello of its protocol) and gets a :class:`ServoSession` on a
-plant freshly built from the scenario's plant half and reset to its start pose,
-so every connection starts from the same state; a second controller is refused
-with :class:`BusyError` while the first holds the robot. Closing the session (the
+A plant service (the in-process ``sim`` driver, the socket server, the CAN node)
+holds one :class:`PlantServerCore`. A controller opens a session (the hello of its
+protocol) and gets a :class:`ServoSession` on a plant freshly built from the
+:class:`~hil_bench.plant.PlantConfig` and reset to its start pose, so every
+session starts from the same state; a second controller is refused with
+:class:`BusyError` while the first holds the robot. Closing the session (the
 client says goodbye, its link drops, or the server stops) stops the robot and
 frees it.
 
 The physics step is chosen per session so that the periods the session advances
 by are whole numbers of steps: the lockstep period the client asks for, or the
-server's servo period in real time (``drivers.sim.physics_step_for``).
+servo period in real time (:func:`hil_bench.plant.config.physics_step_for`).
 """
 
 from __future__ import annotations
@@ -19,14 +20,40 @@ import dataclasses
 import math
 import threading
 from dataclasses import dataclass
-from pathlib import Path
 
-from drivers.sim import physics_step_for, plant_config_from_scenario
 from hil_bench.errors import BusyError, ConfigError, LifecycleError
-from hil_bench.plant import Plant
-from hil_bench.plant.config import RenderMode
-from hil_bench.scenarios.schema import Scenario
+from hil_bench.plant import Plant, PlantConfig
+from hil_bench.plant.config import RenderMode, physics_step_for
 from hil_bench.server.session import ServoSession
+from hil_bench.types import PixelXY
+
+__all__ = ["PlantServerCore", "ServiceConfig", "SessionOptions"]
+
+
+@dataclass(frozen=True, slots=True)
+class ServiceConfig:
+    """How the plant behaves as a robot controller, whatever the transport.
+
+    Attributes:
+        servo_period_s: the real-time servo (trajectory) cycle, s (Adept V+: 16 ms).
+        watchdog_s: longest plant time without a valid command while enabled, s
+            (None: three servo cycles).
+        max_accel_mm_s2: acceleration limit of the hand, mm/s^2.
+    """
+
+    servo_period_s: float = 0.016
+    watchdog_s: float | None = None
+    max_accel_mm_s2: float = 10_000.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.servo_period_s) and self.servo_period_s > 0.0):
+            raise ConfigError(f"servo_period_s = {self.servo_period_s!r}: must be > 0")
+        if self.watchdog_s is not None and not (
+            math.isfinite(self.watchdog_s) and self.watchdog_s > 0.0
+        ):
+            raise ConfigError(f"watchdog_s = {self.watchdog_s!r}: must be > 0")
+        if not (math.isfinite(self.max_accel_mm_s2) and self.max_accel_mm_s2 > 0.0):
+            raise ConfigError(f"max_accel_mm_s2 = {self.max_accel_mm_s2!r}: must be > 0")
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,44 +63,35 @@ class SessionOptions:
     Attributes:
         lockstep: plant time moves only when the client steps it.
         period_s: the lockstep period, s (required in lockstep).
-        render_mode: the plant's observation mode: "analytic" (features projected, the
-            default) or "rendered" (the server streams rendered frames to a camera client).
+        features: how samples measure the hand and target: "analytic" (projected,
+            the default) or "rendered" (rendered and detected).
     """
 
     lockstep: bool = False
     period_s: float | None = None
-    render_mode: RenderMode = "analytic"
+    features: RenderMode = "analytic"
 
 
 class PlantServerCore:
-    """The robot a plant server offers, to one controller at a time.
+    """The robot a plant service offers, to one controller at a time.
 
     Args:
-        scenario: its plant half (robot, camera, target, noise) and run seed are used.
-        base_dir: folder for relative paths in the scenario.
-        servo_period_s: the real-time servo cycle, s (Adept V+: 16 ms).
-        watchdog_s: watchdog time, s (default 3 servo cycles).
-        max_accel_mm_s2: acceleration limit, mm/s^2.
+        plant: the plant (its ``physics_step_s`` is the longest physics step).
+        service: the robot-controller behaviour (servo cycle, watchdog, limits).
+        hand_start_px: where each session puts the hand in the image, px.
     """
 
     def __init__(
         self,
-        scenario: Scenario,
+        plant: PlantConfig,
+        service: ServiceConfig | None = None,
         *,
-        base_dir: Path | None = None,
-        servo_period_s: float | None = None,
-        watchdog_s: float | None = None,
-        max_accel_mm_s2: float = 10_000.0,
+        hand_start_px: PixelXY = (0.0, 0.0),
     ) -> None:
-        self.scenario = scenario
-        self.base_dir = base_dir
-        self.servo_period_s = (
-            1.0 / scenario.plant.servo_rate_hz if servo_period_s is None else servo_period_s
-        )
-        if not (math.isfinite(self.servo_period_s) and self.servo_period_s > 0.0):
-            raise ConfigError(f"servo_period_s = {self.servo_period_s!r}: must be > 0")
-        self.watchdog_s = watchdog_s
-        self.max_accel_mm_s2 = max_accel_mm_s2
+        self.plant_config = plant
+        self.service = service if service is not None else ServiceConfig()
+        self.servo_period_s = self.service.servo_period_s
+        self.hand_start_px = (float(hand_start_px[0]), float(hand_start_px[1]))
         #: held by whoever touches the session: the transport's handlers and the servo loop
         self.lock = threading.RLock()
         self.holder: str | None = None
@@ -98,20 +116,25 @@ class PlantServerCore:
             period_s = options.period_s
         else:
             period_s = self.servo_period_s
-        config = plant_config_from_scenario(self.scenario, self.base_dir)
         config = dataclasses.replace(
-            config,
-            physics_step_s=physics_step_for(period_s, self.scenario.plant.physics_step_s),
-            render_mode=options.render_mode,
+            self.plant_config,
+            physics_step_s=physics_step_for(period_s, self.plant_config.physics_step_s),
+            render_mode=options.features,
         )
         plant = Plant(config)
-        plant.reset_hand_px(self.scenario.plant.hand_start_px)
-        self._session = ServoSession(
-            plant,
-            servo_period_s=self.servo_period_s,
-            watchdog_s=self.watchdog_s,
-            max_accel_mm_s2=self.max_accel_mm_s2,
-        )
+        try:
+            plant.reset_hand_px(self.hand_start_px)
+            service = self.service
+            self._session = ServoSession(
+                plant,
+                servo_period_s=service.servo_period_s,
+                watchdog_s=service.watchdog_s,
+                max_accel_mm_s2=service.max_accel_mm_s2,
+                features=options.features,
+            )
+        except BaseException:
+            plant.close()
+            raise
         self.holder = client
         self.options = options
         return self._session

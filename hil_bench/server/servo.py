@@ -11,15 +11,14 @@ controller that missed trajectory cycles would.
 
 from __future__ import annotations
 
-import math
 import threading
 from collections.abc import Callable
 
-from hil_bench.clock import Clock, MonotonicClock
+from hil_bench.clock import Clock, MonotonicClock, next_slot
 from hil_bench.server.core import PlantServerCore
-from hil_bench.server.session import ServerState
+from hil_bench.server.sample import PlantSample
 
-Publish = Callable[[ServerState], None]
+Publish = Callable[[PlantSample], None]
 
 
 class ServoLoop:
@@ -53,14 +52,14 @@ class ServoLoop:
         if self._thread is not None:
             self._thread.join(timeout_s)
 
-    def cycle(self) -> ServerState | None:
+    def cycle(self) -> PlantSample | None:
         """One servo cycle now (the thread calls this; tests may call it directly)."""
         with self.core.lock:
             session = self.core.realtime_session
             if session is None:
                 return None
             session.advance(self.core.servo_period_s)
-            state = session.state()
+            state = session.sample()
         self.publish(state)
         return state
 
@@ -74,11 +73,10 @@ class ServoLoop:
                 clock.wait_until_s(t0 + k * period_s)
                 self.cycle()
                 self.cycles += 1
-                k += 1
-                late_by = clock.now_s() - (t0 + k * period_s)
-                if late_by > 0.0:
+                following = next_slot(k, clock.now_s() - t0, period_s)
+                if following > k + 1:
                     self.overruns += 1
-                    k += math.floor(late_by / period_s) + 1
+                k = following
         except BaseException as exc:  # the thread must not die silently
             self.error = exc
             raise

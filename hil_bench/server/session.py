@@ -26,46 +26,15 @@ deterministic.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from drivers.types import PixelXY, RobotStatus, Vector3
 from hil_bench.errors import FeatureNotFoundError, LifecycleError, LimitError, ProtocolError
 from hil_bench.plant import Plant
+from hil_bench.plant.config import RenderMode
 from hil_bench.plant.motion import finite_vector3
+from hil_bench.server.sample import PlantSample
+from hil_bench.types import PixelXY, RobotStatus, Vector3
 
 _ZERO: Vector3 = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True, slots=True)
-class ServerState:
-    """A state report.
-
-    Attributes:
-        seq: report number (increases by one per report).
-        plant_time_s: plant time of the report, s.
-        hand_mm: hand position in the base frame, mm.
-        joints: driven joint positions (rad; prismatic joints in m).
-        status: :class:`RobotStatus` bits.
-        last_applied_seq: ``seq`` of the last command applied; -1 before any.
-        last_applied_time_s: plant time at which it was first applied, s; NaN before.
-        applied_velocity_mm_s: the velocity applied over the last period, mm/s.
-        hand_px, target_px: camera features (smart-camera mode), px; None if not seen.
-        capture_time_s: plant time the features were captured, s.
-        stop_reason: why the robot is stopped ("" when it is not).
-    """
-
-    seq: int
-    plant_time_s: float
-    hand_mm: Vector3
-    joints: tuple[float, ...]
-    status: RobotStatus
-    last_applied_seq: int
-    last_applied_time_s: float
-    applied_velocity_mm_s: Vector3
-    hand_px: PixelXY | None
-    target_px: PixelXY | None
-    capture_time_s: float
-    stop_reason: str
 
 
 def _scaled(vector: Vector3, k: float) -> Vector3:
@@ -80,6 +49,9 @@ class ServoSession:
         servo_period_s: the servo (trajectory) cycle, s; ALTER displacements are per cycle.
         watchdog_s: longest plant time without a valid command while enabled, s.
         max_accel_mm_s2: acceleration limit of the applied velocity, mm/s^2.
+        features: how a sample measures the hand and the target: ``"analytic"``
+            (projected through the camera model, the smart-camera default) or
+            ``"rendered"`` (a frame rendered and both markers detected in it).
     """
 
     def __init__(
@@ -89,6 +61,7 @@ class ServoSession:
         servo_period_s: float = 0.016,
         watchdog_s: float | None = None,
         max_accel_mm_s2: float = 10_000.0,
+        features: RenderMode = "analytic",
     ) -> None:
         if not (math.isfinite(servo_period_s) and servo_period_s > 0.0):
             raise LimitError(f"servo_period_s = {servo_period_s!r}: must be finite and > 0")
@@ -98,6 +71,7 @@ class ServoSession:
         self.servo_period_s = servo_period_s
         self.watchdog_s = 3.0 * servo_period_s if watchdog_s is None else float(watchdog_s)
         self.max_accel_mm_s2 = max_accel_mm_s2
+        self.features: RenderMode = features
         self.max_speed_mm_s = plant.max_speed_mm_s
         self.enabled = False
         self.stop_reason = ""
@@ -191,7 +165,7 @@ class ServoSession:
         if self._pending_seq != self._applied_seq and self.enabled:
             self._applied_seq = self._pending_seq
             self._applied_time_s = plant.time_s
-        plant.apply_velocity3(self._velocity, period_s)
+        plant.apply_velocity(self._velocity, period_s)
 
     # -- reports -------------------------------------------------------------------------
     @property
@@ -206,27 +180,39 @@ class ServoSession:
             bits |= RobotStatus.LIMIT_ACTIVE
         return bits
 
-    def state(self) -> ServerState:
-        """A state report, with the camera's features measured now (analytic, noisy)."""
+    def sample(self, *, with_frame: bool = False) -> PlantSample:
+        """The plant's state report now, with the camera's features measured now.
+
+        Each call draws the next image-noise sample (one sample per call).
+        ``with_frame`` also renders the camera frame into the record.
+        """
         plant = self.plant
+        hand_true: PixelXY
         try:
-            seen = plant.observe("analytic")
+            seen = plant.observe(self.features)
             hand_px: PixelXY | None = seen.hand_px
             target_px: PixelXY | None = seen.target_px
+            hand_true = seen.hand_true_px
         except FeatureNotFoundError:
             hand_px = target_px = None
+            hand_true = plant.hand_image_px()
         self._report_seq += 1
-        return ServerState(
+        time_s = plant.time_s
+        return PlantSample(
             seq=self._report_seq,
-            plant_time_s=plant.time_s,
-            hand_mm=plant.hand_point_mm(),
-            joints=plant.joint_position_tuple(),
+            plant_time_s=time_s,
+            hand_mm=plant.hand_position_mm(),
+            joints=plant.joint_positions(),
             status=self.status,
             last_applied_seq=self._applied_seq,
             last_applied_time_s=self._applied_time_s,
-            applied_velocity_mm_s=plant.last_applied_velocity3,
+            applied_velocity_mm_s=plant.last_applied_velocity_mm_s,
             hand_px=hand_px,
             target_px=target_px,
-            capture_time_s=plant.time_s,
+            capture_time_s=time_s,
             stop_reason=self.stop_reason,
+            hand_px_true=hand_true,
+            target_px_true=plant.target_image_px(),
+            jacobian_px_per_mm=plant.true_image_jacobian_px_per_mm(),
+            frame=plant.render_frame() if with_frame else None,
         )

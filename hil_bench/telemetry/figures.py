@@ -27,14 +27,14 @@ from typing import Any, Final, Literal
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from hil_bench.errors import ConfigError
+from hil_bench.types import FloatArray
 
 __all__ = ["FIGURE_KINDS", "FigureKind", "write_figures"]
 
 FigureKind = Literal["static", "circle", "experiment"]
-FloatArray = NDArray[np.float64]
 
 #: File names (without ``.png``) each kind writes, besides ``timing``.
 FIGURE_KINDS: Final[dict[str, tuple[str, ...]]] = {

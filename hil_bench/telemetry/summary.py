@@ -35,11 +35,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hil_bench.errors import ConfigError
+from hil_bench.types import FloatArray
 
 __all__ = ["RunSummary", "format_summary", "summarize_run", "summary_to_dict"]
 
 Columns = Mapping[str, ArrayLike]
-FloatArray = NDArray[np.float64]
 
 _STAGES = ("acquire", "detect", "control", "send")
 

@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
-FloatArray = npt.NDArray[np.float64]
+from hil_bench.types import FloatArray
+
 TIMING_FILENAME = "timing.json"
 TIMING_PLOT_FILENAME = "timing_report.png"
 _HISTOGRAM_BINS = 20

@@ -22,8 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hil_bench.errors import ConfigError
-
-FloatArray = npt.NDArray[np.float64]
+from hil_bench.types import FloatArray
 
 PAPER_F_MM = 6.0
 PAPER_WIDTH_PX = 582

@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 
 from hil_bench.errors import FeatureNotFoundError
+from hil_bench.types import FloatArray
 
-FloatArray = npt.NDArray[np.float64]
 Frame = npt.NDArray[np.uint8]
 
 

@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from hil_bench.errors import ConfigError
-from hil_bench.vision.camera import CameraModel, FloatArray
+from hil_bench.types import FloatArray
+from hil_bench.vision.camera import CameraModel
 
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0])
 

@@ -9,9 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drivers.base import Driver, DriverState
-from drivers.registry import parse_driver_uri
-from drivers.types import Command, Observation, RobotState, RobotStatus
+from drivers.context import DriverContext
+from drivers.types import Command, Observation, RobotState
+from drivers.uri import UriForm, parse_uri
 from hil_bench.errors import ConfigError, LifecycleError, LimitError, StaleDataError
+from hil_bench.types import RobotStatus
 
 
 class RecordingDriver(Driver):
@@ -298,9 +300,11 @@ def test_hook_errors_are_counted_and_propagate() -> None:
 
 
 def test_default_from_spec_takes_a_bare_name_only() -> None:
-    assert isinstance(RecordingDriver.from_spec(parse_driver_uri("sim")), RecordingDriver)
+    assert isinstance(
+        RecordingDriver.from_spec(parse_uri("sim", UriForm.NAME), DriverContext()), RecordingDriver
+    )
     with pytest.raises(ConfigError, match="sim\\?seed=1"):
-        RecordingDriver.from_spec(parse_driver_uri("sim?seed=1"))
+        RecordingDriver.from_spec(parse_uri("sim?seed=1", UriForm.NAME), DriverContext())
 
 
 def test_repr_names_the_driver_and_its_state() -> None:

@@ -113,12 +113,12 @@ class _WallClock:
 
 
 def test_in_real_time_delays_are_milliseconds_on_the_clock() -> None:
-    from drivers.sim import SimDriver
     from hil_bench.scenarios import load_scenario
+    from tests.helpers import driver_for
 
     clock = _WallClock()
     scenario, _ = load_scenario("paper-static")
-    inner = SimDriver(scenario=scenario, time_mode="realtime", clock=clock)
+    inner = driver_for("sim?time_mode=realtime", scenario, clock=clock)
     driver = FaultyDriver(
         inner,
         FaultsSpec(camera_latency="30ms", command_latency="10ms"),

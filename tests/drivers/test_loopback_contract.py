@@ -11,8 +11,9 @@ from numpy.testing import assert_allclose
 from drivers.base import Driver
 from drivers.contract import CHECKS, ContractOptions, assert_well_formed, check_driver
 from drivers.loopback import LoopbackDriver
-from drivers.types import Command, Observation, RobotState, RobotStatus
+from drivers.types import Command, Observation, RobotState
 from hil_bench.errors import ConfigError
+from hil_bench.types import RobotStatus
 
 J = ((0.8, 0.1, 0.05), (-0.1, 0.6, 0.05))
 H_S = 0.02

@@ -8,17 +8,21 @@ import sys
 import pytest
 
 from drivers.base import DriverState
+from drivers.context import DriverContext
 from drivers.loopback import LoopbackDriver
-from drivers.registry import (
-    DEFAULT_REGISTRY,
-    DriverEntry,
-    DriverSpec,
-    Registry,
-    UriForm,
-    create_driver,
-    parse_driver_uri,
-)
+from drivers.registry import DriverEntry, Registry, default_registry, shipped_registry
+from drivers.uri import DriverSpec, UriForm
 from hil_bench.errors import ConfigError
+
+DEFAULT_REGISTRY = shipped_registry()
+
+
+def parse_driver_uri(uri: str) -> DriverSpec:
+    return DEFAULT_REGISTRY.parse(uri)
+
+
+def create_driver(uri: str, registry: Registry = DEFAULT_REGISTRY, **context: object):  # type: ignore[no-untyped-def]
+    return registry.create(uri, DriverContext(**context))  # type: ignore[arg-type]
 
 
 def test_the_default_registry_ships_four_schemes_as_strings() -> None:
@@ -92,7 +96,7 @@ def test_bad_uris_raise_config_error_naming_the_uri(uri: str) -> None:
 
 
 def test_create_driver_builds_an_unconfigured_loopback_with_options() -> None:
-    d = create_driver("loopback?seed=3&noise_px=0.5", hand_px=(10.0, 20.0))
+    d = create_driver("loopback?seed=3&noise_px=0.5", hand_start_px=(10.0, 20.0))
     assert isinstance(d, LoopbackDriver)
     assert d.state is DriverState.UNCONFIGURED
     with d:
@@ -114,7 +118,7 @@ def test_a_missing_module_is_a_config_error() -> None:
 
 
 def test_a_target_that_is_not_a_driver_is_a_config_error() -> None:
-    registry = Registry({"bad": DriverEntry("bad", "drivers.types:Command")})
+    registry = Registry([DriverEntry("bad", "drivers.types:Command")])
     with pytest.raises(ConfigError, match="not a Driver"):
         registry.create("bad")
 
@@ -132,15 +136,15 @@ def test_with_entry_returns_a_new_registry_and_leaves_the_default_alone() -> Non
 
 def test_malformed_entries_are_refused() -> None:
     with pytest.raises(ConfigError):
-        Registry({"x": DriverEntry("y", "a:B")})
+        Registry([DriverEntry("not an identifier", "a:B")])
     with pytest.raises(ConfigError):
-        Registry({"x": DriverEntry("x", "no_colon")})
+        Registry([DriverEntry("x", "no_colon")])
 
 
 def test_choosing_a_driver_imports_no_other_transport() -> None:
     code = (
-        "import sys, drivers; drivers.parse_driver_uri('can://virtual/vcan0');"
-        "d = drivers.create_driver('loopback');"
+        "import sys, drivers; r = drivers.default_registry(); r.parse('can://virtual/vcan0');"
+        "d = r.create('loopback');"
         "bad = [m for m in ('can', 'pybullet', 'drivers.sim', 'drivers.can', 'drivers.socket')"
         " if m in sys.modules]; print(bad)"
     )
@@ -148,3 +152,31 @@ def test_choosing_a_driver_imports_no_other_transport() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
     )
     assert out.stdout.strip() == "[]"
+
+
+def test_the_default_registry_adds_the_entry_point_group_but_never_replaces_a_shipped_scheme(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import drivers.registry as registry_module
+
+    plugins = [
+        DriverEntry("mycell", "drivers.loopback:LoopbackDriver"),
+        DriverEntry("sim", "drivers.loopback:LoopbackDriver"),  # may not replace the shipped one
+    ]
+    monkeypatch.setattr(registry_module, "plugin_entries", lambda group="": plugins)
+    default_registry.cache_clear()
+    try:
+        registry = default_registry()
+        assert "mycell" in registry.schemes
+        assert registry.entry("sim").target == "drivers.sim:SimDriver"
+        # a plug-in's URI form comes from its class (UriForm.NAME for the loopback)
+        assert isinstance(registry.create("mycell?seed=2"), LoopbackDriver)
+    finally:
+        default_registry.cache_clear()
+
+
+def test_plugin_entries_reads_the_hil_bench_drivers_group() -> None:
+    from drivers.registry import ENTRY_POINT_GROUP, plugin_entries
+
+    assert ENTRY_POINT_GROUP == "hil_bench.drivers"
+    assert all(isinstance(e, DriverEntry) for e in plugin_entries())

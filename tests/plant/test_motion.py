@@ -5,34 +5,34 @@ from __future__ import annotations
 import numpy as np
 from numpy.testing import assert_allclose
 
-from hil_bench.plant.motion import clamp_speed, clamp_to_box, dls_joint_velocity, resolve_rates
+from hil_bench.plant.motion import clamp_speed, clamp_to_box, dls_rates, resolve_joint_rates
 
 
 def test_dls_inverts_a_well_conditioned_jacobian() -> None:
     jac = np.array([[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.0]])
     v = np.array([0.1, -0.2, 0.3])
-    assert_allclose(jac @ dls_joint_velocity(jac, v, damping=1e-4), v, rtol=1e-6)
+    assert_allclose(jac @ np.array(dls_rates(jac.tolist(), v.tolist(), damping=1e-4)), v, rtol=1e-6)
 
 
 def test_clamp_speed_keeps_direction() -> None:
-    out = clamp_speed(np.array([300.0, 400.0, 0.0]), 100.0)
+    out = clamp_speed((300.0, 400.0, 0.0), 100.0)
     assert_allclose(out, [60.0, 80.0, 0.0], atol=1e-12)
 
 
 def test_clamp_to_box_stops_at_the_wall_and_allows_moving_back() -> None:
-    lo, hi = np.full(3, -10.0), np.full(3, 10.0)
-    pos = np.array([9.0, 0.0, 12.0])
-    out = clamp_to_box(np.array([100.0, 5.0, 50.0]), pos, lo, hi, dt_s=0.1)
+    lo, hi = (-10.0, -10.0, -10.0), (10.0, 10.0, 10.0)
+    pos = (9.0, 0.0, 12.0)
+    out = clamp_to_box((100.0, 5.0, 50.0), pos, lo, hi, dt_s=0.1)
     assert_allclose(out, [10.0, 5.0, 0.0], atol=1e-12)
-    back = clamp_to_box(np.array([0.0, 0.0, -50.0]), pos, lo, hi, dt_s=0.1)
+    back = clamp_to_box((0.0, 0.0, -50.0), pos, lo, hi, dt_s=0.1)
     assert_allclose(back, [0.0, 0.0, -50.0], atol=1e-12)
 
 
 def test_resolve_rates_freezes_joint_at_its_limit_and_scales_to_rate_limit() -> None:
-    jac = np.eye(3)
-    q = np.array([0.99, 0.0, 0.0])
-    lower, upper = np.full(3, -1.0), np.full(3, 1.0)
-    qdot = resolve_rates(jac, np.array([1.0, 4.0, 0.0]), q, lower, upper, np.full(3, 2.0), 0.1)
+    jac = np.eye(3).tolist()
+    q = [0.99, 0.0, 0.0]
+    lower, upper = [-1.0] * 3, [1.0] * 3
+    qdot = resolve_joint_rates(jac, [1.0, 4.0, 0.0], q, lower, upper, [2.0] * 3, 0.1)
     assert qdot[0] == 0.0
     assert_allclose(qdot[1], 2.0, rtol=1e-3)
 
@@ -46,17 +46,11 @@ def test_dls_stays_accurate_for_a_rank_deficient_jacobian_with_large_entries() -
         v = rng.normal(0.0, 1.0, size=3)
         damping = 0.01
         exact = jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(3), v)
-        assert_allclose(dls_joint_velocity(jac, v, damping), exact, rtol=1e-9, atol=1e-12)
+        assert_allclose(dls_rates(jac.tolist(), v.tolist(), damping), exact, rtol=1e-9, atol=1e-12)
 
 
 def test_a_joint_without_a_rate_limit_does_not_move() -> None:
-    qdot = resolve_rates(
-        np.eye(3),
-        np.array([1.0, 1.0, 0.0]),
-        np.zeros(3),
-        np.full(3, -1.0),
-        np.full(3, 1.0),
-        np.array([0.0, 2.0, 2.0]),
-        0.01,
+    qdot = resolve_joint_rates(
+        np.eye(3).tolist(), [1.0, 1.0, 0.0], [0.0] * 3, [-1.0] * 3, [1.0] * 3, [0.0, 2.0, 2.0], 0.01
     )
     assert_allclose(qdot, 0.0)

@@ -52,7 +52,7 @@ def test_plant_puts_circle_target_image_on_the_path(plant: Plant) -> None:
     plant.set_target_path(CircleTarget())
     plant.reset_hand_mm([100.0, -250.0, 0.0])
     for _ in range(20):
-        plant.apply_velocity([0.0, 0.0, 0.0], PERIOD_S)
+        np.array(plant.apply_velocity([0.0, 0.0, 0.0], PERIOD_S))
     expected = CircleTarget().image_px(plant.time_s, plant.sample_index)
     assert_allclose(plant.target_image_px(), expected, atol=1e-9)
     assert_allclose(plant.target_position_mm()[2], 0.0, atol=1e-9)
@@ -64,7 +64,7 @@ def test_plant_jumps_target_at_sample_10(plant: Plant) -> None:
     seen = []
     for _ in range(11):
         seen.append(plant.observe("analytic").target_px)
-        plant.apply_velocity([0.0, 0.0, 0.0], PERIOD_S)
+        np.array(plant.apply_velocity([0.0, 0.0, 0.0], PERIOD_S))
     assert_allclose(seen[9], [113.0, 108.0], atol=1e-9)
     assert_allclose(seen[10], [184.0, 212.0], atol=1e-9)
 

@@ -44,7 +44,7 @@ def test_unknown_robot_is_a_config_error() -> None:
 def test_scara_link_lengths_give_600_mm_reach() -> None:
     with Plant(PlantConfig(robot="scara_604s")) as plant:
         plant._world.set_joint_positions(np.array([0.0, 0.0, 0.105, 0.0]))
-        assert_allclose(plant.hand_position_mm(), [600.0, 0.0, 0.0], atol=1e-6)
+        assert_allclose(np.array(plant.hand_position_mm()), [600.0, 0.0, 0.0], atol=1e-6)
 
 
 def test_kuka_moves_the_hand_as_commanded() -> None:
@@ -52,11 +52,11 @@ def test_kuka_moves_the_hand_as_commanded() -> None:
     # above: render the marker and target only
     with Plant(PlantConfig(robot="kuka_iiwa", render_robot=False)) as plant:
         plant.reset_hand_mm([100.0, -250.0, 0.0])
-        start = plant.hand_position_mm()
+        start = np.array(plant.hand_position_mm())
         for _ in range(10):
-            plant.apply_velocity([60.0, -40.0, 20.0], 4 / 240)
+            np.array(plant.apply_velocity([60.0, -40.0, 20.0], 4 / 240))
         # the iiwa, its rates resolved once per period, tracks within ~7 % (both dynamics)
-        assert_allclose(plant.hand_position_mm() - start, [10.0, -6.667, 3.333], atol=0.5)
+        assert_allclose(np.array(plant.hand_position_mm()) - start, [10.0, -6.667, 3.333], atol=0.5)
         obs = plant.observe("rendered")
         assert_allclose(np.subtract(obs.hand_px, obs.noise_px), obs.hand_true_px, atol=1.0)
 

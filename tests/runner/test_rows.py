@@ -8,7 +8,7 @@ import pytest
 
 from drivers.types import Observation, Truth
 from hil_bench.adrc.presets import controller_preset
-from hil_bench.plant import AxisPairing
+from hil_bench.controllers import AxisPairing
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.rows import RowBuilder
 from hil_bench.runtime.loop import Tick, TickOutcome

@@ -36,7 +36,10 @@ def test_an_injected_latency_of_k_samples_is_measured_as_exactly_k(
 def test_with_10_percent_command_drops_the_run_converges_and_every_drop_is_counted(
     tmp_path: Path,
 ) -> None:
-    result, columns = run_shipped("paper-static", tmp_path, ("faults.command_drop_rate=0.1",))
+    # a watchdog that outlasts the longest run of drops (the default 48 ms stops the
+    # robot after two lost commands in a row, as it would on a real cell)
+    overrides = ("faults.command_drop_rate=0.1", "plant.watchdog_ms=200")
+    result, columns = run_shipped("paper-static", tmp_path, overrides)
     assert result.summary.samples_to_settle is not None
     injected = result.counts["injected"]["commands_dropped"]
     assert 40 < injected < 90  # about 10 % of 600
@@ -83,3 +86,10 @@ def test_a_latency_sweep_writes_the_table_and_plot_and_worsens_with_latency(
     assert peak == sorted(peak)
     assert [r["e2e_latency_p50_ms"] for r in rows] == pytest.approx([0.0, 40.0, 80.0])
     assert read_run_log(Path(rows[2]["out_dir"]) / "run.csv")["sample"].size == 600
+
+
+def test_with_the_default_watchdog_lost_commands_stop_the_sim_robot(tmp_path: Path) -> None:
+    from hil_bench.errors import LifecycleError
+
+    with pytest.raises(LifecycleError, match="watchdog"):
+        run_shipped("paper-static", tmp_path, ("faults.command_drop_rate=0.3",))

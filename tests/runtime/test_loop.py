@@ -15,7 +15,7 @@ from numpy.testing import assert_allclose
 
 from drivers.base import Driver, DriverState
 from drivers.loopback import LoopbackDriver
-from drivers.types import Command, Observation, Vector3
+from drivers.types import Command, Observation
 from hil_bench.clock import FakeClock
 from hil_bench.errors import ConfigError, LifecycleError
 from hil_bench.loop import (
@@ -25,6 +25,7 @@ from hil_bench.loop import (
     TickOutcome,
     TimeMode,
 )
+from hil_bench.types import Vector3
 
 H_S = 0.02
 

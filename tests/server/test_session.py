@@ -5,10 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from drivers.types import RobotStatus
 from hil_bench.errors import BusyError, LifecycleError, LimitError, ProtocolError
 from hil_bench.scenarios import load_scenario
 from hil_bench.server import PlantServerCore, SessionOptions
+from hil_bench.types import RobotStatus
+from tests.helpers import core_for
 
 SCENARIO, _ = load_scenario("paper-static", ["plant.noise.clip_px=0", "plant.noise.sigma_px=0"])
 PERIOD_S = 0.016
@@ -16,7 +17,7 @@ PERIOD_S = 0.016
 
 @pytest.fixture
 def core() -> PlantServerCore:
-    server = PlantServerCore(SCENARIO, servo_period_s=PERIOD_S)
+    server = core_for(SCENARIO, servo_period_s=PERIOD_S)
     yield server
     server.close()
 
@@ -37,7 +38,7 @@ def test_a_second_controller_is_refused_while_one_holds_the_robot(core: PlantSer
 
 def test_nan_and_inf_are_refused_and_never_applied(core: PlantServerCore) -> None:
     session = _session(core)
-    start = session.state().hand_mm
+    start = session.sample().hand_mm
     bad_values = (
         [math.nan, 0, 0],
         [0, math.inf, 0],
@@ -53,7 +54,7 @@ def test_nan_and_inf_are_refused_and_never_applied(core: PlantServerCore) -> Non
         with pytest.raises(LimitError):
             session.set_velocity(1, bad)
     session.advance(PERIOD_S)
-    np.testing.assert_allclose(session.state().hand_mm, start, atol=1e-6)
+    np.testing.assert_allclose(session.sample().hand_mm, start, atol=1e-6)
     assert session.refused == len(bad_values)
 
 
@@ -73,14 +74,14 @@ def test_motion_is_refused_until_enabled(core: PlantServerCore) -> None:
 def test_ten_times_the_velocity_limit_moves_the_hand_at_the_limit(core: PlantServerCore) -> None:
     session = _session(core)
     limit = session.max_speed_mm_s
-    start = np.array(session.state().hand_mm)
+    start = np.array(session.sample().hand_mm)
     for k in range(14):  # 0.1 s of ramp at 10 m/s^2, then 0.12 s at the limit
         session.set_velocity(k, [10.0 * limit, 0.0, 0.0])
         session.advance(PERIOD_S)
     assert session.status & RobotStatus.LIMIT_ACTIVE
-    speed = np.linalg.norm(session.state().applied_velocity_mm_s)
+    speed = np.linalg.norm(session.sample().applied_velocity_mm_s)
     assert speed == pytest.approx(limit, rel=0.03)
-    assert np.linalg.norm(np.array(session.state().hand_mm) - start) < limit * 14 * PERIOD_S
+    assert np.linalg.norm(np.array(session.sample().hand_mm) - start) < limit * 14 * PERIOD_S
 
 
 def test_the_watchdog_stops_a_silent_controller_within_its_time(core: PlantServerCore) -> None:
@@ -93,19 +94,19 @@ def test_the_watchdog_stops_a_silent_controller_within_its_time(core: PlantServe
         session.advance(PERIOD_S)
     assert session.enabled
     session.advance(PERIOD_S)
-    state = session.state()
+    state = session.sample()
     assert not session.enabled
     assert state.status & RobotStatus.WATCHDOG_STOP
     assert state.status & RobotStatus.POWERED
     assert "watchdog" in state.stop_reason
     for _ in range(5):  # ramped at 10 m/s^2 from 200 mm/s: stopped within 2 cycles
         session.advance(PERIOD_S)
-    assert np.linalg.norm(session.state().applied_velocity_mm_s) < 1.0
+    assert np.linalg.norm(session.sample().applied_velocity_mm_s) < 1.0
     with pytest.raises(LifecycleError, match="watchdog"):
         session.set_velocity(100, [10.0, 0.0, 0.0])
     session.enable()  # the explicit re-enable
     session.set_velocity(101, [10.0, 0.0, 0.0])
-    assert not session.state().status & RobotStatus.WATCHDOG_STOP
+    assert not session.sample().status & RobotStatus.WATCHDOG_STOP
 
 
 def test_the_applied_velocity_ramps_within_the_acceleration_limit(core: PlantServerCore) -> None:
@@ -113,7 +114,7 @@ def test_the_applied_velocity_ramps_within_the_acceleration_limit(core: PlantSer
     session.set_velocity(1, [800.0, 0.0, 0.0])
     session.advance(PERIOD_S)
     # 10 000 mm/s^2 over 16 ms: at most 160 mm/s after one cycle
-    assert session.state().applied_velocity_mm_s[0] == pytest.approx(160.0, rel=0.05)
+    assert session.sample().applied_velocity_mm_s[0] == pytest.approx(160.0, rel=0.05)
 
 
 def test_the_state_reports_the_last_applied_command_and_when(core: PlantServerCore) -> None:
@@ -121,7 +122,7 @@ def test_the_state_reports_the_last_applied_command_and_when(core: PlantServerCo
     session.advance(PERIOD_S)
     session.set_velocity(7, [10.0, 0.0, 0.0])
     session.advance(PERIOD_S)
-    state = session.state()
+    state = session.sample()
     assert state.last_applied_seq == 7
     assert state.last_applied_time_s == pytest.approx(PERIOD_S)
     assert state.hand_px is not None
@@ -130,7 +131,7 @@ def test_the_state_reports_the_last_applied_command_and_when(core: PlantServerCo
 def test_the_servo_loop_advances_a_real_time_session_and_publishes_its_state() -> None:
     from hil_bench.server.servo import ServoLoop
 
-    core = PlantServerCore(SCENARIO, servo_period_s=PERIOD_S)
+    core = core_for(SCENARIO, servo_period_s=PERIOD_S)
     published = []
     loop = ServoLoop(core, published.append)
     assert loop.cycle() is None  # no session: nothing to do
@@ -147,7 +148,7 @@ def test_the_servo_loop_advances_a_real_time_session_and_publishes_its_state() -
 def test_a_lockstep_session_is_not_advanced_by_the_servo_loop() -> None:
     from hil_bench.server.servo import ServoLoop
 
-    core = PlantServerCore(SCENARIO, servo_period_s=PERIOD_S)
+    core = core_for(SCENARIO, servo_period_s=PERIOD_S)
     loop = ServoLoop(core, lambda state: None)
     core.open_session("a", SessionOptions(lockstep=True, period_s=0.02))
     assert loop.cycle() is None

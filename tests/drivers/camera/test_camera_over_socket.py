@@ -15,8 +15,8 @@ from drivers.socket.server import SocketPlantServer
 from drivers.types import Command
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
-from hil_bench.server import PlantServerCore
 from tests.drivers.socket.test_plant_process import PlantProcess
+from tests.helpers import core_for
 
 TIMEOUT_S = 5.0
 RENDERED = ["run.mode=rendered"]
@@ -26,7 +26,7 @@ RENDERED = ["run.mode=rendered"]
 def camera_server(overrides: list[str]) -> Iterator[SocketPlantServer]:
     """A plant server with a camera stream on a free port, serving in a thread."""
     scenario, path = load_scenario("paper-static", overrides)
-    core = PlantServerCore(scenario, base_dir=path.parent, servo_period_s=0.016)
+    core = core_for(scenario, path.parent, servo_period_s=0.016)
     server = SocketPlantServer(core, announce=lambda _: None, camera_port=0)
     stop = threading.Event()
     thread = threading.Thread(target=server.serve, args=(stop,), daemon=True)

@@ -30,6 +30,7 @@ import pytest
 from drivers.can.node import serve_can
 from hil_bench.scenarios import load_scenario
 from hil_bench.server import PlantServerCore
+from tests.helpers import core_for
 
 TIMEOUT_S = 5.0  # every blocking wait in these tests gives up after this
 START_TIMEOUT_S = 30.0  # a subprocess must say it listens within this
@@ -57,7 +58,7 @@ def virtual_node(
 ) -> Iterator[VirtualNode]:
     """``serve_can`` on a fresh virtual channel, in a thread, until the block ends."""
     scenario, path = load_scenario("paper-static", list(overrides))
-    core = PlantServerCore(scenario, base_dir=path.parent, **core_kwargs)
+    core = core_for(scenario, path.parent, **core_kwargs)
     channel = fresh_channel()
     announced: list[str] = []
     ready = threading.Event()

@@ -13,12 +13,13 @@ from drivers.can import CanDriver
 from drivers.can.codec import frame_id
 from drivers.can.messages import Hello, StateStatus, Step, VelocityCommand
 from drivers.contract import ContractOptions, check_driver
-from drivers.registry import create_driver
-from drivers.types import Command, RobotStatus
+from drivers.types import Command
 from hil_bench.errors import BusyError, ConfigError
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
 from hil_bench.telemetry import read_run_log
+from hil_bench.types import RobotStatus
+from tests.helpers import driver_for
 
 from .conftest import VirtualNode, virtual_node
 
@@ -41,7 +42,7 @@ def test_a_uri_with_options_makes_a_driver_from_the_scenario() -> None:
     scenario, _ = load_scenario(
         "paper-static", ["run.time_mode=realtime", "controller.period_s=0.01"]
     )
-    d = create_driver(
+    d = driver_for(
         "can://remote/ws://127.0.0.1:1?bitrate=500000&client_id=9&timeout_s=0.5",
         scenario=scenario,
         base_dir=Path("."),
@@ -57,9 +58,9 @@ def test_a_uri_with_options_makes_a_driver_from_the_scenario() -> None:
     assert d.period_s == 0.01
     assert d.timeout_s == 0.5
     with pytest.raises(ConfigError, match="unknown option"):
-        create_driver("can://virtual/x?colour=red")
+        driver_for("can://virtual/x?colour=red")
     with pytest.raises(ConfigError, match="client_id"):
-        create_driver("can://virtual/x?client_id=0")
+        driver_for("can://virtual/x?client_id=0")
 
 
 def test_a_second_controller_is_refused_while_one_holds_the_robot(node: VirtualNode) -> None:

@@ -28,7 +28,7 @@ from drivers.can.messages import (
 )
 from drivers.can.node import CanPlantNode
 from hil_bench.scenarios import load_scenario
-from hil_bench.server import PlantServerCore
+from tests.helpers import core_for
 
 PERIOD_S = 0.02
 SCENARIO, _ = load_scenario("paper-static", ["plant.noise.clip_px=0", "plant.noise.sigma_px=0"])
@@ -41,7 +41,7 @@ class Harness:
 
     def __init__(self, **core_kwargs: Any) -> None:
         self.now_s = 100.0
-        self.core = PlantServerCore(SCENARIO, **core_kwargs)
+        self.core = core_for(SCENARIO, **core_kwargs)
         self.sent: list[can.Message] = []
         self.node = CanPlantNode(self.core, self.sent.append, clock=lambda: self.now_s)
         self._seq = 0
@@ -144,7 +144,7 @@ def test_real_time_heartbeat_silence_stops_the_robot_and_the_status_says_why() -
     node_status = h.out(NodeStatus)[-1]
     assert node_status.heartbeat_lost
     assert node_status.stop_reason is StopReason.HEARTBEAT
-    h.node.publish_state(session.state())
+    h.node.publish_state(session.sample())
     assert h.out(StateStatus)[-1].stop_reason is StopReason.HEARTBEAT
 
 
@@ -184,7 +184,7 @@ def test_rolling_counter_skips_are_counted_but_valid_commands_still_apply() -> N
     h.send(VelocityCommand(10.0, 0.0, 0.0, counter=5, seq=2))
     assert h.node.counters.errors == 1
     h.step()
-    assert h.core.session("can-client-1").state().last_applied_seq == 2
+    assert h.core.session("can-client-1").sample().last_applied_seq == 2
 
 
 # -- malformed frames ------------------------------------------------------------------------
@@ -241,7 +241,7 @@ def test_malformed_or_out_of_range_frames_get_errors_and_never_move_the_robot() 
         assert h.node.bad_frames == bad_before + len(frames)
         assert len(h.out(ErrorFrame)) == errors_before + len(frames)
         h.step()
-        state = h.core.session("can-client-1").state()
+        state = h.core.session("can-client-1").sample()
         assert state.last_applied_seq == -1
         np.testing.assert_allclose(h.hand_mm(), start, atol=1e-6)
 

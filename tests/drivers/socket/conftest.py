@@ -14,7 +14,7 @@ from drivers.socket.messages import Message, State
 from drivers.socket.protocol import LineSplitter, MessageError, decode
 from drivers.socket.server import SocketPlantServer
 from hil_bench.scenarios import load_scenario
-from hil_bench.server import PlantServerCore
+from tests.helpers import core_for
 
 SERVO_PERIOD_S = 0.016
 TIMEOUT_S = 5.0  # every blocking read in these tests gives up after this
@@ -27,7 +27,7 @@ def running_server(
     """A :class:`SocketPlantServer` serving in a thread until the block ends."""
     scenario, path = load_scenario("paper-static", list(overrides))
     core_kwargs.setdefault("servo_period_s", SERVO_PERIOD_S)
-    core = PlantServerCore(scenario, base_dir=path.parent, **core_kwargs)
+    core = core_for(scenario, path.parent, **core_kwargs)
     lines: list[str] = []
     server = SocketPlantServer(core, announce=lines.append)
     stop = threading.Event()

@@ -13,11 +13,12 @@ from drivers.socket import SocketDriver
 from drivers.socket.messages import Ack, Err, State, Welcome
 from drivers.socket.protocol import MAX_LINE_BYTES, MessageError, decode
 from drivers.socket.server import SocketPlantServer
-from drivers.types import Command, RobotStatus
+from drivers.types import Command
 from hil_bench.errors import ConfigError, LifecycleError
 from hil_bench.scenarios import load_scenario
-from hil_bench.server import PlantServerCore
+from hil_bench.types import RobotStatus
 from tests.drivers.socket.conftest import SERVO_PERIOD_S, TIMEOUT_S, RawClient, running_server
+from tests.helpers import core_for
 
 APPLIED_SEQ = 100
 floats = st.floats(allow_nan=True, allow_infinity=True).map(repr)
@@ -214,7 +215,7 @@ def test_ten_times_the_speed_limit_moves_the_hand_at_the_limit(server: SocketPla
 
 def test_listening_beyond_loopback_needs_allow_remote_and_warns() -> None:
     scenario, _ = load_scenario("paper-static")
-    core = PlantServerCore(scenario)
+    core = core_for(scenario)
     with pytest.raises(ConfigError, match="allow-remote"):
         SocketPlantServer(core, host="0.0.0.0", announce=lambda _: None)
     lines: list[str] = []

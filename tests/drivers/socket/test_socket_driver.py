@@ -10,14 +10,15 @@ from pathlib import Path
 import pytest
 
 from drivers.contract import CHECKS, ContractOptions
-from drivers.registry import create_driver
 from drivers.socket import SocketDriver
 from drivers.socket.server import SocketPlantServer
-from drivers.types import Command, RobotStatus
+from drivers.types import Command
 from hil_bench.errors import BusyError, ConfigError, DeadlineError
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
+from hil_bench.types import RobotStatus
 from tests.drivers.socket.conftest import running_server
+from tests.helpers import driver_for
 
 
 @pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__)
@@ -131,11 +132,11 @@ def test_a_silent_link_is_a_deadline_error_in_real_time() -> None:
 
 def test_the_uri_and_the_scenario_choose_mode_period_and_command() -> None:
     scenario, _ = load_scenario("paper-static", ['run.time_mode="realtime"'])
-    driver = create_driver("socket://127.0.0.1:5000", scenario=scenario, base_dir=None)
+    driver = driver_for("socket://127.0.0.1:5000", scenario=scenario, base_dir=None)
     assert isinstance(driver, SocketDriver)
     assert not driver.lockstep
     assert driver.period_s == 0.02
-    driver = create_driver(
+    driver = driver_for(
         "socket://127.0.0.1:5000?time_mode=lockstep&period_s=0.01&command=alter&timeout_s=1",
         scenario=scenario,
     )
@@ -147,7 +148,7 @@ def test_the_uri_and_the_scenario_choose_mode_period_and_command() -> None:
         "socket://127.0.0.1:5000?period_s=fast",
     ):
         with pytest.raises(ConfigError):
-            create_driver(bad)
+            driver_for(bad)
 
 
 def test_a_refused_connection_is_a_protocol_error_naming_the_server() -> None:

@@ -9,14 +9,15 @@ the ADRC sees are ``J[0, x_axis] * x_sign`` and ``J[1, y_axis] * y_sign`` (px/mm
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from hil_bench.errors import ConfigError
+from hil_bench.types import Vector3
 
-FloatArray = npt.NDArray[np.float64]
 AXIS_NAMES = ("x", "y", "z")
 
 
@@ -60,24 +61,16 @@ class AxisPairing:
             f"{sign[self.y_sign]}{AXIS_NAMES[self.y_axis]}",
         )
 
-    def to_robot_velocity_mm_s(self, u_x: float, u_y: float) -> FloatArray:
-        """Controller outputs (mm/s) -> Cartesian hand velocity U (3,) mm/s."""
-        return np.array(self.to_robot_velocity3(u_x, u_y))
-
-    def to_robot_velocity3(self, u_x: float, u_y: float) -> tuple[float, float, float]:
-        """:meth:`to_robot_velocity_mm_s` as three plain floats (the per-tick path)."""
+    def to_robot_velocity_mm_s(self, u_x: float, u_y: float) -> Vector3:
+        """Controller outputs (mm/s) -> Cartesian hand velocity U (x, y, z) mm/s."""
         velocity = [0.0, 0.0, 0.0]
         velocity[self.x_axis] = float(self.x_sign * u_x)
         velocity[self.y_axis] = float(self.y_sign * u_y)
         return velocity[0], velocity[1], velocity[2]
 
-    def to_controller_mm_s(self, velocity_mm_s: npt.ArrayLike) -> tuple[float, float]:
-        """Cartesian U (3,) mm/s -> the (u_x, u_y) that the pairing would have sent."""
-        v = (
-            velocity_mm_s
-            if isinstance(velocity_mm_s, tuple)
-            else np.asarray(velocity_mm_s, dtype=np.float64)
-        )
+    def to_controller_mm_s(self, velocity_mm_s: Sequence[float]) -> tuple[float, float]:
+        """Cartesian U (x, y, z) mm/s -> the (u_x, u_y) that the pairing would have sent."""
+        v = velocity_mm_s
         return float(self.x_sign * v[self.x_axis]), float(self.y_sign * v[self.y_axis])
 
     def effective_gains_px_per_mm(self, jacobian_px_per_mm: npt.ArrayLike) -> tuple[float, float]:

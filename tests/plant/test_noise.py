@@ -1,19 +1,19 @@
-"""Seeded clipped noise and the ground-truth disturbance."""
+"""Seeded clipped image noise, added to the measured hand only."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.testing import assert_allclose
 
-from hil_bench.plant import AxisPairing, Plant
+from hil_bench.plant import Plant
 from hil_bench.plant.noise import ImageNoise
 
 
 def test_noise_is_seeded_clipped_and_restartable() -> None:
     noise = ImageNoise(sigma_px=5.0 / 3.0, clip_px=5.0, seed=3)
-    first = np.array([noise.sample_px() for _ in range(2000)])
+    first = np.array([noise.sample_pair_px() for _ in range(2000)])
     noise.reset()
-    again = np.array([noise.sample_px() for _ in range(2000)])
+    again = np.array([noise.sample_pair_px() for _ in range(2000)])
     assert_allclose(first, again, atol=0.0)
     assert np.max(np.abs(first)) <= 5.0
     assert_allclose(first.std(axis=0), 5.0 / 3.0, rtol=0.08)
@@ -33,15 +33,3 @@ def test_observation_adds_noise_to_hand_only(plant: Plant) -> None:
     assert_allclose(np.subtract(obs.hand_px, obs.noise_px), plant.hand_image_px(), atol=1e-12)
     assert_allclose(obs.target_px, plant.target_image_px(), atol=1e-12)
     assert np.all(np.abs(obs.noise_px) <= 5.0)
-
-
-def test_true_disturbance_is_model_error_plus_noise_rate(plant: Plant) -> None:
-    plant.reset_hand_mm([100.0, -250.0, 0.0])
-    pairing = AxisPairing()
-    n0 = np.array(plant.observe("analytic").noise_px)
-    applied = plant.apply_velocity([40.0, 30.0, 0.0], 4 / 240)
-    n1 = np.array(plant.observe("analytic").noise_px)
-    jac = plant.true_image_jacobian_px_per_mm()
-    modelled = np.array([0.4 * applied[0], 0.6 * applied[1]])
-    expected = jac @ applied - modelled + (n1 - n0) / (4 / 240)
-    assert_allclose(plant.true_disturbance_px_s(pairing, (0.4, 0.6)), expected, atol=1e-9)

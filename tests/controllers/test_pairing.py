@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from hil_bench.controllers.pairing import AxisPairing, default_pairing, pairing_from_jacobian
 from hil_bench.errors import ConfigError
-from hil_bench.plant.pairing import AxisPairing, default_pairing, pairing_from_jacobian
 from hil_bench.vision.camera import CameraModel
 
 # the SCARA's reachable part of the work plane seen by the cameras (mm)

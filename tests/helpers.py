@@ -1,0 +1,32 @@
+"""Small builders the tests share: a plant service and a driver from a scenario."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from drivers.base import Driver
+from drivers.registry import default_registry
+from hil_bench.runner.drivers import driver_context
+from hil_bench.scenarios.plant import plant_core_from_scenario
+from hil_bench.scenarios.schema import Scenario
+from hil_bench.server import PlantServerCore, ServiceConfig
+
+
+def core_for(scenario: Scenario, base_dir: Path | None = None, **service: Any) -> PlantServerCore:
+    """The plant service of ``scenario``'s plant half; ``service`` overrides its settings
+    (``servo_period_s``, ``watchdog_s``, ``max_accel_mm_s2``)."""
+    settings = {"servo_period_s": 1.0 / scenario.plant.servo_rate_hz, **service}
+    return plant_core_from_scenario(scenario, base_dir, ServiceConfig(**settings))
+
+
+def driver_for(
+    uri: str, scenario: Scenario | None = None, base_dir: Path | None = None, **options: Any
+) -> Driver:
+    """The UNCONFIGURED driver ``uri`` names, for ``scenario`` (default ``paper-static``),
+    with the caller's driver ``options`` (``clock=...``, ``gui=True``)."""
+    if scenario is None:
+        from hil_bench.scenarios import load_scenario
+
+        scenario, _ = load_scenario("paper-static")
+    return default_registry().create(uri, driver_context(scenario, base_dir, options))
