@@ -30,7 +30,7 @@ import numpy as np
 from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
 from hil_bench.clock import MonotonicClock
-from hil_bench.loop import FixedPeriodLoop, Tick, TimeMode
+from hil_bench.runtime import FixedPeriodLoop, Tick, TimeMode
 from hil_bench.types import FloatArray, Vector3
 
 

@@ -12,7 +12,7 @@ Conventions (the paper's, see ``docs/drivers.md``):
   and mm/s, ``(x, y, z)``;
 * times are seconds; a driver's ``stamp_s`` is on the *plant's* time axis
   (lockstep: simulated time from 0; real time: the plant's clock), a command's
-  ``stamp_s`` on the *loop's* time axis (see :mod:`hil_bench.loop`).
+  ``stamp_s`` on the *loop's* time axis (see :mod:`hil_bench.runtime.loop`).
 """
 
 from __future__ import annotations

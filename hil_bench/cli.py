@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 
@@ -52,30 +51,38 @@ def _cmd_period(args: argparse.Namespace) -> int:
 
 
 def _cmd_ideal(args: argparse.Namespace) -> int:
-    from hil_bench.adrc import ImageSpaceADRC, load_presets
-    from hil_bench.ideal_plant import IdealImagePlant
+    import tempfile
+    from pathlib import Path
 
-    params = load_presets(args.file).controller(args.preset)
-    controller = ImageSpaceADRC(params, args.period_s)
-    j_true = ((args.j11, args.j12), (args.j21, args.j22))
-    start = (args.start[0], args.start[1])
-    target = (args.target[0], args.target[1])
-    plant = IdealImagePlant(j_true, start, noise_clip_px_s=args.noise_px_s, seed=args.seed)
-    p = start
-    steps = round(args.duration_s / args.period_s)
-    errors = []
-    for _ in range(steps):
-        p = plant.step(controller.step(target, p), args.period_s)
-        errors.append(math.dist(p, target))
-    inside = next((k for k, e in enumerate(errors) if e < args.threshold_px), None)
-    tail = errors[-max(1, round(2.0 / args.period_s)) :]
-    print(f"ideal plant p' = J u + w, J = {j_true}, preset {args.preset}, h = {args.period_s} s")
-    print(f"  hand {start} -> target {target} over {args.duration_s} s ({steps} samples)")
-    print(f"  samples to {args.threshold_px} px: {inside}")
-    print(
-        f"  final error {errors[-1]:.3f} px; "
-        f"mean error over the last 2 s {sum(tail) / len(tail):.3f} px"
+    from hil_bench.runner.ideal import IdealSetup, run_ideal
+
+    setup = IdealSetup(
+        preset=args.preset,
+        presets_file=args.file,
+        period_s=args.period_s,
+        duration_s=args.duration_s,
+        start_px=(args.start[0], args.start[1]),
+        target_px=(args.target[0], args.target[1]),
+        threshold_px=args.threshold_px,
+        j_px_per_mm=((args.j11, args.j12), (args.j21, args.j22)),
+        noise_px_s=args.noise_px_s,
+        seed=args.seed,
     )
+    with tempfile.TemporaryDirectory() as tmp:
+        result = run_ideal(setup, Path(args.out) if args.out else Path(tmp))
+    s = result.summary
+    final = "n/a" if s.final_error_px is None else f"{s.final_error_px:.3f}"
+    tail = "n/a" if s.mean_error_tail_px is None else f"{s.mean_error_tail_px:.3f}"
+    print(
+        f"ideal plant p' = J u + w, J = {setup.j_px_per_mm}, preset {setup.preset}, "
+        f"h = {setup.period_s} s (loopback driver, lockstep)"
+    )
+    print(
+        f"  hand {setup.start_px} -> target {setup.target_px} over {setup.duration_s} s "
+        f"({s.samples} samples)"
+    )
+    print(f"  samples to {setup.threshold_px} px: {s.samples_to_threshold}")
+    print(f"  final error {final} px; mean error over the last {s.tail_s:g} s {tail} px")
     return 0
 
 
@@ -429,6 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     ideal.add_argument("--noise-px-s", type=float, default=5.0, help="disturbance clip, px/s")
     ideal.add_argument("--seed", type=int, default=1)
     ideal.add_argument("--file", help="a user preset file (TOML) to add")
+    ideal.add_argument("--out", help="keep the run log in this folder (default: not kept)")
     _add_plant_jacobian(ideal)
     ideal.set_defaults(func=_cmd_ideal)
     return parser

@@ -4,8 +4,10 @@
 * :mod:`drivers.camera.source` -- :class:`CameraSource`, :class:`FrameStreamSource`;
 * :mod:`drivers.camera.video` -- :class:`VideoCaptureSource` (``cv2.VideoCapture``);
 * :mod:`drivers.camera.publisher`, :mod:`drivers.camera.plant_camera` -- the plant
-  server's side (listener, rendering per state report);
-* :mod:`drivers.camera.markers` -- the marker colour thresholds from a scenario.
+  server's side (listener, rendering per state report).
+
+The marker colours a scenario gives the detector are the runner's
+(:mod:`hil_bench.runner.markers`).
 """
 
 from .source import CameraSource, FrameStreamSource, SourceFrame

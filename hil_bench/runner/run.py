@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 from drivers.base import Driver
-from drivers.camera.markers import marker_features
 from drivers.faults import FaultyDriver
 from drivers.registry import Registry
 from drivers.types import Observation
@@ -30,6 +29,7 @@ from hil_bench.errors import ScenarioError
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.detection import FrameDetector
 from hil_bench.runner.drivers import build_driver
+from hil_bench.runner.markers import marker_features
 from hil_bench.runner.rows import RowBuilder
 from hil_bench.runtime.loop import FixedPeriodLoop, LoopResult, StopReason, Tick, TickOutcome
 from hil_bench.runtime.timing import TimeMode

@@ -18,7 +18,7 @@ from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
 from hil_bench.clock import FakeClock
 from hil_bench.errors import ConfigError, LifecycleError
-from hil_bench.loop import (
+from hil_bench.runtime import (
     FixedPeriodLoop,
     StopReason,
     Tick,

@@ -10,8 +10,8 @@ import pytest
 
 from drivers.camera import CameraSource, VideoCaptureSource
 from drivers.camera.feed import CameraOption, parse_camera_option
-from drivers.camera.markers import marker_features
 from hil_bench.errors import ConfigError
+from hil_bench.runner.markers import marker_features
 from hil_bench.scenarios import load_scenario
 from hil_bench.vision.detect import HAND_MARKER, TARGET, detect_feature_px
 
