@@ -83,7 +83,7 @@ def test_ideal_prints_a_converging_summary(capsys: pytest.CaptureFixture[str]) -
     out = capsys.readouterr().out
     lines = out.splitlines()
     assert len(lines) == 4
-    assert lines[0].endswith("preset table1, h = 0.02 s")
+    assert "preset table1, h = 0.02 s (loopback driver, lockstep)" in lines[0]
     assert "hand (0.0, 0.0) -> target (200.0, -100.0) over 12.0 s (600 samples)" in lines[1]
     samples = re.search(r"samples to 10\.0 px: (\d+)", lines[2])
     assert samples is not None

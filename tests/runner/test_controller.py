@@ -8,8 +8,8 @@ from numpy.testing import assert_allclose
 from drivers.types import Observation, PixelXY, Truth
 from hil_bench.adrc import ControllerParams, ImageSpaceADRC
 from hil_bench.adrc.presets import controller_preset
+from hil_bench.controllers import AxisPairing
 from hil_bench.errors import ConfigError
-from hil_bench.plant import AxisPairing
 from hil_bench.runner.controller import EyeHandController, StalePolicy
 from hil_bench.runtime.loop import Tick
 
@@ -95,7 +95,7 @@ def test_after_a_zeroed_tick_the_next_step_is_the_one_of_an_adrc_fed_zero() -> N
     after = controller.control(_obs(2, hand=(1.0, -0.5)), _tick(2))
     assert controller.u_mm_s == reference.step(TARGET, (1.0, -0.5))
     assert controller.held is False
-    assert after == AxisPairing().to_robot_velocity3(*controller.u_mm_s)
+    assert after == AxisPairing().to_robot_velocity_mm_s(*controller.u_mm_s)
 
 
 def test_a_missing_target_under_hold_sends_the_last_velocity_again() -> None:
