@@ -136,6 +136,15 @@ class Driver(ABC):
         return False
 
     @property
+    def unwrapped(self) -> Driver:
+        """The driver itself; a wrapper answers the innermost driver it wraps."""
+        return self
+
+    def injected_counts(self) -> dict[str, int]:
+        """What fault injection added, by name; a plain driver injects nothing."""
+        return {}
+
+    @property
     def last_command_seq(self) -> int:
         """``seq`` of the last command accepted by ``write``; ``-1`` before the first."""
         return self._last_command_seq

@@ -21,7 +21,6 @@ from typing import Any
 
 from drivers.base import Driver
 from drivers.camera.markers import marker_features
-from drivers.faults import FaultyDriver
 from drivers.registry import create_driver
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
@@ -29,6 +28,7 @@ from hil_bench.errors import ScenarioError
 from hil_bench.plant.pairing import AxisPairing, default_pairing
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.detection import FrameDetector
+from hil_bench.runner.faults import wrap_faults
 from hil_bench.runner.rows import RowBuilder
 from hil_bench.runtime.loop import FixedPeriodLoop, LoopResult, StopReason, Tick, TickOutcome
 from hil_bench.runtime.timing import TimeMode
@@ -103,18 +103,16 @@ def _threshold_stop(threshold_px: float) -> Callable[[Observation, Tick], bool]:
 def build_driver(
     scenario: Scenario, base_dir: Path | None = None, driver_kwargs: dict[str, Any] | None = None
 ) -> Driver:
-    """The scenario's driver (UNCONFIGURED), wrapped in a :class:`FaultyDriver` if it has faults."""
+    """The scenario's driver (UNCONFIGURED), inside the wrappers its ``[faults]`` ask for."""
     driver = create_driver(
         scenario.run.driver, scenario=scenario, base_dir=base_dir, **(driver_kwargs or {})
     )
-    if scenario.faults.active():
-        driver = FaultyDriver(
-            driver,
-            scenario.faults,
-            period_s=scenario.controller.period_s,
-            seed=scenario.run.seed + 7919,
-        )
-    return driver
+    return wrap_faults(
+        driver,
+        scenario.faults,
+        period_s=scenario.controller.period_s,
+        seed=scenario.run.seed + 7919,
+    )
 
 
 def run_scenario(
@@ -211,9 +209,11 @@ def run_scenario(
 
 
 def _camera_mode(driver: Driver, observation_mode: str) -> str:
-    """How the run saw: the driver's ``camera_mode``, else the in-process plant's mode."""
-    inner = getattr(driver, "inner", driver)  # a FaultyDriver wraps the real one
-    mode = getattr(inner, "camera_mode", None)
+    """How the run saw: the driver's ``camera_mode``, else the in-process plant's mode.
+
+    A wrapper forwards ``camera_mode`` from the driver it wraps.
+    """
+    mode = getattr(driver, "camera_mode", None)
     if isinstance(mode, str):
         return mode
     return "in-process render" if observation_mode == "rendered" else "analytic projection"
@@ -229,8 +229,8 @@ def _counts(driver: Driver, controller: EyeHandController, rows: RowBuilder) -> 
         "commands_sent": rows.sent_commands,
         "lost_commands": rows.lost_commands,
     }
-    if isinstance(driver, FaultyDriver):
-        counts["injected"] = driver.injected.as_dict()
+    if driver.unwrapped is not driver:  # faults were injected: what each wrapper did
+        counts["injected"] = driver.injected_counts()
     return counts
 
 

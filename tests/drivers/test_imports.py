@@ -13,7 +13,7 @@ import pytest
         "drivers.socket",
         "drivers.can",
         "drivers.sim",
-        "drivers.faults",
+        "drivers.wrappers",
         "drivers.tcp",
     ],
 )
@@ -26,3 +26,13 @@ def test_a_driver_package_imports_first_in_a_fresh_interpreter(module: str) -> N
         check=False,
     )
     assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_the_wrappers_do_not_import_the_scenarios() -> None:
+    """Drivers sit below the scenarios: the runner maps ``[faults]`` onto the wrappers."""
+    code = "import sys, drivers.wrappers; print('hil_bench.scenarios' in sys.modules)"
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "False"

@@ -40,9 +40,14 @@ def test_with_10_percent_command_drops_the_run_converges_and_every_drop_is_count
     assert result.summary.samples_to_settle is not None
     injected = result.counts["injected"]["commands_dropped"]
     assert 40 < injected < 90  # about 10 % of 600
-    assert result.counts["lost_commands"] == injected
+    # a dropped command is measured as lost once a later one is seen applied; command k is
+    # seen at read k + 1, so the run's end hides the drops after the last one seen applied:
+    # all of last+1 .. 598 were dropped, and command 599 cannot be seen either way
+    last = int(np.nanmax(columns["applied_seq"]))
+    lost = result.counts["lost_commands"]
+    assert injected - lost in (598 - last, 599 - last)
     report = timing_report(columns, PERIOD_S, result.counts)
-    assert report.counts["lost_commands_logged"] == injected
+    assert report.counts["lost_commands_logged"] == lost
     written = write_timing_report(report, tmp_path, plot=True)
     assert [p.name for p in written] == ["timing.json", "timing_report.png"]
 
