@@ -3,6 +3,7 @@
 * :mod:`.controller` -- :class:`EyeHandController`: the two-axis ADRC, the pairing of
   image axes to robot axes, and the policy for missing or stale observations.
 * :mod:`.detection` -- the detect stage (frame -> image positions).
+* :mod:`.faults` -- :func:`~.faults.wrap_faults`: the scenario's ``[faults]`` as driver wrappers.
 * :mod:`.rows` -- one run-log row per tick.
 * :mod:`.run` -- :func:`run_scenario`: driver, loop, log, summary and figures.
 """
