@@ -8,8 +8,8 @@ from types import MappingProxyType
 
 from drivers.base import Driver
 from drivers.context import DriverContext
-from drivers.faults import FaultyDriver
 from drivers.registry import Registry, default_registry
+from hil_bench.runner.faults import wrap_faults
 from hil_bench.scenarios.plant import plant_config_from_scenario, service_config_from_scenario
 from hil_bench.scenarios.schema import Scenario
 
@@ -54,11 +54,9 @@ def build_driver(
     registry = registry if registry is not None else default_registry()
     context = driver_context(scenario, base_dir, options)
     driver = registry.create(scenario.run.driver, context)
-    if scenario.faults.active():
-        driver = FaultyDriver(
-            driver,
-            scenario.faults,
-            period_s=scenario.controller.period_s,
-            seed=scenario.run.seed + 7919,
-        )
-    return driver
+    return wrap_faults(
+        driver,
+        scenario.faults,
+        period_s=scenario.controller.period_s,
+        seed=scenario.run.seed + 7919,
+    )

@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 from drivers.base import Driver
-from drivers.faults import FaultyDriver
 from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
@@ -197,9 +196,11 @@ def run_scenario(
 
 
 def _camera_mode(driver: Driver, observation_mode: str) -> str:
-    """How the run saw: the driver's ``camera_mode``, else the in-process plant's mode."""
-    inner = getattr(driver, "inner", driver)  # a FaultyDriver wraps the real one
-    mode = getattr(inner, "camera_mode", None)
+    """How the run saw: the driver's ``camera_mode``, else the in-process plant's mode.
+
+    A wrapper forwards ``camera_mode`` from the driver it wraps.
+    """
+    mode = getattr(driver, "camera_mode", None)
     if isinstance(mode, str):
         return mode
     return "in-process render" if observation_mode == "rendered" else "analytic projection"
@@ -215,8 +216,8 @@ def _counts(driver: Driver, controller: EyeHandController, rows: RowBuilder) -> 
         "commands_sent": rows.sent_commands,
         "lost_commands": rows.lost_commands,
     }
-    if isinstance(driver, FaultyDriver):
-        counts["injected"] = driver.injected.as_dict()
+    if driver.unwrapped is not driver:  # faults were injected: what each wrapper did
+        counts["injected"] = driver.injected_counts()
     return counts
 
 
