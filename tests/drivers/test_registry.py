@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -180,3 +181,26 @@ def test_plugin_entries_reads_the_hil_bench_drivers_group() -> None:
 
     assert ENTRY_POINT_GROUP == "hil_bench.drivers"
     assert all(isinstance(e, DriverEntry) for e in plugin_entries())
+
+
+class ThirdPartyDriver(LoopbackDriver):
+    """A driver from "another package": registered through the API, nothing installed."""
+
+    name = "thirdparty"
+
+
+def test_a_driver_registered_through_the_api_passes_the_contract_and_runs_a_scenario(
+    tmp_path: Path,
+) -> None:
+    from drivers.contract import check_driver
+    from hil_bench.runner import run_scenario
+    from hil_bench.scenarios import load_scenario
+
+    registry = default_registry().with_entry(
+        DriverEntry("thirdparty", f"{__name__}:ThirdPartyDriver")
+    )
+    check_driver(lambda: registry.create("thirdparty?seed=4"))
+    scenario, _ = load_scenario("paper-static", ['run.driver="thirdparty"', "run.duration_s=0.4"])
+    result = run_scenario(scenario, tmp_path, figures=False, registry=registry)
+    assert result.reason == "duration"
+    assert result.summary.samples == 20

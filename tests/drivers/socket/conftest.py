@@ -22,10 +22,11 @@ TIMEOUT_S = 5.0  # every blocking read in these tests gives up after this
 
 @contextmanager
 def running_server(
-    overrides: tuple[str, ...] = (), **core_kwargs: Any
+    overrides: tuple[str, ...] = (), scenario: str = "paper-static", **core_kwargs: Any
 ) -> Iterator[SocketPlantServer]:
-    """A :class:`SocketPlantServer` serving in a thread until the block ends."""
-    scenario, path = load_scenario("paper-static", list(overrides))
+    """A :class:`SocketPlantServer` for ``scenario``'s plant, serving in a thread until the
+    block ends."""
+    scenario, path = load_scenario(scenario, list(overrides))
     core_kwargs.setdefault("servo_period_s", SERVO_PERIOD_S)
     core = core_for(scenario, path.parent, **core_kwargs)
     lines: list[str] = []

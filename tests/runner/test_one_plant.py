@@ -1,0 +1,50 @@
+"""One plant path: a run over sim and a run over the socket are the same plant."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from tests.drivers.socket.conftest import running_server
+from tests.runner.conftest import run_shipped
+
+TIMING_COLUMNS = {
+    "t_acquire_s",
+    "t_detect_s",
+    "t_control_s",
+    "t_send_s",
+    "period_s",
+    "period_error_s",
+    "overrun",
+    "latency_s",
+    "e2e_latency_s",
+}
+
+
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+@pytest.mark.parametrize("scenario", ["paper-static", "paper-experiment"])
+def test_sim_and_socket_runs_give_identical_logs_in_every_non_timing_column(
+    scenario: str, tmp_path: Path
+) -> None:
+    _, sim = run_shipped(scenario, tmp_path / "sim", ("run.seed=1",))
+    with running_server(scenario=scenario) as server:
+        host, port = server.address
+        _, wire = run_shipped(
+            scenario, tmp_path / "socket", ("run.seed=1", f'run.driver="socket://{host}:{port}"')
+        )
+    assert set(sim) == set(wire)
+    assert len(sim["sample"]) == len(wire["sample"]) > 30
+    for column in sorted(set(sim) - TIMING_COLUMNS):
+        different = [
+            k
+            for k, (a, b) in enumerate(zip(sim[column], wire[column], strict=True))
+            if not _same(a, b)
+        ]
+        assert not different, f"{column} differs at samples {different[:5]}"
