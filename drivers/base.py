@@ -152,6 +152,18 @@ class Driver(ABC):
         return {}
 
     @property
+    def camera_mode(self) -> str | None:
+        """How this driver sees, for the run log ("analytic projection", "frames over TCP",
+        ...); None where the driver does not say."""
+        return None
+
+    @property
+    def last_latency_s(self) -> float | None:
+        """The command-to-application latency of the newest command seen applied, s;
+        None where the driver does not measure it (or has not yet)."""
+        return None
+
+    @property
     def last_command_seq(self) -> int:
         """``seq`` of the last command accepted by ``write``; ``-1`` before the first."""
         return self._last_command_seq

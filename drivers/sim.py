@@ -156,6 +156,12 @@ class SimDriver(Driver):
         return self._lockstep
 
     @property
+    def camera_mode(self) -> str:
+        """ "in-process render" (rendered mode) or "analytic projection"."""
+        rendered = self.plant_config.render_mode == "rendered"
+        return "in-process render" if rendered else "analytic projection"
+
+    @property
     def session(self) -> ServoSession:
         """The plant service's session (after ``configure``)."""
         if self._session is None:

@@ -124,8 +124,7 @@ class CanDriver(Driver):
         self._ack: HelloAck | None = None
         self._node: NodeStatus | None = None
         self._obs_seq = -1
-        #: command-to-application latency of the newest command resolved before the last read, s
-        self.last_latency_s: float | None = None
+        self._last_latency_s: float | None = None
         #: every latency measured, s, in order
         self.latencies_s: list[float] = self._latency.samples_s
         #: ERROR frames the node sent to this client
@@ -157,6 +156,12 @@ class CanDriver(Driver):
     def lockstep(self) -> bool:
         """True in lockstep mode."""
         return self.time_mode == "lockstep"
+
+    @property
+    def last_latency_s(self) -> float | None:
+        """Command-to-application latency of the newest command resolved before the last
+        read, s (None if none was)."""
+        return self._last_latency_s
 
     @property
     def node_status(self) -> NodeStatus | None:
@@ -244,7 +249,7 @@ class CanDriver(Driver):
         if state is None:
             raise DeadlineError(f"{self.name}: no state from the plant node")
         self._delivered = state
-        self.last_latency_s = self._latency.take()
+        self._last_latency_s = self._latency.take()
         self._obs_seq += 1
         return self._observation(state)
 

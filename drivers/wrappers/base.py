@@ -51,6 +51,16 @@ class DriverWrapper(Driver):
         return self.inner.lockstep
 
     @property
+    def camera_mode(self) -> str | None:
+        """As the inner driver."""
+        return self.inner.camera_mode
+
+    @property
+    def last_latency_s(self) -> float | None:
+        """As the inner driver."""
+        return self.inner.last_latency_s
+
+    @property
     def unwrapped(self) -> Driver:
         """The innermost driver, below every wrapper."""
         return self.inner.unwrapped

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+from drivers.base import Driver
 from drivers.types import Observation
 from hil_bench.adrc.disturbance import total_disturbance_px_s
 from hil_bench.runner.controller import EyeHandController
@@ -43,12 +44,12 @@ class RowBuilder:
 
     Args:
         controller: the eye-hand controller (its ADRC states are logged).
-        latency_source: an object with ``last_latency_s`` (the driver), or None.
+        driver: the run's driver (its ``last_latency_s`` is logged), or None.
     """
 
-    def __init__(self, controller: EyeHandController, latency_source: object = None) -> None:
+    def __init__(self, controller: EyeHandController, driver: Driver | None = None) -> None:
         self.controller = controller
-        self.latency_source = latency_source
+        self.driver = driver
         #: command seq -> capture time (s) of the fresh frame it was computed from
         self._capture_by_command: dict[int, float | None] = {}
         self._first_command: int | None = None
@@ -134,8 +135,8 @@ class RowBuilder:
             if self._first_command is None:
                 self._first_command = command.seq
             self._capture_by_command[command.seq] = None if controller.held else obs.stamp_s
-        latency = getattr(self.latency_source, "last_latency_s", None)
-        if isinstance(latency, float):
+        latency = None if self.driver is None else self.driver.last_latency_s
+        if latency is not None:
             row["latency_s"] = latency
         row["lost_commands"] = self.lost_commands
         return row

@@ -196,12 +196,10 @@ def run_scenario(
 
 
 def _camera_mode(driver: Driver, observation_mode: str) -> str:
-    """How the run saw: the driver's ``camera_mode``, else the in-process plant's mode.
-
-    A wrapper forwards ``camera_mode`` from the driver it wraps.
-    """
-    mode = getattr(driver, "camera_mode", None)
-    if isinstance(mode, str):
+    """How the run saw: the driver's ``camera_mode`` (a wrapper forwards the inner one's),
+    else the scenario's observation mode."""
+    mode = driver.camera_mode
+    if mode is not None:
         return mode
     return "in-process render" if observation_mode == "rendered" else "analytic projection"
 
