@@ -208,17 +208,20 @@ class SimDriver(Driver):
             session.advance(due * step_s)
             self._steps_done += due
 
+    # the per-tick hooks run only while configured (the base checks the state), so the
+    # session is there; they read it directly rather than through the property
     def _advance(self, period_s: float) -> None:
         if self._lockstep:
-            self.session.advance(period_s)
+            self._session.advance(period_s)  # type: ignore[union-attr]
 
     def _write(self, cmd: Command) -> None:
         if not self._lockstep:
             self._catch_up()
-        self.session.set_velocity(cmd.seq, cmd.velocity_mm_s)
+        self._session.set_velocity(cmd.seq, cmd.velocity_mm_s)  # type: ignore[union-attr]
 
     def _read(self) -> Observation:
         if not self._lockstep:
             self._catch_up()
         self._seq += 1
-        return observation_from_sample(self._seq, self.session.sample(with_frame=self._with_frame))
+        sample = self._session.sample(with_frame=self._with_frame)  # type: ignore[union-attr]
+        return observation_from_sample(self._seq, sample)

@@ -37,6 +37,26 @@ from hil_bench.types import PixelXY, RobotStatus, Vector3
 _ZERO: Vector3 = (0.0, 0.0, 0.0)
 
 
+def _status_bits(enabled: bool, watchdog_stop: bool, limit_active: bool) -> RobotStatus:
+    bits = RobotStatus.POWERED
+    if enabled:
+        bits |= RobotStatus.ENABLED
+    if watchdog_stop:
+        bits |= RobotStatus.WATCHDOG_STOP
+    if limit_active:
+        bits |= RobotStatus.LIMIT_ACTIVE
+    return bits
+
+
+# every combination, built once (IntFlag arithmetic costs microseconds per tick)
+_STATUS = {
+    (e, w, lim): _status_bits(e, w, lim)
+    for e in (False, True)
+    for w in (False, True)
+    for lim in (False, True)
+}
+
+
 def _scaled(vector: Vector3, k: float) -> Vector3:
     return vector[0] * k, vector[1] * k, vector[2] * k
 
@@ -171,14 +191,7 @@ class ServoSession:
     @property
     def status(self) -> RobotStatus:
         """The status bits now."""
-        bits = RobotStatus.POWERED
-        if self.enabled:
-            bits |= RobotStatus.ENABLED
-        if self._watchdog_stop:
-            bits |= RobotStatus.WATCHDOG_STOP
-        if self._limit_active:
-            bits |= RobotStatus.LIMIT_ACTIVE
-        return bits
+        return _STATUS[self.enabled, self._watchdog_stop, self._limit_active]
 
     def sample(self, *, with_frame: bool = False) -> PlantSample:
         """The plant's state report now, with the camera's features measured now.
