@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import socket
 
-from hil_bench.errors import ConfigError, ProtocolError
+from hil_bench.errors import ConfigError, LinkError
 
 
 def connect_tcp(host: str, port: int, timeout_s: float, what: str) -> socket.socket:
-    """A TCP connection with TCP_NODELAY; :class:`ProtocolError` naming ``what`` if it fails."""
+    """A TCP connection with TCP_NODELAY, trying for up to ``timeout_s`` seconds.
+
+    Raises:
+        LinkError: naming ``what`` and ``host:port``, if the connection is refused, the
+            host is unreachable or unknown, or no connection is made within ``timeout_s``
+            (a link that cannot be opened, not one that went silent).
+    """
     try:
         sock = socket.create_connection((host, port), timeout=timeout_s)
     except OSError as exc:
-        raise ProtocolError(f"cannot connect to the {what} {host}:{port}: {exc}") from exc
+        raise LinkError(f"cannot connect to the {what} {host}:{port}: {exc}") from exc
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     return sock
 

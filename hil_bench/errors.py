@@ -11,10 +11,26 @@ Python's builtins still catch it::
     ├── LifecycleError (RuntimeError)     an operation in the wrong driver state
     ├── BusyError (RuntimeError)          the robot is held by another controller
     ├── ProtocolError (ValueError)        a malformed message, frame or header
+    ├── LinkError (ConnectionError)       the link to the plant or camera is down:
+    │   │                                 refused, unreachable, closed, broken, bus failed
+    │   └── LinkTimeoutError (TimeoutError) the link is up but the peer did not answer in time
     ├── StaleDataError (RuntimeError)     an observation without a usable time stamp
     ├── FeatureNotFoundError (LookupError) a marker is not visible in the image
     ├── LimitError (ValueError)           a command that is not finite or not allowed
-    └── DeadlineError (TimeoutError)      a deadline or watchdog expired
+    └── DeadlineError (TimeoutError)      the loop's deadline or a watchdog expired
+
+Which to raise on a link (after libfranka's NetworkException / ProtocolException and
+python-can's CanInitializationError / CanTimeoutError): bytes that arrived but do not
+decode are a :class:`ProtocolError`; a link that cannot be opened or went down is a
+:class:`LinkError`; a link that is up but silent past its timeout (no reply, no state,
+no frame) is a :class:`LinkTimeoutError`. Both link errors are ``OSError`` subclasses
+(``ConnectionError``, ``TimeoutError``), so ``except OSError`` also catches them.
+
+:class:`DeadlineError` is kept for the control loop's own deadline and for watchdogs;
+hil-bench raises none today: the loop counts overruns instead of raising, and the plant
+server's watchdog stops the robot and reports it in the state. The link timeouts that
+raised it before (the socket link's reply and state waits, the CAN driver's waits) are
+:class:`LinkTimeoutError`.
 """
 
 from __future__ import annotations
@@ -57,6 +73,23 @@ class ProtocolError(HilBenchError, ValueError):
     """A message, frame or header could not be decoded or is out of range."""
 
 
+class LinkError(HilBenchError, ConnectionError):
+    """The link to the plant (or camera) cannot be opened or went down.
+
+    Connect refused or unreachable, the peer closed the connection, a broken pipe, a
+    CAN bus that could not be opened or whose receiver failed. The message names the
+    peer (``host:port`` or ``interface/channel``).
+    """
+
+
+class LinkTimeoutError(LinkError, TimeoutError):
+    """The link is up but the peer did not answer within the timeout.
+
+    No reply, no state or no camera frame arrived in time; the message gives the
+    timeout in s (or ms).
+    """
+
+
 class StaleDataError(HilBenchError, RuntimeError):
     """An observation cannot be used at all (its time stamp is not a number).
 
@@ -74,4 +107,5 @@ class LimitError(HilBenchError, ValueError):
 
 
 class DeadlineError(HilBenchError, TimeoutError):
-    """A deadline or a watchdog expired."""
+    """The control loop's deadline or a watchdog expired (not a silent link: that is
+    :class:`LinkTimeoutError`)."""

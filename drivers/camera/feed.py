@@ -13,7 +13,10 @@ Option values (``socket://HOST:PORT?camera=...``):
 lockstep, the frame captured at the state's plant time (the step just made,
 deterministic); otherwise the newest frame, or the previous one again if no
 newer frame has arrived (a camera slower than the loop repeats its frame, with
-its capture time, rather than dropping the sample).
+its capture time, rather than dropping the sample). A stream that cannot be
+opened or has ended raises :class:`~hil_bench.errors.LinkError`, a lockstep
+frame that does not come within ``timeout_s`` :class:`~hil_bench.errors.LinkTimeoutError`
+(both from :class:`~drivers.camera.source.FrameStreamSource`, naming its ``host:port``).
 """
 
 from __future__ import annotations
@@ -69,7 +72,11 @@ class CameraFeed:
     Args:
         option: the parsed ``camera=`` option.
         host, control_port: the plant server (``stream`` without a port uses control_port + 1).
-        timeout_s: lockstep: longest wait for the step's frame, s.
+        timeout_s: lockstep: longest wait for the step's frame, s (also the connect timeout).
+
+    Raises:
+        LinkError: the camera stream cannot be connected to.
+        ConfigError: the video camera cannot be opened.
     """
 
     def __init__(
@@ -85,7 +92,7 @@ class CameraFeed:
             assert option.target is not None
             self.source = VideoCaptureSource(option.target)
         self._last: SourceFrame | None = None
-        #: reads that got no frame (none yet, or the step's frame was refused or late)
+        #: reads that got no frame (none yet, or the step's frame was refused as bad)
         self.misses = 0
 
     @property
@@ -94,7 +101,12 @@ class CameraFeed:
         return dict(getattr(self.source, "errors", {}))
 
     def frame_for(self, plant_time_s: float, *, lockstep: bool) -> SourceFrame | None:
-        """The frame for a read of the state at ``plant_time_s`` (see the module docstring)."""
+        """The frame for a read of the state at ``plant_time_s`` (see the module docstring).
+
+        Raises:
+            LinkError: the camera stream has ended.
+            LinkTimeoutError: lockstep: the step's frame did not come within ``timeout_s``.
+        """
         got: SourceFrame | None
         if lockstep and isinstance(self.source, FrameStreamSource):
             got = self.source.read_at(plant_time_s, self.timeout_s)

@@ -5,13 +5,17 @@ frame)``: ``seq`` the camera's frame number, ``capture_s`` its capture time, s
 (the plant's time for :class:`FrameStreamSource`; the controller's monotonic
 clock for :class:`~drivers.camera.video.VideoCaptureSource`), ``frame`` an
 (H, W, 3) uint8 RGB array. ``read`` never blocks for long (``timeout_s``, 0 by
-default) and returns None when there is no frame yet.
+default) and returns None when there is no new frame yet.
 
 :class:`FrameStreamSource` connects to the plant server's camera port (see
 ``docs/protocol.md``, "The camera stream"); a reader thread decodes frames and
 keeps only the newest. A bad frame (garbled or truncated header, payload that
 does not decode) is never handed out: it is counted in :attr:`errors` (and
 :attr:`last_error` says why), and the reader resynchronises on the next frame.
+Its link errors name the stream's ``host:port``: a refused connect, and a read
+once the stream has ended (the server closed it, a reset) with no frame left to
+hand out, are a :class:`LinkError`; a lockstep ``read_at`` whose frame does not
+come within its timeout is a :class:`LinkTimeoutError`.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 from drivers.tcp import connect_tcp
-from hil_bench.errors import ProtocolError
+from hil_bench.errors import LinkError, LinkTimeoutError, ProtocolError
 
 from ..types import FrameU8
 from .stream import Frame, FrameError, FrameSplitter
@@ -55,6 +59,9 @@ class FrameStreamSource:
         host, port: the server's camera port.
         connect_timeout_s: how long to try to connect, s.
         clock: monotonic seconds (for the wait deadlines).
+
+    Raises:
+        LinkError: the connection is refused or not made within ``connect_timeout_s``.
     """
 
     def __init__(
@@ -66,6 +73,8 @@ class FrameStreamSource:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._clock = clock
+        #: ``host:port`` of the stream, for messages
+        self.peer = f"{host}:{port}"
         self._sock = connect_tcp(host, port, connect_timeout_s, "camera stream")
         self._sock.settimeout(None)
         self._cond = threading.Condition()
@@ -90,7 +99,7 @@ class FrameStreamSource:
 
     def _read_loop(self) -> None:
         splitter = FrameSplitter()
-        why = "the camera stream closed"
+        why = "the server closed it"
         try:
             while True:
                 data = self._sock.recv(1 << 20)
@@ -106,7 +115,7 @@ class FrameStreamSource:
                             self.frames += 1
                         self._cond.notify_all()
         except OSError as exc:
-            why = f"the camera stream failed: {exc}"
+            why = f"{exc}"
         with self._cond:
             if splitter.pending_bytes:
                 self._refuse(
@@ -128,19 +137,31 @@ class FrameStreamSource:
             return self._newest
 
     def read(self, timeout_s: float = 0.0) -> SourceFrame | None:
-        """The newest frame not yet returned, waiting up to ``timeout_s``; None if none."""
+        """The newest frame not yet returned, waiting up to ``timeout_s`` s; None if none.
+
+        Raises:
+            LinkError: the stream has ended (or was closed) and every frame was handed out.
+        """
 
         def fresh(f: Frame | None) -> bool:
             return f is not None and f.header.seq != self._returned_seq
 
-        return self._hand_out(self._wait(fresh, timeout_s))
+        frame = self._wait(fresh, timeout_s)
+        if frame is None:
+            self._raise_if_ended()
+            return None
+        return self._hand_out(frame)
 
     def read_at(self, capture_s: float, timeout_s: float) -> SourceFrame | None:
         """The newest frame captured at ``capture_s`` or later (lockstep: this step's frame).
 
-        Waits up to ``timeout_s``; None if no such frame came, the stream ended, or a
-        bad frame was refused since the last ``read_at`` (it was this step's: the server
-        sends one frame per step), so a lockstep read never waits out its timeout for it.
+        Waits up to ``timeout_s`` s; None if a bad frame was refused since the last
+        ``read_at`` (it was this step's: the server sends one frame per step), so a
+        lockstep read never waits out its timeout for it.
+
+        Raises:
+            LinkError: the stream ended (or was closed) before the frame came.
+            LinkTimeoutError: no such frame and no refused one within ``timeout_s``.
         """
 
         def due(f: Frame | None) -> bool:  # or give up: the step's frame was refused
@@ -148,14 +169,24 @@ class FrameStreamSource:
 
         frame = self._wait(due, timeout_s)
         with self._cond:
-            self._refused_pending = 0
-        if frame is None or frame.header.capture_s < capture_s:
+            refused, self._refused_pending = self._refused_pending, 0
+        if frame is not None and frame.header.capture_s >= capture_s:
+            return self._hand_out(frame)
+        if refused:
             return None
-        return self._hand_out(frame)
+        self._raise_if_ended()
+        raise LinkTimeoutError(
+            f"the camera stream {self.peer} sent no frame captured at {capture_s} s"
+            f" or later within {timeout_s} s"
+        )
 
-    def _hand_out(self, frame: Frame | None) -> SourceFrame | None:
-        if frame is None:
-            return None
+    def _raise_if_ended(self) -> None:
+        if self._closed:
+            raise LinkError(f"the camera stream {self.peer} is closed")
+        if self.ended:
+            raise LinkError(f"the camera stream {self.peer} ended: {self.ended}")
+
+    def _hand_out(self, frame: Frame) -> SourceFrame:
         self._returned_seq = frame.header.seq
         return frame.header.seq, frame.header.capture_s, frame.pixels
 

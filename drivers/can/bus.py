@@ -18,6 +18,12 @@ standard python-can log (``.blf`` or ``.asc``, through ``can.Logger``; readable
 by ``python -m can.player``, ``python -m can.viewer`` and ``can.LogReader``) and,
 for the controller side, runs a receiver thread that stamps each frame's
 arrival on the monotonic clock.
+
+Errors (as python-can's CanInterfaceNotImplementedError / CanInitializationError):
+an interface that does not exist or whose package is missing, or a bad
+argument, is a :class:`ConfigError`; a bus that exists in configuration but
+cannot be opened (no such device, a remote server that refuses) or a send that
+fails is a :class:`LinkError` naming ``interface/channel``.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ from typing import Any
 
 import can
 
-from hil_bench.errors import ConfigError
+from hil_bench.errors import ConfigError, LinkError
 
 __all__ = ["LOG_SUFFIXES", "CanLink", "open_bus"]
 
@@ -40,14 +46,22 @@ LOG_SUFFIXES = (".blf", ".asc")
 
 
 def open_bus(interface: str, channel: str, bitrate: int | None = None) -> can.BusABC:
-    """A python-can bus; :class:`ConfigError` naming the interface if it cannot be opened."""
+    """A python-can bus on ``interface``/``channel`` (``bitrate`` in bit/s where it applies).
+
+    Raises:
+        ConfigError: the interface is unknown or its package is missing, or an argument
+            is refused.
+        LinkError: the bus cannot be opened (no such device, connection refused).
+    """
     kwargs: dict[str, Any] = {}
     if bitrate is not None and interface not in ("socketcan", "virtual"):
         kwargs["bitrate"] = int(bitrate)
     try:
         bus = can.Bus(interface=interface, channel=channel, **kwargs)
-    except (can.CanError, OSError, ValueError, ImportError, AssertionError) as exc:
+    except (can.CanInterfaceNotImplementedError, ValueError, ImportError, AssertionError) as exc:
         raise ConfigError(f"CAN bus {interface}/{channel}: cannot open: {exc}") from exc
+    except (can.CanError, OSError) as exc:  # CanInitializationError, refused, no device
+        raise LinkError(f"CAN bus {interface}/{channel}: cannot open: {exc}") from exc
     if interface == "remote":
         sock = getattr(bus, "socket", None)
         if isinstance(sock, socket.socket):
@@ -61,18 +75,27 @@ class CanLink:
     Args:
         bus: the python-can bus (closed with the link).
         log_path: record all traffic here (``.blf`` or ``.asc``); None records nothing.
+        name: the bus in messages, ``interface/channel`` (default: python-can's
+            ``channel_info``).
     """
 
-    def __init__(self, bus: can.BusABC, log_path: str | Path | None = None) -> None:
+    def __init__(
+        self, bus: can.BusABC, log_path: str | Path | None = None, *, name: str | None = None
+    ) -> None:
         self.bus = bus
+        self.name = name or bus.channel_info
         self._lock = threading.Lock()
         self._writer: can.Listener | None = None
         if log_path is not None:
             path = Path(log_path)
-            if path.suffix.lower() not in LOG_SUFFIXES:
-                raise ConfigError(f"CAN log {path}: use a .blf or .asc file")
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = can.Logger(str(path))
+            try:
+                if path.suffix.lower() not in LOG_SUFFIXES:
+                    raise ConfigError(f"CAN log {path}: use a .blf or .asc file")
+                path.parent.mkdir(parents=True, exist_ok=True)
+                self._writer = can.Logger(str(path))
+            except BaseException:  # the link owns the bus: release it
+                bus.shutdown()
+                raise
         self.log_path = None if log_path is None else Path(log_path)
         self._rx: queue.SimpleQueue[tuple[float, can.Message]] = queue.SimpleQueue()
         self._running = False
@@ -87,11 +110,18 @@ class CanLink:
                     self._writer.on_message_received(msg)
 
     def send(self, msg: can.Message) -> None:
-        """Send one frame (and record it, stamped now on the wall clock)."""
+        """Send one frame (and record it, stamped now on the wall clock).
+
+        Raises:
+            LinkError: the bus refused the frame (it is down, its buffer is full).
+        """
         msg.timestamp = time.time()
         msg.is_rx = False
-        with self._lock:
-            self.bus.send(msg)
+        try:
+            with self._lock:
+                self.bus.send(msg)
+        except (can.CanError, OSError) as exc:
+            raise LinkError(f"CAN bus {self.name}: send failed: {exc}") from exc
         self._record(msg)
 
     def recv(self, timeout_s: float) -> can.Message | None:

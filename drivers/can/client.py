@@ -7,11 +7,14 @@ Lifecycle over the bus (``hilbench.dbc``; see ``docs/can.md``):
 * ``activate`` / ``deactivate`` -- ENABLE on / off, each confirmed by NODE_STATUS;
 * ``write`` -- one COMMAND frame (velocity mm/s, seq modulo 4096, rolling counter);
 * ``advance`` -- one CTRL_HEARTBEAT every tick; lockstep: then STEP, and wait
-  (``timeout_s``, else :class:`DeadlineError`) for the five STATE frames of that step;
+  (``timeout_s``, else :class:`LinkTimeoutError`) for the five STATE frames of that step;
 * ``read`` -- lockstep: the state of the last step; real time: the newest
   complete state received (blocking only for the first, or up to
   ``fresh_wait_s`` for one newer than the last read);
 * ``close`` -- HELLO BYE.
+
+A bus that cannot be opened, a failed send or a dead receiver is a :class:`LinkError`,
+a node silent past ``timeout_s`` a :class:`LinkTimeoutError` (naming ``interface/channel``).
 
 A receiver thread stamps each frame's arrival (``time.perf_counter``). The
 **command-to-application latency** of a command is the arrival time of the
@@ -31,7 +34,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hil_bench.errors import BusyError, ConfigError, DeadlineError, ProtocolError
+from hil_bench.errors import BusyError, ConfigError, LinkError, LinkTimeoutError, ProtocolError
 from hil_bench.scenarios.schema import Scenario
 
 from ..base import Driver
@@ -158,18 +161,22 @@ class CanDriver(Driver):
 
     # -- hooks -----------------------------------------------------------------------------
     def _configure(self) -> None:
-        link = CanLink(open_bus(self.interface, self.channel, self.bitrate), self.log_path)
-        self._link = link
-        link.start_receiver()
-        period_us = round(self.period_s * 1e6) if self.lockstep else 0
-        mode = HelloMode.LOCKSTEP if self.lockstep else HelloMode.REALTIME
-        self._send(
-            Hello(
-                client_id=self.client_id, version=protocol_version(), mode=mode, period_us=period_us
+        bus = open_bus(self.interface, self.channel, self.bitrate)
+        self._link = link = CanLink(bus, self.log_path, name=f"{self.interface}/{self.channel}")
+        try:
+            link.start_receiver()
+            period_us = round(self.period_s * 1e6) if self.lockstep else 0
+            mode = HelloMode.LOCKSTEP if self.lockstep else HelloMode.REALTIME
+            version = protocol_version()
+            self._send(
+                Hello(client_id=self.client_id, version=version, mode=mode, period_us=period_us)
             )
-        )
-        self._pump_until(lambda: self._ack is not None, "HELLO_ACK", refuse=True)
-        self._pump_until(lambda: self._latest is not None, "the first state")
+            self._pump_until(lambda: self._ack is not None, "HELLO_ACK", refuse=True)
+            self._pump_until(lambda: self._latest is not None, "the first state")
+        except BaseException:  # a failed configure releases what it opened (no _close follows)
+            self._link = None
+            link.close()
+            raise
 
     def _activate(self) -> None:
         self._switch(True)
@@ -235,7 +242,7 @@ class CanDriver(Driver):
                 self._pump(deadline - time.perf_counter(), stop=fresh)
         state = self._latest
         if state is None:
-            raise DeadlineError(f"{self.name}: no state from the plant node")
+            raise LinkTimeoutError(f"{self.name}: no state from the plant node")
         self._delivered = state
         self.last_latency_s = self._latency.take()
         self._obs_seq += 1
@@ -281,7 +288,7 @@ class CanDriver(Driver):
                 )
             left_s = deadline - time.perf_counter()
             if left_s <= 0.0:
-                raise DeadlineError(
+                raise LinkTimeoutError(
                     f"{self.name}: no {what} within {self.timeout_s} s "
                     f"on {self.interface}/{self.channel}"
                 )
@@ -297,7 +304,7 @@ class CanDriver(Driver):
             item = link.get(max(0.0, deadline - time.perf_counter()))
             if item is None:
                 if link.rx_error is not None:
-                    raise ProtocolError(f"{self.name}: receiver failed: {link.rx_error}")
+                    raise LinkError(f"{self.name}: receiver on {link.name} failed: {link.rx_error}")
                 return
             self._on_frame(*item)
             if stop is not None and stop():

@@ -7,7 +7,9 @@ the displacement ``v * servo_period_s`` per trajectory cycle, with
 ``?command=alter``) and waits for its ACK, so a refusal raises at once: the
 server's ``ERR`` codes map onto the error tree (``nonfinite``/``range`` ->
 LimitError, ``not_enabled``/``lifecycle`` -> LifecycleError, ``busy`` ->
-BusyError, the rest -> ProtocolError).
+BusyError, the rest -> ProtocolError); a refused or lost connection is a
+LinkError, a server silent past ``reply_timeout_s`` a LinkTimeoutError (see
+:mod:`drivers.socket.link`).
 
 Time modes:
 
@@ -16,8 +18,8 @@ Time modes:
   reply asks ``STATE?``. Deterministic for a seed.
 * ``realtime`` -- the server pushes a STATE every servo cycle; ``read`` returns
   the newest one it has not returned yet, waiting up to ``read_timeout_s``
-  (default four servo cycles, at least 0.1 s) and raising DeadlineError if the
-  link stays silent longer.
+  (default four servo cycles, at least 0.1 s) and raising LinkTimeoutError if
+  the link stays silent longer.
 
 Latency: each command's send time (monotonic) is kept by ``seq``; the first
 STATE showing it applied settles ``latency_s = arrival - send``. The newest is
@@ -47,7 +49,14 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from hil_bench.errors import BusyError, ConfigError, LifecycleError, LimitError, ProtocolError
+from hil_bench.errors import (
+    BusyError,
+    ConfigError,
+    LifecycleError,
+    LimitError,
+    LinkError,
+    ProtocolError,
+)
 from hil_bench.scenarios.schema import Scenario
 
 from ..base import Driver
@@ -265,7 +274,7 @@ class SocketDriver(Driver):
         try:
             link.send(Bye(self._next_seq(), link.clock()))
             link.reply(min(self.reply_timeout_s, 1.0))
-        except (ProtocolError, TimeoutError):
+        except (LinkError, ProtocolError):
             pass  # the server closes the session on a dropped link anyway
         finally:
             link.close()

@@ -15,8 +15,11 @@ link's monotonic clock, so a STATE that waited in the socket buffer while the
 loop slept is still stamped when it arrived; where the option is not available
 the time of reading is used (and latencies then include the wait).
 
-Any failure of the link (closed, reset, undecodable line) is kept and raised to
-the waiting caller as :class:`ProtocolError` / :class:`DeadlineError`.
+Any failure of the link is kept and raised to the waiting caller, naming the
+server's ``host:port``: a line that does not decode as :class:`ProtocolError`; a
+connection refused, closed by the server, reset or broken (a failed send too) as
+:class:`LinkError`; a link that stays silent past the caller's timeout as
+:class:`LinkTimeoutError` (a :class:`LinkError` and a ``TimeoutError``).
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from drivers.tcp import connect_tcp
-from hil_bench.errors import DeadlineError, ProtocolError
+from hil_bench.errors import LinkError, LinkTimeoutError, ProtocolError
 
 from .messages import Message, Request, State
 from .protocol import LineSplitter, MessageError, decode, encode
@@ -60,6 +63,9 @@ class ClientLink:
         host, port: the server.
         connect_timeout_s: how long to try to connect, s.
         clock: monotonic seconds (send and arrival stamps).
+
+    Raises:
+        LinkError: the connection is refused or cannot be made in ``connect_timeout_s``.
     """
 
     def __init__(
@@ -71,6 +77,8 @@ class ClientLink:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.clock = clock
+        #: ``host:port`` of the server, for messages
+        self.peer = f"{host}:{port}"
         self._sock = connect_tcp(host, port, connect_timeout_s, "plant server")
         self._sock.setblocking(False)
         #: whether arrival times are the kernel's (SO_TIMESTAMPNS) or the time of reading
@@ -114,25 +122,40 @@ class ClientLink:
 
     # -- receiving ---------------------------------------------------------------------
     def reply(self, timeout_s: float) -> Received:
-        """The next reply (not a pushed STATE), waiting up to ``timeout_s``."""
+        """The next reply (not a pushed STATE), waiting up to ``timeout_s`` seconds.
+
+        Raises:
+            LinkTimeoutError: no reply within ``timeout_s``.
+            LinkError: the link is down (closed, reset, a send failed).
+            ProtocolError: the server sent a line that does not decode.
+        """
         deadline = self.clock() + timeout_s
         while not self._replies:
             self._raise_if_failed()
             left_s = deadline - self.clock()
             if left_s <= 0.0:
-                raise DeadlineError(f"no reply from the plant server in {timeout_s} s")
+                raise LinkTimeoutError(
+                    f"no reply from the plant server {self.peer} in {timeout_s} s"
+                )
             self._pump(left_s)
         return self._replies.popleft()
 
     def next_push(self, after: int, timeout_s: float) -> tuple[int, Received]:
-        """The newest pushed STATE whose count is above ``after``; waits up to ``timeout_s``."""
+        """The newest pushed STATE whose count is above ``after``; waits up to ``timeout_s``.
+
+        Raises:
+            LinkTimeoutError: no new STATE within ``timeout_s`` seconds.
+            LinkError, ProtocolError: as :meth:`reply`.
+        """
         deadline = self.clock() + timeout_s
         self._pump(0.0)  # whatever arrived while the caller was busy
         while self._pushes <= after or self._latest is None:
             self._raise_if_failed()
             left_s = deadline - self.clock()
             if left_s <= 0.0:
-                raise DeadlineError(f"the plant server sent no state for {timeout_s * 1e3:.0f} ms")
+                raise LinkTimeoutError(
+                    f"the plant server {self.peer} sent no state for {timeout_s * 1e3:.0f} ms"
+                )
             self._pump(left_s)
         return self._pushes, self._latest
 
@@ -159,8 +182,13 @@ class ClientLink:
 
     # -- reading the socket ------------------------------------------------------------
     def _raise_if_failed(self) -> None:
-        if self._error is not None:
-            raise ProtocolError(f"the link to the plant server failed: {self._error}")
+        error = self._error
+        if error is not None:
+            if isinstance(error, ValueError):  # ProtocolError included: bytes that do not decode
+                raise ProtocolError(f"the plant server {self.peer} sent a bad line: {error}")
+            raise LinkError(f"the link to the plant server {self.peer} is down: {error}")
+        if self._closed:
+            raise LinkError(f"the link to the plant server {self.peer} is closed")
 
     def _pump(self, timeout_s: float) -> None:
         """Wait up to ``timeout_s`` for data, then read and sort all that is there."""
@@ -176,7 +204,7 @@ class ClientLink:
                 except BlockingIOError:
                     return
                 if not data:
-                    raise ConnectionError("the plant server closed the connection")
+                    raise ConnectionError("the server closed the connection")
                 arrival_s = self._arrival_s(ancillary)
                 for line in self._splitter.feed(data):
                     if isinstance(line, MessageError):

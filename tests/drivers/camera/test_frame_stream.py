@@ -1,4 +1,5 @@
-"""FrameStreamServer -> FrameStreamSource on loopback; a garbled stream is refused, not used."""
+"""FrameStreamServer -> FrameStreamSource on loopback; a garbled stream is refused, not used;
+a refused, ended or silent stream is a link error naming its address."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 from drivers.camera import CameraSource, FrameStreamSource
 from drivers.camera.publisher import FrameStreamServer
 from drivers.camera.stream import HEADER_BYTES, PNG, encode_frame
-from hil_bench.errors import ConfigError, ProtocolError
+from hil_bench.errors import ConfigError, LinkError, LinkTimeoutError
 
 TIMEOUT_S = 5.0
 
@@ -85,7 +86,8 @@ def test_a_second_camera_client_is_closed_and_the_first_keeps_the_stream(
     first = _connect(server)
     srv = server[0]
     second = FrameStreamSource(*srv.address)
-    assert second.read(TIMEOUT_S) is None  # closed by the server without a frame
+    with pytest.raises(LinkError, match=f"camera stream 127.0.0.1:{srv.address[1]} ended"):
+        second.read(TIMEOUT_S)  # closed by the server without a frame
     assert second.ended
     assert srv.refused == 1
     assert srv.publish(0.5, _frame(5))
@@ -94,11 +96,24 @@ def test_a_second_camera_client_is_closed_and_the_first_keeps_the_stream(
     second.close()
 
 
-def test_a_camera_that_is_not_there_is_a_protocol_error() -> None:
+def test_a_camera_that_is_not_there_is_a_link_error_naming_its_address() -> None:
     with socket.create_server(("127.0.0.1", 0)) as probe:
         port = probe.getsockname()[1]
-    with pytest.raises(ProtocolError, match="cannot connect to the camera stream"):
+    with pytest.raises(LinkError, match=f"cannot connect to the camera stream 127.0.0.1:{port}"):
         FrameStreamSource("127.0.0.1", port, connect_timeout_s=1.0)
+
+
+def test_a_silent_stream_is_a_link_timeout_and_a_closed_one_a_link_error() -> None:
+    with socket.create_server(("127.0.0.1", 0)) as listener:
+        source = FrameStreamSource(*listener.getsockname()[:2])
+        peer, _ = listener.accept()
+        with peer:  # accepted, never sends
+            with pytest.raises(LinkTimeoutError, match=r"no frame captured at 0\.5 s"):
+                source.read_at(0.5, 0.05)
+            assert source.read(0.0) is None  # real time: no new frame yet is not an error
+    source.close()
+    with pytest.raises(LinkError, match="is closed"):
+        source.read(0.0)
 
 
 def test_the_camera_refuses_a_remote_address_unless_allowed() -> None:
@@ -128,7 +143,8 @@ def test_a_garbled_and_truncated_stream_is_counted_and_never_handed_out() -> Non
             assert got[0] == 1
             assert np.array_equal(got[2], _frame(40))
             peer.sendall(truncated)
-        assert source.read(TIMEOUT_S) is None  # the stream ends inside a frame
+        with pytest.raises(LinkError, match="ended"):
+            source.read(TIMEOUT_S)  # the stream ends inside a frame
         assert source.ended
     assert source.errors == {"header": 2, "payload": 1, "truncated": 1}
     assert "bytes held" in source.last_error

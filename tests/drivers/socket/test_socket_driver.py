@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 from collections.abc import Callable
 from pathlib import Path
@@ -14,7 +13,7 @@ from drivers.registry import create_driver
 from drivers.socket import SocketDriver
 from drivers.socket.server import SocketPlantServer
 from drivers.types import Command, RobotStatus
-from hil_bench.errors import BusyError, ConfigError, DeadlineError
+from hil_bench.errors import BusyError, ConfigError, LinkError, LinkTimeoutError
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
 from tests.drivers.socket.conftest import running_server
@@ -116,17 +115,20 @@ def test_a_second_controller_is_refused_while_one_holds_the_robot(
         assert third.read().robot_state is not None
 
 
-def test_a_silent_link_is_a_deadline_error_in_real_time() -> None:
+def test_a_silent_link_is_a_link_timeout_in_real_time() -> None:
     with running_server() as server:
         host, port = server.address
         driver = SocketDriver(host, port, time_mode="realtime", read_timeout_s=0.2)
         driver.configure()
         server.servo.stop()  # the server stops pushing states
-        with contextlib.suppress(DeadlineError):
-            driver.read()  # may still find a state pushed before the stop
-        with pytest.raises(DeadlineError, match="no state"):
-            driver.read()
+        with pytest.raises(LinkTimeoutError, match=f"{host}:{port} sent no state for 200 ms"):
+            _read(driver, 3)  # the newest state pushed before the stop may come first
         driver.close()
+
+
+def _read(driver: SocketDriver, reads: int) -> None:
+    for _ in range(reads):
+        driver.read()
 
 
 def test_the_uri_and_the_scenario_choose_mode_period_and_command() -> None:
@@ -150,11 +152,11 @@ def test_the_uri_and_the_scenario_choose_mode_period_and_command() -> None:
             create_driver(bad)
 
 
-def test_a_refused_connection_is_a_protocol_error_naming_the_server() -> None:
+def test_a_refused_connection_is_a_link_error_naming_the_server() -> None:
     with running_server() as server:
         host, port = server.address
     driver = SocketDriver(host, port)
-    with pytest.raises(Exception, match=f"{host}:{port}"):
+    with pytest.raises(LinkError, match=f"cannot connect to the plant server {host}:{port}"):
         driver.configure()
     driver.close()
 
