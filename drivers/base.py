@@ -1,36 +1,39 @@
 """The driver base class: it owns the rules, a transport writes the hooks.
 
-Lifecycle (after ros2_control's hardware components)::
+Lifecycle (after ros2_control's hardware components and their ``on_error``)::
 
     UNCONFIGURED --configure()--> INACTIVE --activate()--> ACTIVE
                                   INACTIVE <--deactivate()-- ACTIVE
-    any state --close()--> CLOSED   (deactivates first if ACTIVE; idempotent)
+    a hook raised (configure, activate, deactivate, read, write, advance) --> ERROR
+                                  INACTIVE <--deactivate()-- ERROR (if its hook succeeds)
+    any state --close()--> CLOSED   (deactivates first if ACTIVE or ERROR; idempotent)
 
-* ``read()`` is allowed in INACTIVE and ACTIVE (the link is up, state readable);
-* ``write()`` only in ACTIVE; anywhere else it raises :class:`LifecycleError`;
-* ``advance(period_s)`` is allowed in INACTIVE and ACTIVE. A *lockstep* driver
-  advances its plant by exactly ``period_s`` of plant time there; a real-time
-  driver (plant runs on its own clock) leaves ``_advance`` a no-op. The loop
-  calls it once per tick, after ``write``.
+* ``read()`` and ``advance(period_s)`` are allowed in INACTIVE and ACTIVE (the
+  link is up); ``write()`` only in ACTIVE; in ERROR every call but
+  ``deactivate``/``close`` raises :class:`LifecycleError` naming the state and its
+  cause (:attr:`Driver.error`). A *lockstep* driver's ``advance`` steps its plant
+  exactly ``period_s``; a real-time driver leaves ``_advance`` a no-op.
+* Any exception out of a hook enters ERROR, except a :class:`LimitError` out of
+  ``_write``: the plant refused that command's value, nothing was applied, the
+  link is fine, so the driver stays ACTIVE (``FaultyDriver`` relies on it).
+* The base checks every transition and message and counts them in
+  :class:`DriverStats`; its own refusals change no state: a command whose
+  velocity is not finite or not three long, or whose ``seq`` does not increase,
+  is a :class:`LimitError`; an observation whose ``seq`` does not increase or
+  whose stamp goes back is *stale*, counted and handed on (the controller holds);
+  one whose stamp is NaN is a :class:`StaleDataError`.
 
-The base checks every transition and every message, and counts them in
-:class:`DriverStats`: a command whose velocity is not finite, not three long,
-or whose ``seq`` does not increase is refused with :class:`LimitError`. An
-observation whose ``seq`` does not increase (a frozen camera, a duplicated or
-reordered message) or whose stamp goes backwards is *stale*: the base counts it
-in ``stats.stale`` and hands it on unchanged, so the controller can see it and
-hold (it never computes a command from it; see ``hil_bench/runner/controller.py``)
-and the timing report can count it; a stamp that is not a number is refused with
-:class:`StaleDataError`. A subclass writes only the hooks
-``_read`` and ``_write`` (required) and ``_configure``, ``_activate``,
-``_deactivate``, ``_close``, ``_advance`` (optional, no-ops by default).
-``_deactivate`` must leave the plant commanded to zero velocity.
-
+A subclass writes the hooks ``_read`` and ``_write`` (required) and
+``_configure``, ``_activate``, ``_deactivate``, ``_close``, ``_advance``
+(optional, no-ops by default). ``_deactivate`` must leave the plant commanded to
+zero velocity; ``_configure`` must release what it opened if it raises
+(``_close`` follows only a configure that succeeded). See ``docs/drivers.md``.
 Drivers are single-threaded objects: one loop owns one driver.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -59,6 +62,7 @@ class DriverState(Enum):
     UNCONFIGURED = "unconfigured"
     INACTIVE = "inactive"
     ACTIVE = "active"
+    ERROR = "error"
     CLOSED = "closed"
 
 
@@ -72,7 +76,8 @@ class DriverStats:
         advances: ``advance()`` calls completed.
         refused: calls refused by the base's rules (wrong state, bad command,
             an observation stamp that is not a number).
-        errors: exceptions raised by the subclass's hooks.
+        errors: exceptions raised by the subclass's hooks (those that put the driver
+            in ERROR and the plant's LimitError refusals of ``write``).
         stale: observations delivered whose ``seq`` did not increase or whose
             stamp went backwards (handed on, counted).
     """
@@ -96,6 +101,8 @@ class Driver(ABC):
 
     def __init__(self) -> None:
         self._state = DriverState.UNCONFIGURED
+        self._configured = False  # _configure succeeded: _deactivate and _close may run
+        self._error: BaseException | None = None
         self._reads = 0
         self._writes = 0
         self._advances = 0
@@ -131,6 +138,11 @@ class Driver(ABC):
         return self._state
 
     @property
+    def error(self) -> BaseException | None:
+        """The hook error that put the driver in ERROR; None in any other state."""
+        return self._error if self._state is DriverState.ERROR else None
+
+    @property
     def lockstep(self) -> bool:
         """True when ``advance(period_s)`` advances the plant by exactly ``period_s``."""
         return False
@@ -153,45 +165,53 @@ class Driver(ABC):
     # -- lifecycle ---------------------------------------------------------------------------
 
     def configure(self) -> None:
-        """UNCONFIGURED -> INACTIVE: open the link; state becomes readable."""
+        """UNCONFIGURED -> INACTIVE: open the link; state becomes readable.
+
+        If the hook raises: ERROR, from which only ``close()`` (no hook runs) leads.
+        """
         self._require("configure", (DriverState.UNCONFIGURED,))
         self._call_hook(self._configure)
+        self._configured = True
         self._state = DriverState.INACTIVE
 
     def activate(self) -> None:
-        """INACTIVE -> ACTIVE: commands are accepted from now on."""
+        """INACTIVE -> ACTIVE: commands are accepted from now on (ERROR if the hook raises)."""
         self._require("activate", (DriverState.INACTIVE,))
         self._call_hook(self._activate)
         self._state = DriverState.ACTIVE
 
     def deactivate(self) -> None:
-        """ACTIVE -> INACTIVE: command zero velocity and refuse further commands.
+        """ACTIVE or ERROR -> INACTIVE: command zero velocity, refuse further commands.
 
-        The state becomes INACTIVE even if the hook raises (then it re-raises):
-        a driver must never stay ACTIVE after being told to stop.
+        INACTIVE only if the hook succeeds, else ERROR (never ACTIVE after being
+        told to stop): from ERROR this is the recovery. LifecycleError in any other
+        state, or in ERROR after a failed configure (nothing to deactivate).
         """
-        self._require("deactivate", (DriverState.ACTIVE,))
-        self._state = DriverState.INACTIVE
+        self._require("deactivate", (DriverState.ACTIVE, DriverState.ERROR))
+        if not self._configured:
+            self._refused += 1
+            raise LifecycleError(f"{self.name}: deactivate() after a failed configure: close() it")
         self._call_hook(self._deactivate)
+        self._state = DriverState.INACTIVE
 
     def close(self) -> None:
-        """Any state -> CLOSED; deactivates first if ACTIVE. Safe to call twice.
+        """Any state -> CLOSED; runs ``_deactivate`` first if ACTIVE or ERROR. Safe twice.
 
-        The state is CLOSED afterwards even if a hook raises; the first error
-        is re-raised after both hooks ran.
+        Both hooks run only if configure succeeded. CLOSED even if a hook raises;
+        the first error is re-raised after both hooks ran.
         """
         if self._state is DriverState.CLOSED:
             return
         first_error: BaseException | None = None
+        stop = self._state in (DriverState.ACTIVE, DriverState.ERROR)
         try:
-            if self._state is DriverState.ACTIVE:
-                self.deactivate()
+            if stop and self._configured:
+                self._call_hook(self._deactivate)
         except Exception as exc:  # re-raised below, after _close ran
             first_error = exc
-        configured = self._state is not DriverState.UNCONFIGURED
         self._state = DriverState.CLOSED
         try:
-            if configured:
+            if self._configured:
                 self._call_hook(self._close)
         except Exception as exc:
             first_error = first_error or exc
@@ -199,11 +219,16 @@ class Driver(ABC):
             raise first_error
 
     def __enter__(self: _D) -> _D:
-        """Configure and activate as needed; returns the driver."""
-        if self._state is DriverState.UNCONFIGURED:
-            self.configure()
-        if self._state is DriverState.INACTIVE:
-            self.activate()
+        """Configure and activate as needed; if either raises, close and re-raise."""
+        try:
+            if self._state is DriverState.UNCONFIGURED:
+                self.configure()
+            if self._state is DriverState.INACTIVE:
+                self.activate()
+        except BaseException:
+            with contextlib.suppress(Exception):  # the first error is the one to see
+                self.close()
+            raise
         self._require("enter", (DriverState.ACTIVE,))
         return self
 
@@ -224,15 +249,16 @@ class Driver(ABC):
         it) is counted in ``stats.stale`` and returned as it is.
 
         Raises:
-            LifecycleError: the driver is UNCONFIGURED or CLOSED.
+            LifecycleError: the driver is UNCONFIGURED, ERROR or CLOSED.
             StaleDataError: the observation's stamp is not a number.
+            Exception: whatever ``_read`` raised (the driver is then in ERROR).
         """
         if self._state not in _READABLE:
             self._require("read", _READABLE)
         try:
             obs = self._read()
-        except Exception:
-            self._errors += 1
+        except BaseException as exc:
+            self._fail(exc)
             raise
         if math.isnan(obs.stamp_s):
             self._refused += 1
@@ -250,8 +276,10 @@ class Driver(ABC):
 
         Raises:
             LifecycleError: the driver is not ACTIVE.
-            LimitError: a velocity component or the stamp is not finite, the
-                velocity is not 3 long, or ``seq`` does not increase.
+            LimitError: a velocity component or the stamp is not finite, the velocity
+                is not 3 long, ``seq`` does not increase, or the plant refused it
+                (from ``_write``): nothing applied, the driver stays ACTIVE.
+            Exception: anything else ``_write`` raised (the driver is then in ERROR).
         """
         if self._state is not DriverState.ACTIVE:
             self._require("write", (DriverState.ACTIVE,))
@@ -267,8 +295,11 @@ class Driver(ABC):
             raise LimitError(f"{self.name}: command seq {cmd.seq} after {self._last_command_seq}")
         try:
             self._write(cmd)
-        except Exception:
+        except LimitError:  # the plant refused this command's value: the link is fine
             self._errors += 1
+            raise
+        except BaseException as exc:
+            self._fail(exc)
             raise
         self._last_command_seq = cmd.seq
         self._writes += 1
@@ -280,24 +311,26 @@ class Driver(ABC):
         do nothing (their plant runs on its own clock).
 
         Raises:
+            LifecycleError: the driver is not INACTIVE or ACTIVE.
             ConfigError: ``period_s`` is not finite and positive.
+            Exception: whatever ``_advance`` raised (the driver is then in ERROR).
         """
         if self._state not in _READABLE:
             self._require("advance", _READABLE)
         if not (math.isfinite(period_s) and period_s > 0.0):
             self._refused += 1
             raise ConfigError(f"{self.name}: period_s = {period_s!r}: must be finite and > 0")
-        try:  # the per-tick hooks count their errors inline (no helper call per tick)
+        try:  # the per-tick hooks catch their errors inline (no helper call per tick)
             self._advance(period_s)
-        except Exception:
-            self._errors += 1
+        except BaseException as exc:
+            self._fail(exc)
             raise
         self._advances += 1
 
     # -- hooks -----------------------------------------------------------------------------------
 
     def _configure(self) -> None:
-        """Open the link (connect, load the plant). Default: nothing."""
+        """Open the link (connect, load the plant); if it raises, release what it opened."""
         return None
 
     def _activate(self) -> None:
@@ -330,13 +363,25 @@ class Driver(ABC):
         if self._state not in allowed:
             self._refused += 1
             wanted = " or ".join(s.name for s in allowed)
+            why = ""
+            if self._state is DriverState.ERROR and self._error is not None:
+                cause = self._error
+                why = f" ({type(cause).__name__}: {cause}); deactivate() or close() it"
             raise LifecycleError(
-                f"{self.name}: {operation}() needs state {wanted}, driver is {self._state.name}"
+                f"{self.name}: {operation}() needs state {wanted}, "
+                f"driver is {self._state.name}{why}"
             )
+
+    def _fail(self, exc: BaseException) -> None:
+        """A hook raised ``exc``: count it; the driver is in ERROR (unless CLOSED)."""
+        self._errors += 1
+        if self._state is not DriverState.CLOSED:
+            self._state = DriverState.ERROR
+            self._error = exc
 
     def _call_hook(self, hook: Callable[_P, _T], *args: _P.args, **kwargs: _P.kwargs) -> _T:
         try:
             return hook(*args, **kwargs)
-        except Exception:
-            self._errors += 1
+        except BaseException as exc:
+            self._fail(exc)
             raise

@@ -15,6 +15,9 @@ show up passes ``reads_to_apply``: how many reads (each may block for the
 next state) a command may take to appear as ``robot_state.last_applied_seq``.
 The lockstep-only checks (plant time moves by exactly one period per
 ``advance``; ``deactivate`` stops motion within one period) are skipped for it.
+
+To reach ERROR, a check makes one ``_read`` raise a LinkError (an attribute on
+that instance, removed at once); the transport's other hooks run as usual.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from functools import partial
 
 import numpy as np
 
-from hil_bench.errors import LifecycleError, LimitError
+from hil_bench.errors import LifecycleError, LimitError, LinkError
 
 from .base import Driver, DriverState
 from .types import Command, Observation, RobotState, RobotStatus, Truth
@@ -75,6 +78,20 @@ def _expect_refused(
 def _expect_state(rule: str, driver: Driver, state: DriverState) -> None:
     if driver.state is not state:
         raise _fail(rule, f"driver is {driver.state.name}, expected {state.name}")
+
+
+def _enter_error(rule: str, d: Driver) -> None:
+    """Make one ``_read`` of ``d`` raise a LinkError; ``d`` must then be in ERROR."""
+
+    def fail() -> Observation:
+        raise LinkError(f"{d.name}: the contract's injected link failure")
+
+    vars(d)["_read"] = fail
+    try:
+        _expect_refused(f"{rule}: read whose hook raises", LinkError, d.read, d)
+    finally:
+        del vars(d)["_read"]
+    _expect_state(rule, d, DriverState.ERROR)
 
 
 def _finite_pair(value: object) -> bool:
@@ -168,14 +185,16 @@ def check_lifecycle_refusals(make: DriverFactory, opt: ContractOptions) -> None:
 
 
 def check_close_from_any_state(make: DriverFactory, opt: ContractOptions) -> None:
-    """``close()`` works from UNCONFIGURED, INACTIVE and ACTIVE, and twice."""
-    for steps in (0, 1, 2):
+    """``close()`` works from UNCONFIGURED, INACTIVE, ACTIVE and ERROR, and twice."""
+    for steps in (0, 1, 2, 3):
         d = make()
         if steps >= 1:
             d.configure()
         if steps >= 2:
             d.activate()
             d.write(Command(0, opt.velocity_mm_s, 0.0))
+        if steps >= 3:
+            _enter_error("close from ERROR", d)
         d.close()
         d.close()
         _expect_state("close", d, DriverState.CLOSED)
@@ -197,6 +216,25 @@ def check_context_manager(make: DriverFactory, opt: ContractOptions) -> None:
         pass
     if d.state is not DriverState.CLOSED:
         raise _fail("context manager", "an exception inside `with` left the driver open")
+
+
+def check_error_state(make: DriverFactory, opt: ContractOptions) -> None:
+    """A hook that raises leaves ERROR, where calls are refused; ``deactivate()`` recovers."""
+    rule = "error state"
+    with make() as d:
+        d.write(Command(0, opt.velocity_mm_s, 0.0))
+        _enter_error(rule, d)
+        cmd = Command(1, opt.velocity_mm_s, 0.0)
+        _expect_refused("write in ERROR", LifecycleError, lambda: d.write(cmd), d)
+        _expect_refused("read in ERROR", LifecycleError, d.read, d)
+        _expect_refused("advance in ERROR", LifecycleError, partial(d.advance, opt.period_s), d)
+        _expect_refused("activate in ERROR", LifecycleError, d.activate, d)
+        d.deactivate()  # the transport's own _deactivate, after a failed read
+        _expect_state(rule, d, DriverState.INACTIVE)
+        assert_well_formed(d.read())
+        d.activate()
+        d.write(cmd)
+        _expect_state(rule, d, DriverState.ACTIVE)
 
 
 def check_reads(make: DriverFactory, opt: ContractOptions) -> None:
@@ -290,6 +328,7 @@ def check_deactivate_stops(make: DriverFactory, opt: ContractOptions) -> None:
 CHECKS: tuple[Callable[[DriverFactory, ContractOptions], None], ...] = (
     check_lifecycle_refusals,
     check_close_from_any_state,
+    check_error_state,
     check_context_manager,
     check_reads,
     check_command_applied,

@@ -1,8 +1,9 @@
-"""The driver base owns the rules: lifecycle, command and observation checks, counters."""
+"""The driver base owns the rules: the lifecycle (and ERROR), message checks, counters."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import pytest
 from hypothesis import given, settings
@@ -11,18 +12,21 @@ from hypothesis import strategies as st
 from drivers.base import Driver, DriverState
 from drivers.registry import parse_driver_uri
 from drivers.types import Command, Observation, RobotState, RobotStatus
-from hil_bench.errors import ConfigError, LifecycleError, LimitError, StaleDataError
+from hil_bench.errors import ConfigError, LifecycleError, LimitError, LinkError, StaleDataError
 
 
 class RecordingDriver(Driver):
-    """Records hook calls; hooks named in ``fail`` raise ``OSError``."""
+    """Records hook calls; hooks named in ``fail`` raise ``raises`` (``OSError``)."""
 
     name = "recording"
 
-    def __init__(self, fail: frozenset[str] = frozenset()) -> None:
+    def __init__(
+        self, fail: frozenset[str] = frozenset(), raises: type[BaseException] = OSError
+    ) -> None:
         super().__init__()
         self.calls: list[str] = []
         self.fail = fail
+        self.raises = raises
         self.seq = -1
         self.stamp_s = 0.0
         self.written: list[Command] = []
@@ -30,7 +34,7 @@ class RecordingDriver(Driver):
     def _hook(self, name: str) -> None:
         self.calls.append(name)
         if name in self.fail:
-            raise OSError(f"{name} failed")
+            raise self.raises(f"{name} failed")
 
     def _configure(self) -> None:
         self._hook("configure")
@@ -159,23 +163,167 @@ def test_close_still_closes_when_deactivate_fails() -> None:
     assert d.stats.errors == 1
 
 
-def test_a_failed_deactivate_still_leaves_the_driver_inactive() -> None:
+def test_a_failed_deactivate_leaves_the_driver_in_error_never_active() -> None:
     d = RecordingDriver(fail=frozenset({"deactivate"}))
     d.configure()
     d.activate()
     with pytest.raises(OSError, match="deactivate failed"):
         d.deactivate()
-    assert d.state is DriverState.INACTIVE
-    with pytest.raises(LifecycleError):
+    assert d.state is DriverState.ERROR
+    with pytest.raises(LifecycleError, match="driver is ERROR"):
         d.write(_cmd(0))
 
 
-def test_a_failed_configure_stays_unconfigured_and_counts_the_error() -> None:
-    d = RecordingDriver(fail=frozenset({"configure"}))
-    with pytest.raises(OSError, match="configure failed"):
-        d.configure()
-    assert d.state is DriverState.UNCONFIGURED
+def _failing_in(hook: str, error: type[BaseException] = LinkError) -> RecordingDriver:
+    """A driver whose ``hook`` raised ``error`` once, from the state that allows it."""
+    d = RecordingDriver(fail=frozenset({hook}), raises=error)
+    steps: dict[str, list[Callable[[], object]]] = {
+        "configure": [d.configure],
+        "activate": [d.configure, d.activate],
+        "read": [d.configure, d.read],
+        "write": [d.configure, d.activate, lambda: d.write(_cmd(0))],
+        "advance": [d.configure, d.activate, lambda: d.advance(0.02)],
+    }
+    calls = steps[hook]
+    for call in calls[:-1]:
+        call()
+    with pytest.raises(error, match=f"{hook} failed"):
+        calls[-1]()
+    d.fail = frozenset()  # the hooks work again (a reconnected link, a restarted server)
+    return d
+
+
+@pytest.mark.parametrize("hook", ["configure", "activate", "read", "write", "advance"])
+def test_a_hook_that_raises_leaves_the_driver_in_error(hook: str) -> None:
+    d = _failing_in(hook)
+    assert d.state is DriverState.ERROR
+    assert isinstance(d.error, LinkError)
     assert d.stats.errors == 1
+    assert d.stats.refused == 0
+    assert repr(d) == "<RecordingDriver 'recording' error>"
+
+
+@pytest.mark.parametrize("hook", ["configure", "activate", "read", "write", "advance"])
+def test_in_error_read_write_advance_and_activate_are_refused_naming_the_state(
+    hook: str,
+) -> None:
+    d = _failing_in(hook)
+    calls_before = list(d.calls)
+    for name, call in (
+        ("read", d.read),
+        ("write", lambda: d.write(_cmd(1))),
+        ("advance", lambda: d.advance(0.02)),
+        ("activate", d.activate),
+        ("configure", d.configure),
+    ):
+        with pytest.raises(LifecycleError, match=rf"{name}\(\).*driver is ERROR \(LinkError: "):
+            call()
+    assert d.calls == calls_before  # no hook ran
+    assert d.stats.refused == 5
+    assert d.state is DriverState.ERROR
+
+
+@pytest.mark.parametrize("hook", ["activate", "read", "write", "advance"])
+def test_deactivate_from_error_stops_the_robot_and_recovers_to_inactive(hook: str) -> None:
+    d = _failing_in(hook)
+    d.deactivate()
+    assert d.calls[-1] == "deactivate"
+    assert d.state is DriverState.INACTIVE
+    assert d.error is None
+    d.activate()  # usable again
+    d.write(_cmd(5))
+    assert d.last_command_seq == 5
+
+
+def test_a_deactivate_from_error_that_fails_again_stays_in_error() -> None:
+    d = _failing_in("read")
+    d.fail = frozenset({"deactivate"})
+    with pytest.raises(LinkError, match="deactivate failed"):
+        d.deactivate()
+    assert d.state is DriverState.ERROR
+    assert str(d.error) == "deactivate failed"  # the newest cause
+
+
+def test_after_a_failed_configure_only_close_is_left_and_it_runs_no_hook() -> None:
+    d = _failing_in("configure")
+    with pytest.raises(LifecycleError, match="failed configure"):
+        d.deactivate()
+    d.close()
+    assert d.state is DriverState.CLOSED
+    assert d.calls == ["configure"]
+
+
+@pytest.mark.parametrize("hook", ["activate", "read", "write", "advance"])
+def test_close_from_error_deactivates_then_closes(hook: str) -> None:
+    d = _failing_in(hook)
+    d.close()
+    assert d.state is DriverState.CLOSED
+    assert d.calls[-2:] == ["deactivate", "close"]
+    assert d.error is None
+
+
+def test_close_from_error_reraises_a_failed_deactivate_after_closing() -> None:
+    d = _failing_in("read")
+    d.fail = frozenset({"deactivate"})
+    with pytest.raises(LinkError, match="deactivate failed"):
+        d.close()
+    assert d.state is DriverState.CLOSED
+    assert d.calls[-2:] == ["deactivate", "close"]
+    d.close()  # twice is fine
+
+
+def test_a_command_the_plant_refuses_for_its_value_leaves_the_driver_active() -> None:
+    d = _failing_in("write", error=LimitError)
+    assert d.state is DriverState.ACTIVE
+    assert d.error is None
+    assert d.stats.errors == 1
+    assert d.last_command_seq == -1  # not accepted
+    d.write(_cmd(0))  # the same seq again: the refused one was never accepted
+    assert d.stats.writes == 1
+
+
+@pytest.mark.parametrize("hook", ["read", "advance"])
+def test_a_limit_error_out_of_another_hook_is_an_error(hook: str) -> None:
+    d = _failing_in(hook, error=LimitError)
+    assert d.state is DriverState.ERROR
+
+
+def test_the_bases_own_refusals_do_not_enter_error() -> None:
+    d = _in_state(DriverState.ACTIVE)
+    d.write(_cmd(3))
+    for bad in (_cmd(3), _cmd(4, (math.nan, 0.0, 0.0)), Command(4, (0.0, 0.0, 0.0), math.inf)):
+        with pytest.raises(LimitError):
+            d.write(bad)
+    with pytest.raises(ConfigError):
+        d.advance(0.0)
+    d.stamp_s = math.nan
+    with pytest.raises(StaleDataError):
+        d.read()
+    with pytest.raises(LifecycleError):
+        d.configure()
+    assert d.state is DriverState.ACTIVE
+    assert (d.stats.refused, d.stats.errors) == (6, 0)
+
+
+def test_a_keyboard_interrupt_inside_a_hook_also_enters_error() -> None:
+    d = _failing_in("read", error=KeyboardInterrupt)
+    assert d.state is DriverState.ERROR
+
+
+def test_context_manager_closes_a_driver_whose_activate_failed() -> None:
+    d = RecordingDriver(fail=frozenset({"activate"}), raises=LinkError)
+    with pytest.raises(LinkError, match="activate failed"), d:
+        pass
+    assert d.state is DriverState.CLOSED
+    assert d.calls == ["configure", "activate", "deactivate", "close"]
+
+
+def test_context_manager_on_a_failed_configure_closes_without_hooks() -> None:
+    d = RecordingDriver(fail=frozenset({"configure"}), raises=LinkError)
+    with pytest.raises(LinkError, match="configure failed"), d:
+        pass
+    assert d.state is DriverState.CLOSED
+    assert d.calls == ["configure"]
 
 
 def test_context_manager_configures_activates_and_closes() -> None:

@@ -2,10 +2,11 @@
 
 import pytest
 
+from drivers.base import DriverState
 from drivers.faults import FaultyDriver
 from drivers.loopback import LoopbackDriver
-from drivers.types import Command
-from hil_bench.errors import ConfigError
+from drivers.types import Command, Observation
+from hil_bench.errors import ConfigError, LimitError, LinkError
 from hil_bench.scenarios.schema import FaultsSpec
 
 PERIOD_S = 0.02
@@ -141,3 +142,52 @@ def test_in_real_time_delays_are_milliseconds_on_the_clock() -> None:
     # a command written at t reaches the robot at the first call at or after t + 10 ms:
     # the next read, which then reports the one before it applied
     assert applied[3] == 1
+
+
+class _RefusingLoopback(LoopbackDriver):
+    """A plant that refuses odd seqs for their value, or whose link fails on a read."""
+
+    def __init__(self, link_fails_at_read: int | None = None) -> None:
+        super().__init__()
+        self.link_fails_at_read = link_fails_at_read
+        self.hooks: list[str] = []
+
+    def _write(self, cmd: Command) -> None:
+        if cmd.seq % 2:
+            raise LimitError(f"command {cmd.seq}: out of range")
+        super()._write(cmd)
+
+    def _read(self) -> Observation:
+        if self.link_fails_at_read is not None and self.stats.reads == self.link_fails_at_read:
+            raise LinkError("the plant server 127.0.0.1:5000 is down")
+        return super()._read()
+
+    def _deactivate(self) -> None:
+        self.hooks.append("deactivate")
+        super()._deactivate()
+
+    def _close(self) -> None:
+        self.hooks.append("close")
+        super()._close()
+
+
+def test_commands_the_plant_refuses_are_counted_and_leave_both_drivers_active() -> None:
+    inner = _RefusingLoopback()
+    driver = FaultyDriver(inner, FaultsSpec(), period_s=PERIOD_S)
+    with driver:
+        for k in range(6):
+            driver.read()
+            driver.write(Command(k, (1.0, 0.0, 0.0), k * PERIOD_S))
+            driver.advance(PERIOD_S)
+        assert (driver.state, inner.state) == (DriverState.ACTIVE, DriverState.ACTIVE)
+        assert driver.injected.commands_refused_downstream == 3
+        assert inner.stats.writes == 3
+
+
+def test_a_link_error_inside_puts_both_in_error_and_close_still_closes_both() -> None:
+    inner = _RefusingLoopback(link_fails_at_read=2)
+    driver = FaultyDriver(inner, FaultsSpec(), period_s=PERIOD_S)
+    with pytest.raises(LinkError, match=r"127\.0\.0\.1:5000"):
+        _run(driver, 4)  # closes the driver on the way out
+    assert (driver.state, inner.state) == (DriverState.CLOSED, DriverState.CLOSED)
+    assert inner.hooks == ["deactivate", "close"]  # the robot was told to stop, then released

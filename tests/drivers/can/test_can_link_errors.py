@@ -14,6 +14,7 @@ from typing import Any
 import can
 import pytest
 
+from drivers.base import DriverState
 from drivers.can import CanDriver
 from drivers.can.bus import CanLink, open_bus
 from hil_bench.errors import ConfigError, LinkError, LinkTimeoutError
@@ -53,7 +54,9 @@ def test_a_node_that_never_answers_is_a_link_timeout() -> None:
     driver = CanDriver("virtual", channel, client_id=4, timeout_s=0.05)
     with pytest.raises(LinkTimeoutError, match=f"no HELLO_ACK within 0.05 s on virtual/{channel}"):
         driver.configure()
+    assert driver.state is DriverState.ERROR
     driver.close()  # nothing left open: the failed configure released the bus
+    assert driver.state is DriverState.CLOSED
 
 
 def test_a_receiver_that_died_is_a_link_error(monkeypatch: pytest.MonkeyPatch) -> None:

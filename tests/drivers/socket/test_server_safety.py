@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from drivers.base import DriverState
 from drivers.socket import SocketDriver
 from drivers.socket.messages import Ack, Err, State, Welcome
 from drivers.socket.protocol import MAX_LINE_BYTES, MessageError, decode
@@ -169,6 +170,11 @@ def test_a_silent_controller_is_stopped_by_the_watchdog_and_told_why() -> None:
             assert obs.robot_state.status & RobotStatus.POWERED
             with pytest.raises(LifecycleError, match="not enabled"):  # until re-enabled
                 driver.write(Command(2, (10.0, 0.0, 0.0), 0.0))
+            assert driver.state is DriverState.ERROR  # the plant stopped following
+            driver.deactivate()  # the recovery: DISABLE, then ENABLE clears the stop
+            driver.activate()
+            driver.write(Command(3, (10.0, 0.0, 0.0), 0.0))
+            assert driver.state is DriverState.ACTIVE
 
 
 def test_a_dropped_link_stops_the_robot_and_frees_it(server: SocketPlantServer) -> None:

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import itertools
+import socket
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
+from drivers.base import DriverState
 from drivers.contract import CHECKS, ContractOptions
 from drivers.registry import create_driver
 from drivers.socket import SocketDriver
@@ -123,7 +125,9 @@ def test_a_silent_link_is_a_link_timeout_in_real_time() -> None:
         server.servo.stop()  # the server stops pushing states
         with pytest.raises(LinkTimeoutError, match=f"{host}:{port} sent no state for 200 ms"):
             _read(driver, 3)  # the newest state pushed before the stop may come first
+        assert driver.state is DriverState.ERROR
         driver.close()
+        assert driver.state is DriverState.CLOSED
 
 
 def _read(driver: SocketDriver, reads: int) -> None:
@@ -158,7 +162,20 @@ def test_a_refused_connection_is_a_link_error_naming_the_server() -> None:
     driver = SocketDriver(host, port)
     with pytest.raises(LinkError, match=f"cannot connect to the plant server {host}:{port}"):
         driver.configure()
-    driver.close()
+    assert driver.state is DriverState.ERROR
+    driver.close()  # nothing was opened: no hook runs, nothing raises
+    assert driver.state is DriverState.CLOSED
+
+
+def test_a_server_that_accepts_and_never_answers_is_a_link_timeout() -> None:
+    with socket.create_server(("127.0.0.1", 0)) as listener:
+        host, port = listener.getsockname()[:2]
+        driver = SocketDriver(host, port, reply_timeout_s=0.05)
+        with pytest.raises(LinkTimeoutError, match=f"no reply from the plant server {host}:{port}"):
+            driver.configure()  # HELLO: the backlog accepted the connect, nobody answers
+        assert driver.state is DriverState.ERROR
+        driver.close()
+        assert driver.state is DriverState.CLOSED
 
 
 def test_the_status_bits_cross_the_link(server: SocketPlantServer) -> None:
