@@ -15,7 +15,7 @@ Lifecycle (after ros2_control's hardware components and their ``on_error``)::
   exactly ``period_s``; a real-time driver leaves ``_advance`` a no-op.
 * Any exception out of a hook enters ERROR, except a :class:`LimitError` out of
   ``_write``: the plant refused that command's value, nothing was applied, the
-  link is fine, so the driver stays ACTIVE (``FaultyDriver`` relies on it).
+  link is fine, so the driver stays ACTIVE (as ``FaultyDriver`` needs).
 * The base checks every transition and message and counts them in
   :class:`DriverStats`; its own refusals change no state: a command whose
   velocity is not finite or not three long, or whose ``seq`` does not increase,
