@@ -10,6 +10,11 @@ default, a seeded normal draw per period with standard deviation
 ``noise_clip_px_s / 3`` clipped to ``+-noise_clip_px_s`` per axis, as in the paper's
 simulations. ``U`` is held over each period (zero-order hold), so the update
 ``p += h * (J U + w)`` is exact.
+
+Errors are the project's: a Jacobian that is not 2x2 or 2x3, or a parameter that
+is not finite, is a :class:`~hil_bench.errors.ConfigError`, as is a period ``h``
+that is not finite and > 0; a control that is not finite or has the wrong length
+is a :class:`~hil_bench.errors.LimitError` (refused: the plant does not move).
 """
 
 from __future__ import annotations
@@ -68,11 +73,18 @@ class IdealImagePlant:
         w0 = [0.0] * columns if w0_mm is None else [float(v) for v in w0_mm]
         if len(w0) != columns:
             raise ConfigError(f"w0_mm = {w0_mm!r}: must have {columns} components")
-        values = [*rows[0], *rows[1], *p0_px, *w0, *constant_disturbance_px_s, noise_clip_px_s]
-        if not all(math.isfinite(v) for v in values):
-            raise ConfigError("IdealImagePlant: every parameter must be finite")
-        if noise_clip_px_s < 0.0:
-            raise ConfigError(f"noise_clip_px_s = {noise_clip_px_s!r}: must be >= 0")
+        for name, values in (
+            ("j_px_per_mm", (*rows[0], *rows[1])),
+            ("p0_px", tuple(p0_px)),
+            ("w0_mm", tuple(w0)),
+            ("constant_disturbance_px_s", tuple(constant_disturbance_px_s)),
+        ):
+            if not all(math.isfinite(v) for v in values):
+                raise ConfigError(f"{name} = {values!r}: every component must be finite")
+        if len(p0_px) != 2:
+            raise ConfigError(f"p0_px = {p0_px!r}: must be 2 numbers, px")
+        if not (math.isfinite(noise_clip_px_s) and noise_clip_px_s >= 0.0):
+            raise ConfigError(f"noise_clip_px_s = {noise_clip_px_s!r}: must be finite and >= 0")
         self.j = (rows[0], rows[1])
         self.p_px = [float(p0_px[0]), float(p0_px[1])]
         self.w_mm = w0
@@ -91,10 +103,13 @@ class IdealImagePlant:
 
         Raises:
             LimitError: ``u_mm_s`` has the wrong length or is not finite.
+            ConfigError: ``h`` is not finite and > 0.
         """
         row_x, row_y = self.j
         if len(u_mm_s) != len(row_x) or not all(math.isfinite(v) for v in u_mm_s):
             raise LimitError(f"u_mm_s = {u_mm_s!r}: must be {len(row_x)} finite numbers")
+        if not (math.isfinite(h) and h > 0.0):
+            raise ConfigError(f"h = {h!r} s: must be finite and > 0")
         w = self._constant
         if self.clip > 0.0:
             w = (w[0] + self._noise(), w[1] + self._noise())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import socket
 from pathlib import Path
 
 import pytest
@@ -179,3 +180,18 @@ def test_a_sweep_of_an_unknown_scenario_is_refused_before_any_run(
     assert main(argv) == 2
     assert "no scenario 'no-such-scenario'" in _single_error_line(capsys.readouterr().err)
     assert not out_dir.exists()
+
+
+def test_a_plant_server_that_is_not_there_is_one_line_naming_its_address(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with socket.create_server(("127.0.0.1", 0)) as probe:
+        port = probe.getsockname()[1]  # nothing listens here once the block ends
+    code = main(["run", "--driver", f"socket://127.0.0.1:{port}", "--out", str(tmp_path / "r")])
+    lines = capsys.readouterr().err.splitlines()
+    assert code == 2
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(
+        f"hil-bench: error: cannot connect to the plant server 127.0.0.1:{port}: "
+    )
+    assert not (tmp_path / "r").exists()  # nothing written for a run that never started

@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 
+from drivers.base import DriverState
 from drivers.contract import CHECKS, ContractOptions
 from drivers.sim import SimDriver
 from drivers.types import Command
@@ -161,6 +162,8 @@ def test_the_watchdog_stops_the_robot_when_no_command_comes_in_lockstep_plant_ti
         assert "watchdog" in driver.session.stop_reason
         with pytest.raises(LifecycleError, match="not enabled"):
             driver.write(Command(1, (100.0, 0.0, 0.0), 0.1))
+        assert driver.state is DriverState.ERROR  # the plant refused: the driver says so
+        driver.deactivate()  # leaves ERROR; the plant keeps ramping down
         for _ in range(10):  # ramped to a stop at the acceleration limit, power kept on
             driver.advance(0.02)
         assert driver.read().truth.applied_velocity_mm_s == pytest.approx((0.0, 0.0, 0.0))

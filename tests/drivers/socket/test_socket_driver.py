@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import contextlib
 import itertools
+import socket
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
+from drivers.base import DriverState
 from drivers.contract import CHECKS, ContractOptions
 from drivers.socket import SocketDriver
 from drivers.socket.server import SocketPlantServer
 from drivers.types import Command
-from hil_bench.errors import BusyError, ConfigError, DeadlineError
+from hil_bench.errors import BusyError, ConfigError, LinkError, LinkTimeoutError
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
 from hil_bench.types import RobotStatus
@@ -117,17 +118,22 @@ def test_a_second_controller_is_refused_while_one_holds_the_robot(
         assert third.read().robot_state is not None
 
 
-def test_a_silent_link_is_a_deadline_error_in_real_time() -> None:
+def test_a_silent_link_is_a_link_timeout_in_real_time() -> None:
     with running_server() as server:
         host, port = server.address
         driver = SocketDriver(host, port, time_mode="realtime", read_timeout_s=0.2)
         driver.configure()
         server.servo.stop()  # the server stops pushing states
-        with contextlib.suppress(DeadlineError):
-            driver.read()  # may still find a state pushed before the stop
-        with pytest.raises(DeadlineError, match="no state"):
-            driver.read()
+        with pytest.raises(LinkTimeoutError, match=f"{host}:{port} sent no state for 200 ms"):
+            _read(driver, 3)  # the newest state pushed before the stop may come first
+        assert driver.state is DriverState.ERROR
         driver.close()
+        assert driver.state is DriverState.CLOSED
+
+
+def _read(driver: SocketDriver, reads: int) -> None:
+    for _ in range(reads):
+        driver.read()
 
 
 def test_the_uri_and_the_scenario_choose_mode_period_and_command() -> None:
@@ -151,13 +157,26 @@ def test_the_uri_and_the_scenario_choose_mode_period_and_command() -> None:
             driver_for(bad)
 
 
-def test_a_refused_connection_is_a_protocol_error_naming_the_server() -> None:
+def test_a_refused_connection_is_a_link_error_naming_the_server() -> None:
     with running_server() as server:
         host, port = server.address
     driver = SocketDriver(host, port)
-    with pytest.raises(Exception, match=f"{host}:{port}"):
+    with pytest.raises(LinkError, match=f"cannot connect to the plant server {host}:{port}"):
         driver.configure()
-    driver.close()
+    assert driver.state is DriverState.ERROR
+    driver.close()  # nothing was opened: no hook runs, nothing raises
+    assert driver.state is DriverState.CLOSED
+
+
+def test_a_server_that_accepts_and_never_answers_is_a_link_timeout() -> None:
+    with socket.create_server(("127.0.0.1", 0)) as listener:
+        host, port = listener.getsockname()[:2]
+        driver = SocketDriver(host, port, reply_timeout_s=0.05)
+        with pytest.raises(LinkTimeoutError, match=f"no reply from the plant server {host}:{port}"):
+            driver.configure()  # HELLO: the backlog accepted the connect, nobody answers
+        assert driver.state is DriverState.ERROR
+        driver.close()
+        assert driver.state is DriverState.CLOSED
 
 
 def test_the_status_bits_cross_the_link(server: SocketPlantServer) -> None:
