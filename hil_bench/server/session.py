@@ -123,17 +123,6 @@ class ServoSession:
         self._setpoint = _ZERO
         self.stop_reason = reason
 
-    def _accept(self, seq: int) -> None:
-        if not self.enabled:
-            self.refused += 1
-            reason = f": {self.stop_reason}" if self.stop_reason else ""
-            raise LifecycleError(f"command {seq} refused: the robot is not enabled{reason}")
-        if seq <= self._last_command_seq:
-            self.refused += 1
-            raise ProtocolError(
-                f"command {seq} refused: seq must increase (last {self._last_command_seq})"
-            )
-
     def set_velocity(self, seq: int, velocity_mm_s: object) -> None:
         """A hand velocity set-point (mm/s, base frame), held until the next one."""
         self._command(seq, velocity_mm_s, "velocity_mm_s", 1.0)
@@ -143,23 +132,28 @@ class ServoSession:
         self._command(seq, displacement_mm, "displacement_mm", 1.0 / self.servo_period_s)
 
     def _command(self, seq: int, values: object, name: str, to_mm_s: float) -> None:
-        """Check ``values``, then ``seq`` and the state; store ``values * to_mm_s`` (mm/s)."""
+        """Check ``values``, then the state and ``seq``; hold ``values * to_mm_s`` (mm/s),
+        clamped to the speed limit. Nothing refused is stored."""
         try:
             vector = finite_vector3(values, name)
         except LimitError:
             self.refused += 1
             raise
-        self._accept(seq)
-        self._store(seq, _scaled(vector, to_mm_s))
-
-    def _store(self, seq: int, velocity_mm_s: Vector3) -> None:
-        speed = math.hypot(*velocity_mm_s)
-        self._limit_active = speed > self.max_speed_mm_s
-        if self._limit_active:
-            velocity_mm_s = _scaled(velocity_mm_s, self.max_speed_mm_s / speed)
-        self._setpoint = velocity_mm_s
-        self._last_command_seq = seq
-        self._pending_seq = seq
+        if not self.enabled:
+            self.refused += 1
+            reason = f": {self.stop_reason}" if self.stop_reason else ""
+            raise LifecycleError(f"command {seq} refused: the robot is not enabled{reason}")
+        if seq <= self._last_command_seq:
+            self.refused += 1
+            raise ProtocolError(
+                f"command {seq} refused: seq must increase (last {self._last_command_seq})"
+            )
+        if to_mm_s != 1.0:
+            vector = _scaled(vector, to_mm_s)
+        speed = math.hypot(*vector)
+        self._limit_active = limited = speed > self.max_speed_mm_s
+        self._setpoint = _scaled(vector, self.max_speed_mm_s / speed) if limited else vector
+        self._last_command_seq = self._pending_seq = seq
         self._last_command_time_s = self.plant.time_s
 
     # -- time ----------------------------------------------------------------------------
