@@ -167,6 +167,12 @@ def test_the_watchdog_stops_the_robot_when_no_command_comes_in_lockstep_plant_ti
         for _ in range(10):  # ramped to a stop at the acceleration limit, power kept on
             driver.advance(0.02)
         assert driver.read().truth.applied_velocity_mm_s == pytest.approx((0.0, 0.0, 0.0))
+        driver.activate()  # the explicit re-enable: commands are accepted again
+        driver.write(Command(2, (10.0, 0.0, 0.0), 0.4))
+        driver.advance(0.02)
+        state = driver.read().robot_state
+        assert state.status & RobotStatus.ENABLED
+        assert state.last_applied_seq == 2
 
 
 def test_the_watchdog_time_comes_from_the_scenario() -> None:
