@@ -12,6 +12,7 @@ first tick and completed with the summary (in its ``summary`` key) at the end.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -24,13 +25,21 @@ from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
 from hil_bench.controllers.pairing import AxisPairing, default_pairing
-from hil_bench.errors import ScenarioError
+from hil_bench.errors import LinkError, ScenarioError
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.detection import FrameDetector
 from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.markers import marker_features
 from hil_bench.runner.rows import RowBuilder
-from hil_bench.runtime.loop import FixedPeriodLoop, LoopResult, StopReason, Tick, TickOutcome
+from hil_bench.runner.supervisor import Supervisor, link_stop, stop_robot
+from hil_bench.runtime.loop import (
+    FixedPeriodLoop,
+    LoopResult,
+    RunStopped,
+    StopReason,
+    Tick,
+    TickOutcome,
+)
 from hil_bench.runtime.timing import TimeMode
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.telemetry import (
@@ -43,6 +52,7 @@ from hil_bench.telemetry import (
     summary_to_dict,
     write_run_meta,
 )
+from hil_bench.telemetry.verdicts import Verdict, exit_code, judge
 from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
 
 
@@ -58,6 +68,13 @@ class RunResult:
     figures: list[Path] = field(default_factory=list)
     loop: LoopResult | None = None
     counts: dict[str, Any] = field(default_factory=dict)
+    stop: RunStopped | None = None
+    """What the supervisor stopped the run for (reason ``supervisor``), else None."""
+    verdicts: list[Verdict] = field(default_factory=list)
+    """One per criterion of the scenario's ``[expect]`` table."""
+    exit_code: int = 0
+    """The run's exit status (docs/verdicts.md): 0 pass, 1 expectation failed, 3 stopped by
+    the supervisor, 130 interrupted."""
 
 
 def controller_params(scenario: Scenario, base_dir: Path | None = None) -> ControllerParams:
@@ -160,6 +177,7 @@ def run_scenario(
     bar = _progress_bar(total_ticks, scenario.name) if progress else None
     rows = RowBuilder(controller, driver)
     loop_result: LoopResult | None = None
+    stop: RunStopped | None = None
     reason = "error"
     started = time.perf_counter()
     with RunLogWriter(log_path) as writer:
@@ -169,28 +187,50 @@ def run_scenario(
             if bar is not None:
                 bar.update(1)
 
+        supervisor = Supervisor(
+            scenario.supervise,
+            controller,
+            scenario.controller.period_s,
+            realtime=mode is TimeMode.REALTIME,
+            threshold_stop=_threshold_stop(run.threshold_px) if run.stop_on_threshold else None,
+        )
         try:
             with driver:
                 loop = FixedPeriodLoop(
                     driver,
-                    controller.control,
+                    supervisor.control,
                     period_s=scenario.controller.period_s,
                     mode=mode,
                     detect=FrameDetector(*marker_features(scenario)),
-                    stop=_threshold_stop(run.threshold_px) if run.stop_on_threshold else None,
+                    stop=supervisor.stop,
                     on_tick=on_tick,
                     duration_s=run.duration_s,
                 )
-                loop_result = loop.run()
-                reason = loop_result.reason.value
+                try:
+                    loop_result = loop.run()
+                except LinkError as exc:  # the plant went silent or away: the run stops
+                    stopped: RunStopped | None = link_stop(exc)
+                else:
+                    stopped = loop_result.stopped
+                if stopped is not None:
+                    stop = stopped
+                    reason = StopReason.SUPERVISOR.value
+                    failed = stop_robot(driver, len(loop.record) * scenario.controller.period_s)
+                    if failed:  # the link or the robot is what failed: say so, go on
+                        meta["stop_errors"] = failed
+                elif loop_result is not None:
+                    reason = loop_result.reason.value
         finally:
             if bar is not None:
                 bar.close()
             wall_s = time.perf_counter() - started
             writer.close()
             meta["counts"] = _counts(driver, controller, rows)
+            if stop is not None:
+                meta["supervisor"] = {"reason": stop.reason, "message": stop.message}
             result = _finish(out, log_path, scenario, meta, reason, wall_s, figures)
             result.loop = loop_result
+            result.stop = stop
             result.counts = meta["counts"]
     return result
 
@@ -238,14 +278,26 @@ def _finish(
     summary = summarize_run(
         columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
     )
-    meta.update({"stop_reason": reason, "wall_s": wall_s, "summary": summary_to_dict(summary)})
+    verdicts = judge(scenario.expect.model_dump(), summary, columns, meta.get("counts", {}))
+    code = exit_code(reason, verdicts)
+    meta.update(
+        {
+            "stop_reason": reason,
+            "wall_s": wall_s,
+            "summary": summary_to_dict(summary),
+            "verdicts": [dataclasses.asdict(v) for v in verdicts],
+            "exit_code": code,
+        }
+    )
     write_run_meta(out, meta)
     written: list[Path] = []
     if figures and len(columns.get("sample", ())) > 1:
         from hil_bench.telemetry.figures import write_figures
 
         written = write_figures(columns, out, scenario.run.figures)
-    return RunResult(summary, out, log_path, reason, wall_s, written)
+    return RunResult(
+        summary, out, log_path, reason, wall_s, written, verdicts=verdicts, exit_code=code
+    )
 
 
 __all__ = [

@@ -6,6 +6,7 @@ One tick, for tick slot ``j`` with deadline ``t0 + j*h`` (see ``docs/loop.md``):
     acquire  obs = driver.read()
     detect   obs = detect(obs, tick)            frame -> px, or pass-through
     stop?    stop(obs, tick) True -> log this tick (final, no command), end the run
+             (stop or control raising RunStopped: the same, reason SUPERVISOR)
     control  u = control(obs, tick)             velocity mm/s, or None to send nothing
     send     driver.write(Command(seq, u, stamp_s))
     advance  driver.advance(h)                  lockstep plant steps exactly h
@@ -49,7 +50,7 @@ from hil_bench.types import Vector3
 
 from .timing import TickTiming, TimeMode, TimingRecord
 
-__all__ = ["FixedPeriodLoop", "LoopResult", "StopReason", "Tick", "TickOutcome"]
+__all__ = ["FixedPeriodLoop", "LoopResult", "RunStopped", "StopReason", "Tick", "TickOutcome"]
 
 
 class StopReason(Enum):
@@ -58,7 +59,25 @@ class StopReason(Enum):
     MAX_TICKS = "max_ticks"
     DURATION = "duration"
     STOP_CONDITION = "stop_condition"
+    SUPERVISOR = "supervisor"
     INTERRUPTED = "interrupted"
+
+
+class RunStopped(Exception):  # noqa: N818 -- control flow, not an error
+    """Raised by the stop or control stage to end the run now (the supervisor does).
+
+    The tick it is raised in is logged as the final one and no command is sent in
+    it; :attr:`LoopResult.stopped` holds this exception.
+
+    Attributes:
+        reason: a machine-readable reason (``"feature_lost"``, ``"watchdog_stop"``, ...).
+        message: one line for a person: what happened, after how long, which limit.
+    """
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(f"{reason}: {message}")
+        self.reason = reason
+        self.message = message
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,6 +127,7 @@ class LoopResult:
     skipped_deadlines: int
     record: TimingRecord
     last_observation: Observation | None
+    stopped: RunStopped | None = None
 
 
 def _pass_through(obs: Observation, tick: Tick) -> Observation:
@@ -167,6 +187,8 @@ class FixedPeriodLoop:
         self.slot_limit = None if duration_s is None else math.ceil(duration_s / period_s - 1e-9)
         self.record = TimingRecord(period_s, mode)
         self._last: Observation | None = None
+        #: what stopped the run, when a stage raised :class:`RunStopped`
+        self.stopped: RunStopped | None = None
 
     def run(self) -> LoopResult:
         """Run until a bound, the stop condition or Ctrl-C; see the module docstring.
@@ -178,12 +200,15 @@ class FixedPeriodLoop:
             raise LifecycleError(f"the loop needs an ACTIVE driver; {self.driver!r}")
         rec = self.record = TimingRecord(self.period_s, self.mode)
         self._last = None
+        self.stopped = None
         try:
             reason = self._run_ticks(rec)
         except KeyboardInterrupt:
             rec.truncate()
             reason = StopReason.INTERRUPTED
-        return LoopResult(reason, len(rec), rec.overruns, rec.skipped_deadlines, rec, self._last)
+        return LoopResult(
+            reason, len(rec), rec.overruns, rec.skipped_deadlines, rec, self._last, self.stopped
+        )
 
     def _run_ticks(self, rec: TimingRecord) -> StopReason:
         """Run ticks until a bound or the stop condition; returns which."""
@@ -209,18 +234,21 @@ class FixedPeriodLoop:
             acquired = now() - t0
             obs = self._last = detect(obs, tick)
             detected = controlled = sent = now() - t0
-            final = stop is not None and stop(obs, tick)
             cmd: Command | None = None
-            if not final:
-                velocity_mm_s = control(obs, tick)
-                controlled = now() - t0
-                if velocity_mm_s is not None:
-                    cmd = Command(
-                        seq0 + index, velocity_mm_s, controlled if realtime else deadline_s
-                    )
-                    write(cmd)
-                sent = now() - t0
-                advance(h)
+            try:
+                final = stop is not None and stop(obs, tick)
+                if not final:
+                    velocity_mm_s = control(obs, tick)
+                    controlled = now() - t0
+                    if velocity_mm_s is not None:
+                        cmd = Command(
+                            seq0 + index, velocity_mm_s, controlled if realtime else deadline_s
+                        )
+                        write(cmd)
+                    sent = now() - t0
+                    advance(h)
+            except RunStopped as stopped:  # the supervisor ended the run in this tick
+                self.stopped, final = stopped, True
             advanced = now() - t0
             period_s = start - prev_start
             timing = TickTiming(
@@ -242,7 +270,7 @@ class FixedPeriodLoop:
             stamps = (start, acquired, detected, controlled, sent, advanced, end)
             append(slot, deadline_s, stamps)
             if final:
-                return StopReason.STOP_CONDITION
+                return StopReason.STOP_CONDITION if self.stopped is None else StopReason.SUPERVISOR
             index, prev_slot, prev_start = index + 1, slot, start
             if realtime:  # an overrun skips to the next deadline still ahead
                 following = next_slot(slot, end, h)

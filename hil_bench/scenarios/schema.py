@@ -9,7 +9,9 @@ A scenario splits in two halves (see ``docs/scenarios.md``):
   pairing of image axes to robot axes: what configures the controller process.
 
 plus ``[run]`` — duration, stop condition, observation mode, driver, time mode,
-seed. Unknown fields are refused; every error names the file and the field.
+seed — and ``[supervise]`` / ``[expect]`` (:mod:`hil_bench.scenarios.judging`):
+when the supervisor stops a run, and what a passing run shows. Unknown fields
+are refused; every error names the file and the field.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+
+from hil_bench.scenarios.judging import ExpectSpec, SuperviseSpec
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
@@ -305,3 +309,5 @@ class Scenario(_Strict):
     run: RunSpec = RunSpec()
     faults: FaultsSpec = FaultsSpec()
     camera: CameraSpec = CameraSpec()
+    supervise: SuperviseSpec = SuperviseSpec()
+    expect: ExpectSpec = ExpectSpec()

@@ -94,7 +94,7 @@ def test_a_latency_sweep_writes_the_table_and_plot_and_worsens_with_latency(
 
 
 def test_with_the_default_watchdog_lost_commands_stop_the_sim_robot(tmp_path: Path) -> None:
-    from hil_bench.errors import LifecycleError
-
-    with pytest.raises(LifecycleError, match="watchdog"):
-        run_shipped("paper-static", tmp_path, ("faults.command_drop_rate=0.3",))
+    result, _ = run_shipped("paper-static", tmp_path, ("faults.command_drop_rate=0.3",))
+    assert result.reason == "supervisor"
+    assert result.stop is not None
+    assert result.stop.reason == "watchdog_stop"
