@@ -59,9 +59,10 @@ class Verdict:
 
     def line(self) -> str:
         """``expect settle_samples: 216 <= 260 samples  pass``."""
-        measured = "not measured" if self.measured is None else f"{self.measured:g}"
+        measured = "not measured" if self.measured is None else f"{self.measured:.4g}"
         verdict = "pass" if self.passed else "FAIL"
-        return f"expect {self.name}: {measured} <= {self.limit:g} {self.unit}  {verdict}"
+        unit = f" {self.unit}" if self.unit else ""
+        return f"expect {self.name}: {measured} <= {self.limit:g}{unit}  {verdict}"
 
 
 #: criterion -> unit (every criterion is an upper limit)
