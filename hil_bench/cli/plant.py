@@ -1,0 +1,138 @@
+"""The plant as a server: ``hil-bench plant`` (socket or CAN)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+from .options import add_set_option
+
+if TYPE_CHECKING:
+    from .options import Subcommands
+
+__all__ = ["add_plant"]
+
+
+def _cmd_plant(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    from hil_bench.scenarios import load_scenario
+    from hil_bench.scenarios.plant import plant_core_from_scenario, service_config_from_scenario
+
+    scenario, path = load_scenario(args.scenario, list(args.set))
+    service = service_config_from_scenario(
+        scenario,
+        servo_rate_hz=args.servo_rate_hz,
+        watchdog_ms=args.watchdog_ms,
+        max_accel_mm_s2=args.max_accel_mm_s2,
+    )
+    core = plant_core_from_scenario(scenario, path.parent, service)
+    servo_period_s = service.servo_period_s
+    watchdog_s = service.watchdog_s
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    def announce(text: str) -> None:
+        print(text, flush=True)
+
+    announce(
+        f"hil-bench plant: scenario {scenario.name} ({scenario.plant.robot}, camera "
+        f"{scenario.plant.camera}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
+        f"{(watchdog_s or 3 * servo_period_s) * 1e3:.0f} ms"
+    )
+    try:
+        if args.transport == "socket":
+            from drivers.socket.server import serve_socket
+
+            serve_socket(
+                core,
+                host=args.host,
+                port=args.port,
+                allow_remote=args.allow_remote,
+                announce=announce,
+                stop=stop,
+                camera_port=args.camera_port,
+                camera_rate_hz=args.camera_rate_hz,
+                camera_encoding=args.camera_encoding,
+            )
+        else:
+            from drivers.can.node import serve_can
+
+            serve_can(
+                core,
+                interface=args.can_interface,
+                channel=args.can_channel,
+                bitrate=args.bitrate,
+                log_path=args.can_log,
+                announce=announce,
+                stop=stop,
+            )
+    finally:
+        core.close()
+    announce("hil-bench plant: stopped")
+    return 0
+
+
+def add_plant(sub: Subcommands) -> None:
+    """``hil-bench plant``."""
+    plant = sub.add_parser("plant", help="run the plant as a server (socket or CAN)")
+    plant.add_argument("--transport", choices=("socket", "can"), default="socket")
+    plant.add_argument(
+        "--scenario", default="paper-static", help="the scenario whose plant half the server runs"
+    )
+    add_set_option(plant, "override a scenario field")
+    plant.add_argument("--host", default="127.0.0.1", help="socket: address to listen on")
+    plant.add_argument("--port", type=int, default=0, help="socket: port (0 picks a free one)")
+    plant.add_argument(
+        "--allow-remote",
+        action="store_true",
+        help="socket: allow listening on an address other than loopback",
+    )
+    plant.add_argument(
+        "--camera-port",
+        type=int,
+        help="socket: also stream the camera's rendered frames on this port "
+        "(0 picks a free one; default: no stream, features in STATE)",
+    )
+    plant.add_argument(
+        "--camera-rate-hz",
+        type=float,
+        help="socket: real-time camera frame rate (default: every servo cycle)",
+    )
+    plant.add_argument(
+        "--camera-encoding",
+        choices=("raw", "png"),
+        default="raw",
+        help="socket: camera stream payload (default raw RGB)",
+    )
+    plant.add_argument(
+        "--servo-rate-hz",
+        type=float,
+        help="servo cycle rate (default the scenario's, 62.5 Hz = 16 ms)",
+    )
+    plant.add_argument("--watchdog-ms", type=float, help="watchdog time (default 3 cycles)")
+    plant.add_argument(
+        "--max-accel-mm-s2",
+        type=float,
+        default=10_000.0,
+        help="acceleration limit of the hand, mm/s^2",
+    )
+    plant.add_argument(
+        "--can-interface",
+        default="remote",
+        help="CAN: python-can interface (remote, virtual, socketcan, ...)",
+    )
+    plant.add_argument(
+        "--can-channel",
+        default="ws://127.0.0.1:54701",
+        help="CAN: channel (a can_remote URL, vcan0, can0, ...)",
+    )
+    plant.add_argument("--bitrate", type=int, default=500_000, help="CAN: bitrate, bit/s")
+    plant.add_argument("--can-log", help="CAN: record the bus traffic to this .blf or .asc file")
+    plant.set_defaults(func=_cmd_plant)

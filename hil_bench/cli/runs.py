@@ -1,0 +1,198 @@
+"""Scenario runs: ``hil-bench run``, ``timing``, ``sweep`` and ``scenarios``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import TYPE_CHECKING
+
+from .options import add_set_option
+
+if TYPE_CHECKING:
+    from .options import Subcommands
+
+__all__ = ["add_run", "add_scenarios", "add_sweep", "add_timing"]
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from hil_bench.scenarios import list_shipped
+
+    for name, description in list_shipped().items():
+        print(f"{name:20s} {description}")
+    return 0
+
+
+def _run_overrides(args: argparse.Namespace) -> list[str]:
+    overrides = list(args.set)
+    if args.driver is not None:
+        overrides.append(f"run.driver={json.dumps(args.driver)}")
+    if args.time_mode is not None:
+        overrides.append(f'run.time_mode="{args.time_mode}"')
+    if args.mode is not None:
+        overrides.append(f'run.mode="{args.mode}"')
+    if args.seed is not None:
+        overrides.append(f"run.seed={args.seed}")
+    return overrides
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from hil_bench.runner import run_scenario
+    from hil_bench.scenarios import load_scenario
+    from hil_bench.telemetry import format_summary, read_run_log
+    from hil_bench.telemetry.timing_report import (
+        format_timing_report,
+        timing_report,
+        write_timing_report,
+    )
+
+    scenario, path = load_scenario(args.scenario, _run_overrides(args))
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("runs") / scenario.name / time.strftime("%Y%m%d-%H%M%S")
+    )
+    driver_options = {"gui": True} if args.gui else None
+    result = run_scenario(
+        scenario,
+        out,
+        base_dir=path.parent,
+        figures=not args.no_figures,
+        progress=not args.no_progress,
+        driver_options=driver_options,
+    )
+    print(
+        f"{scenario.name}: {scenario.run.mode} mode, {scenario.run.time_mode}, "
+        f"driver {scenario.run.driver}, seed {scenario.run.seed}; "
+        f"ended by {result.reason} after {result.wall_s:.2f} s"
+    )
+    print(format_summary(result.summary))
+    print(f"log: {result.log_path}")
+    if result.figures:
+        print(f"figures: {', '.join(p.name for p in result.figures)} in {result.out_dir}")
+    if args.command == "timing":
+        report = timing_report(
+            read_run_log(result.log_path), scenario.controller.period_s, result.counts
+        )
+        print(format_timing_report(report))
+        written = write_timing_report(report, result.out_dir, plot=not args.no_figures)
+        print(f"timing report: {', '.join(str(p) for p in written)}")
+    return 130 if result.reason == "interrupted" else 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from hil_bench.scenarios import load_scenario
+    from hil_bench.sweep import QUALITY_COLUMNS, parse_vary, run_sweep
+
+    axes = [parse_vary(text) for text in args.vary]
+    load_scenario(args.scenario, list(args.set))  # refuse a bad scenario before any run
+    out = Path(args.out) if args.out else Path("runs") / "sweeps" / time.strftime("%Y%m%d-%H%M%S")
+    rows = run_sweep(
+        args.scenario, axes, out, overrides=args.set, jobs=args.jobs, progress=not args.no_progress
+    )
+    names = [a.name for a in axes]
+    shown = [
+        c
+        for c in QUALITY_COLUMNS
+        if c in ("samples_to_threshold", "settled", "rms_error_px", "iae_px_s", "peak_control_mm_s")
+    ]
+    print("  ".join(f"{c:>20s}" for c in [*names, *shown]))
+    for row in rows:
+        cells = [str(row[n]) for n in names]
+        cells += [
+            "n/a"
+            if row.get(c) is None
+            else (f"{row[c]:.3f}" if isinstance(row[c], float) else str(row[c]))
+            for c in shown
+        ]
+        print("  ".join(f"{c:>20s}" for c in cells))
+    print(f"table: {out / 'sweep.csv'}; plot: {out / 'sweep.png'}")
+    return 0
+
+
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default="paper-static",
+        help="a shipped scenario name or a .toml file",
+    )
+    parser.add_argument("--driver", help="driver name or URI (sim, socket://HOST:PORT, ...)")
+    parser.add_argument(
+        "--realtime",
+        dest="time_mode",
+        action="store_const",
+        const="realtime",
+        help="pace the loop with the wall clock",
+    )
+    parser.add_argument(
+        "--lockstep",
+        dest="time_mode",
+        action="store_const",
+        const="lockstep",
+        help="advance the plant exactly one period per tick (default)",
+    )
+    parser.add_argument(
+        "--render",
+        dest="mode",
+        action="store_const",
+        const="rendered",
+        help="render frames and detect the markers with OpenCV",
+    )
+    parser.add_argument(
+        "--analytic",
+        dest="mode",
+        action="store_const",
+        const="analytic",
+        help="project the markers through the camera model (default)",
+    )
+    parser.add_argument("--seed", type=int, help="seed of the noise")
+    parser.add_argument("--out", help="output folder (default runs/NAME/TIMESTAMP)")
+    parser.add_argument("--gui", action="store_true", help="PyBullet's GUI (needs a display)")
+    add_set_option(parser, "override a scenario field, e.g. controller.period_s=0.01")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_run(sub: Subcommands) -> None:
+    """``hil-bench run``."""
+    run = sub.add_parser("run", help="run a scenario (default paper-static on the sim driver)")
+    _add_run_options(run)
+    run.set_defaults(func=_cmd_run)
+
+
+def add_timing(sub: Subcommands) -> None:
+    """``hil-bench timing``: a run, then its timing report."""
+    timing = sub.add_parser("timing", help="run a scenario and print and write its timing report")
+    _add_run_options(timing)
+    timing.set_defaults(func=_cmd_run)
+
+
+def add_sweep(sub: Subcommands) -> None:
+    """``hil-bench sweep``."""
+    sweep = sub.add_parser("sweep", help="run a scenario over a grid of field values, in parallel")
+    sweep.add_argument("scenario", help="a shipped scenario name or a .toml file")
+    sweep.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="FIELD=V1,V2,...",
+        help="a field (or alias: latency, jitter, drop, period, noise, j_hat) "
+        "and its values, e.g. latency=0,20,40,80ms; repeat for a grid",
+    )
+    add_set_option(sweep, "override a scenario field at every point")
+    sweep.add_argument("--out", help="output folder (default runs/sweeps/TIMESTAMP)")
+    sweep.add_argument("--jobs", type=int, help="worker processes (default: the cores)")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=_cmd_sweep)
+
+
+def add_scenarios(sub: Subcommands) -> None:
+    """``hil-bench scenarios``."""
+    scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
+    scenarios.set_defaults(func=_cmd_scenarios)
