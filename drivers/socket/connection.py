@@ -33,6 +33,10 @@ class ServerStats:
     dropped_links: int = 0
     errors: dict[str, int] = field(default_factory=dict)  # ERR replies (and losses) by code
 
+    def count(self, code: str) -> None:
+        """One more ERR reply (or loss) of ``code``."""
+        self.errors[code] = self.errors.get(code, 0) + 1
+
 
 class Connection:
     """One controller's TCP connection: its socket, its mode, a send lock, message seqs."""

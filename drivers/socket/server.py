@@ -17,6 +17,10 @@ warning), one thread per connection plus the core's
   a silent client trips the session's watchdog (category-2 stop);
 * every bad message is counted in :attr:`SocketPlantServer.stats`; no message
   can crash the server.
+
+This module holds the listening socket and the connections (who holds the
+robot, one thread each, the servo thread's pushes); each line is answered by
+:class:`~drivers.socket.requests.RequestHandler`.
 """
 
 from __future__ import annotations
@@ -28,32 +32,14 @@ from collections.abc import Callable
 
 from drivers.tcp import listen_tcp
 from hil_bench.clock import MonotonicClock
-from hil_bench.errors import (
-    ConfigError,
-    HilBenchError,
-)
-from hil_bench.server import PlantSample, PlantServerCore, ServoSession, SessionOptions
+from hil_bench.errors import ConfigError
+from hil_bench.server import PlantSample, PlantServerCore, ServoSession
 from hil_bench.server.servo import ServoLoop
 
 from ..camera.plant_camera import PlantCamera
 from . import protocol as p
-from .connection import Connection, ServerStats, code_of, is_loopback
-from .messages import (
-    Ack,
-    Alter,
-    Bye,
-    Disable,
-    Enable,
-    Err,
-    Hello,
-    Message,
-    State,
-    StateRequest,
-    StateTruth,
-    Step,
-    Vel,
-    Welcome,
-)
+from .connection import Connection, ServerStats, is_loopback
+from .requests import RequestHandler
 
 __all__ = ["ServerStats", "SocketPlantServer", "serve_socket"]
 
@@ -99,9 +85,12 @@ class SocketPlantServer:
                 f"hil-bench plant: WARNING: listening on {host}, reachable from other "
                 "machines; anyone who connects first commands the robot"
             )
-        self.core, self.announce, self._clock = core, announce, clock
-        self._t0 = clock()
+        self.core, self.announce = core, announce
         self.stats = ServerStats()
+        #: the requests' answers (:mod:`drivers.socket.requests`)
+        self.requests = RequestHandler(
+            core, self.stats, clock, hold_realtime=self._hold_realtime, release=self._release
+        )
         self._listener = listen_tcp(host, port, 4, _RECV_POLL_S, "controller")
         self.address: tuple[str, int] = self._listener.getsockname()[:2]
         self._active: Connection | None = None
@@ -128,6 +117,7 @@ class SocketPlantServer:
             except BaseException:
                 self._listener.close()
                 raise
+            self.requests.camera = self.camera
 
     # -- the accept loop ---------------------------------------------------------------
     def serve(self, stop: threading.Event) -> None:
@@ -180,11 +170,9 @@ class SocketPlantServer:
                 self._active = conn
         if holder is not None:
             self.stats.refused_busy += 1
-            self._count(p.BUSY)
             conn.send(
-                Err(
-                    conn.next_seq(),
-                    self._now(),
+                self.requests.error(
+                    conn,
                     -1,
                     p.BUSY,
                     f"the robot is held by another controller ({holder.name}); "
@@ -216,12 +204,12 @@ class SocketPlantServer:
                 if not data:
                     break
                 for line in splitter.feed(data):
-                    said_bye = self._handle(conn, line)
+                    said_bye = self.requests.handle(conn, line)
                     if said_bye:
                         break
         finally:
             if splitter.pending_bytes and not said_bye:
-                self._count(p.TRUNCATED)  # the link dropped in the middle of a line
+                self.stats.count(p.TRUNCATED)  # the link dropped in the middle of a line
             if not said_bye:
                 self.stats.dropped_links += 1
             self._release(conn)
@@ -233,6 +221,11 @@ class SocketPlantServer:
         """The open session, if any (the core's lock held)."""
         holder = self.core.holder
         return None if holder is None else self.core.session(holder)
+
+    def _hold_realtime(self, conn: Connection) -> None:
+        """``conn`` opened a real-time session: the servo thread pushes its STATEs to it."""
+        with self._idle:
+            self._realtime = conn
 
     def _release(self, conn: Connection) -> None:
         """Stop the robot and free it for the next controller (idempotent)."""
@@ -247,121 +240,6 @@ class SocketPlantServer:
                 self._active = None
             self._idle.notify_all()
 
-    def _handle(self, conn: Connection, line: bytes | p.MessageError) -> bool:
-        """Answer one line; True if it was BYE."""
-        re_, bye = -1, False
-        try:
-            if isinstance(line, p.MessageError):
-                raise line
-            message = p.decode(line)
-            re_, bye = message.seq, isinstance(message, Bye)
-            with self.core.lock:
-                reply = self._dispatch(conn, message)
-        except p.MessageError as exc:
-            reply = self._error(conn, exc.re if exc.re >= 0 else re_, exc.code, exc.text)
-        except HilBenchError as exc:
-            reply = self._error(conn, re_, code_of(exc), str(exc))
-        except Exception as exc:  # never let one message take the server down
-            reply = self._error(conn, re_, p.INTERNAL, f"{type(exc).__name__}: {exc}")
-        if bye and isinstance(reply, Ack):
-            self._release(conn)  # before the ACK: a client that saw it may reconnect at once
-        try:
-            conn.send(reply)
-        except p.MessageError as exc:  # a reply that cannot be encoded (NaN in the plant)
-            conn.send(self._error(conn, re_, p.INTERNAL, f"cannot send {reply.verb}: {exc}"))
-        return bye and isinstance(reply, Ack)
-
-    def _dispatch(self, conn: Connection, message: Message) -> Message:
-        now, seq = self._now(), message.seq
-        if isinstance(message, Hello):
-            return self._hello(conn, message)
-        if not isinstance(message, Enable | Disable | Vel | Alter | Step | StateRequest | Bye):
-            raise p.MessageError(p.UNKNOWN_VERB, f"{message.verb} is a server's message", seq)
-        session = self.core.session(conn.name)
-        if isinstance(message, Enable):
-            session.enable()
-        elif isinstance(message, Disable):
-            session.disable()
-        elif isinstance(message, Vel):
-            session.set_velocity(seq, message.velocity_mm_s)
-        elif isinstance(message, Alter):
-            session.set_alter(seq, message.displacement_mm)
-        elif isinstance(message, Step):
-            if not conn.lockstep:
-                raise p.MessageError(p.LIFECYCLE, "STEP in a real-time session", seq)
-            session.advance(conn.period_s)
-            return self._report(conn, session, seq)
-        elif isinstance(message, StateRequest):
-            return self._report(conn, session, seq)
-        return Ack(conn.next_seq(), now, seq)
-
-    def _hello(self, conn: Connection, hello: Hello) -> Message:
-        if hello.version != p.VERSION:
-            raise p.MessageError(
-                p.VERSION_MISMATCH,
-                f"this server speaks {p.VERSION}, not {hello.version[:40]}",
-                hello.seq,
-            )
-        if self.core.holder == conn.name:
-            raise p.MessageError(p.LIFECYCLE, "HELLO twice in one connection", hello.seq)
-        lockstep = hello.mode == "lockstep"
-        session = self.core.open_session(
-            conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None)
-        )
-        conn.lockstep, conn.period_s = lockstep, hello.period_s
-        if not lockstep:
-            with self._idle:
-                self._realtime = conn
-        return Welcome(
-            conn.next_seq(),
-            self._now(),
-            hello.seq,
-            p.VERSION,
-            self.core.servo_period_s,
-            session.watchdog_s,
-            session.max_speed_mm_s,
-        )
-
-    # -- replies -------------------------------------------------------------------------
-    def _now(self) -> float:
-        return self._clock() - self._t0
-
-    def _count(self, code: str) -> None:
-        self.stats.errors[code] = self.stats.errors.get(code, 0) + 1
-
-    def _error(self, conn: Connection, re_: int, code: str, text: str) -> Err:
-        self._count(code)
-        return Err(conn.next_seq(), self._now(), re_, code, text)
-
-    def _report(self, conn: Connection, session: ServoSession, re_: int) -> State:
-        """A STATE reply, its frame sent first on the camera stream (if a client is on it)."""
-        state = self._state(conn, session.sample(), re_)
-        if self.camera is not None:
-            self.camera.report(session)
-        return state
-
-    def _state(self, conn: Connection, s: PlantSample, re_: int) -> State:
-        """The STATE line of a plant sample (its ground truth included)."""
-        truth = StateTruth(
-            s.hand_px_true, s.jacobian_px_per_mm, s.applied_velocity_mm_s, s.target_px_true
-        )
-        return State(
-            conn.next_seq(),
-            self._now(),
-            re_,
-            s.plant_time_s,
-            s.hand_mm,
-            s.joints,
-            int(s.status),
-            s.last_applied_seq,
-            s.last_applied_time_s,
-            s.hand_px,
-            s.target_px,
-            s.capture_time_s,
-            s.stop_reason,
-            truth,
-        )
-
     def _publish(self, state: PlantSample) -> None:
         """Servo thread: push the cycle's STATE to the real-time controller."""
         try:
@@ -373,12 +251,12 @@ class SocketPlantServer:
                 session = self.core.realtime_session
                 if session is None or self.core.holder != conn.name:
                     return
-                message = self._state(conn, state, -1)
+                message = self.requests.state(conn, state, -1)
                 if self.camera is not None:
                     self.camera.report(session, periodic=True)
             conn.send(message)
         except Exception:  # the servo thread must keep running
-            self._count(p.INTERNAL)
+            self.stats.count(p.INTERNAL)
 
 
 def serve_socket(
