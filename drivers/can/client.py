@@ -16,7 +16,9 @@ Lifecycle over the bus (``hilbench.dbc``; see ``docs/can.md``):
 A bus that cannot be opened, a failed send or a dead receiver is a :class:`LinkError`,
 a node silent past ``timeout_s`` a :class:`LinkTimeoutError` (naming ``interface/channel``).
 
-A receiver thread stamps each frame's arrival (``time.perf_counter``). The
+A receiver thread stamps each frame's arrival (``time.perf_counter``);
+:class:`~drivers.can.inbox.NodeInbox` pumps and sorts the frames and does the
+waiting. The
 **command-to-application latency** of a command is the arrival time of the
 first STATE_APPLIED frame reporting it applied minus the time its COMMAND was
 sent: :attr:`CanDriver.last_latency_s` is the newest latency resolved since the
@@ -30,42 +32,33 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hil_bench.errors import BusyError, ConfigError, LinkError, LinkTimeoutError, ProtocolError
+from hil_bench.errors import ConfigError, LinkTimeoutError
 
 from ..base import Driver
 from ..context import DriverContext
-from ..types import Command, Observation, RobotState
+from ..types import Command, Observation
 from ..uri import DriverSpec
 from .bus import CanLink, open_bus
-from .codec import CounterCheck, RollingCounter, decode, encode, frame_id, protocol_version
-from .latency import LatencyMeter
+from .codec import CounterCheck, RollingCounter, encode, protocol_version
+from .inbox import NodeInbox
 from .messages import (
     Enable,
-    ErrorCode,
     ErrorFrame,
     Heartbeat,
     Hello,
-    HelloAck,
     HelloMode,
     NodeStatus,
-    StateApplied,
-    StateHandPx,
-    StatePose,
-    StateStatus,
-    StateTargetPx,
     Step,
     VelocityCommand,
 )
-from .report import SEQ_MODULUS, TIME_MODULUS_US, CanState, StateAssembler, unwrap
+from .report import SEQ_MODULUS, CanState
 
 __all__ = ["CanDriver"]
 
 _V_MAX_MM_S = 16000.0  # the DBC's Cmd_V* range
-_STATE_TYPES = (StateStatus, StateApplied, StatePose, StateHandPx, StateTargetPx)
 _OPTIONS = ("bitrate", "client_id", "timeout_s", "time_mode", "log", "fresh_wait_s", "period_s")
 
 
@@ -115,25 +108,12 @@ class CanDriver(Driver):
         self.time_mode, self.period_s, self.client_id = mode, float(period), cid
         self.timeout_s, self.fresh_wait_s, self.log_path = timeout_s, fresh_wait_s, log_path
         self._link: CanLink | None = None
-        self._assembler = StateAssembler()
-        self.counter_errors = CounterCheck()
+        self._inbox = NodeInbox(cid, timeout_s, self.name, f"{interface}/{channel}")
         self._cmd_counter, self._hb_counter = RollingCounter(), RollingCounter()
-        self._latest: CanState | None = None
         self._delivered: CanState | None = None
-        self._time_us = 0
         self._steps = 0
-        self._last_sent_seq = -1
-        self._latency = LatencyMeter()
-        self._ack: HelloAck | None = None
-        self._node: NodeStatus | None = None
         self._obs_seq = -1
         self._last_latency_s: float | None = None
-        #: every latency measured, s, in order
-        self.latencies_s: list[float] = self._latency.samples_s
-        #: ERROR frames the node sent to this client
-        self.node_errors: list[ErrorFrame] = []
-        #: frames from the bus that did not decode
-        self.bad_frames = 0
 
     @classmethod
     def from_spec(cls, spec: DriverSpec, context: DriverContext) -> CanDriver:
@@ -169,7 +149,27 @@ class CanDriver(Driver):
     @property
     def node_status(self) -> NodeStatus | None:
         """The last NODE_STATUS frame received."""
-        return self._node
+        return self._inbox.node
+
+    @property
+    def latencies_s(self) -> list[float]:
+        """Every latency measured, s, in order."""
+        return self._inbox.latency.samples_s
+
+    @property
+    def node_errors(self) -> list[ErrorFrame]:
+        """The ERROR frames the node sent to this client (the newest 256)."""
+        return self._inbox.node_errors
+
+    @property
+    def counter_errors(self) -> CounterCheck:
+        """The rolling-counter errors of the STATE frames received."""
+        return self._inbox.counter_errors
+
+    @property
+    def bad_frames(self) -> int:
+        """Frames from the bus that did not decode."""
+        return self._inbox.bad_frames
 
     # -- hooks -----------------------------------------------------------------------------
     def _configure(self) -> None:
@@ -183,8 +183,9 @@ class CanDriver(Driver):
             self._send(
                 Hello(client_id=self.client_id, version=version, mode=mode, period_us=period_us)
             )
-            self._pump_until(lambda: self._ack is not None, "HELLO_ACK", refuse=True)
-            self._pump_until(lambda: self._latest is not None, "the first state")
+            inbox = self._inbox
+            inbox.pump_until(link, lambda: inbox.ack is not None, "HELLO_ACK", refuse=True)
+            inbox.pump_until(link, lambda: inbox.latest is not None, "the first state")
         except BaseException:  # a failed configure releases what it opened (no _close follows)
             self._link = None
             link.close()
@@ -223,8 +224,7 @@ class CanDriver(Driver):
                 seq=cmd.seq % SEQ_MODULUS,
             )
         )
-        self._latency.sent(cmd.seq, time.perf_counter())
-        self._last_sent_seq = cmd.seq
+        self._inbox.sent(cmd.seq, time.perf_counter())
 
     def _advance(self, period_s: float) -> None:
         self._heartbeat()
@@ -237,28 +237,31 @@ class CanDriver(Driver):
         self._steps += 1
         step = self._steps % 256
         self._send(Step(client_id=self.client_id, seq=step))
-        self._pump_until(
-            lambda: self._latest is not None and self._latest.step == step,
+        inbox = self._inbox
+        inbox.pump_until(
+            self._link,
+            lambda: inbox.latest is not None and inbox.latest.step == step,
             f"the state of STEP {step}",
         )
 
     def _read(self) -> Observation:
-        self._pump(0.0)
-        if not self.lockstep and self.fresh_wait_s > 0 and self._latest is self._delivered:
+        inbox, link = self._inbox, self._link
+        inbox.pump(link, 0.0)
+        if not self.lockstep and self.fresh_wait_s > 0 and inbox.latest is self._delivered:
             deadline = time.perf_counter() + self.fresh_wait_s
 
             def fresh() -> bool:
-                return self._latest is not self._delivered
+                return inbox.latest is not self._delivered
 
             while not fresh() and time.perf_counter() < deadline:
-                self._pump(deadline - time.perf_counter(), stop=fresh)
-        state = self._latest
+                inbox.pump(link, deadline - time.perf_counter(), stop=fresh)
+        state = inbox.latest
         if state is None:
             raise LinkTimeoutError(f"{self.name}: no state from the plant node")
         self._delivered = state
-        self._last_latency_s = self._latency.take()
+        self._last_latency_s = inbox.latency.take()
         self._obs_seq += 1
-        return self._observation(state)
+        return inbox.observation(self._obs_seq, state)
 
     # -- bus -------------------------------------------------------------------------------
     def _send(self, msg: Any) -> None:
@@ -270,105 +273,19 @@ class CanDriver(Driver):
         self._send(Heartbeat(client_id=self.client_id, counter=self._hb_counter.next()))
 
     def _switch(self, on: bool) -> None:
-        self._node = None
+        inbox = self._inbox
+        inbox.node = None
         self._send(Enable(client_id=self.client_id, on=on))
         word = "ENABLE" if on else "DISABLE"
-        self._pump_until(
+        inbox.pump_until(
+            self._link,
             lambda: (
-                self._node is not None
-                and self._node.holder == self.client_id
-                and self._node.enabled == on
+                inbox.node is not None
+                and inbox.node.holder == self.client_id
+                and inbox.node.enabled == on
             ),
             f"NODE_STATUS after {word}",
             refuse=True,
-        )
-
-    def _pump_until(self, done: Callable[[], bool], what: str, refuse: bool = False) -> None:
-        errors_before = len(self.node_errors)
-        deadline = time.perf_counter() + self.timeout_s
-        while not done():
-            if refuse and len(self.node_errors) > errors_before:
-                error = self.node_errors[-1]
-                if error.code is ErrorCode.BUSY:
-                    raise BusyError(
-                        f"{self.name}: the plant node refused client {self.client_id}:"
-                        " the robot is held by another controller"
-                    )
-                raise ProtocolError(
-                    f"{self.name}: the plant node answered {error.code.name} "
-                    f"while waiting for {what}"
-                )
-            left_s = deadline - time.perf_counter()
-            if left_s <= 0.0:
-                raise LinkTimeoutError(
-                    f"{self.name}: no {what} within {self.timeout_s} s "
-                    f"on {self.interface}/{self.channel}"
-                )
-            self._pump(min(left_s, 0.05), stop=done)
-
-    def _pump(self, timeout_s: float, stop: Callable[[], bool] | None = None) -> None:
-        """Handle received frames: all waiting ones, then any arriving within ``timeout_s``."""
-        link = self._link
-        if link is None:
-            return
-        deadline = time.perf_counter() + timeout_s
-        while True:
-            item = link.get(max(0.0, deadline - time.perf_counter()))
-            if item is None:
-                if link.rx_error is not None:
-                    raise LinkError(f"{self.name}: receiver on {link.name} failed: {link.rx_error}")
-                return
-            self._on_frame(*item)
-            if stop is not None and stop():
-                return
-
-    def _on_frame(self, arrival_s: float, frame: Any) -> None:
-        try:
-            msg = decode(frame)
-        except ProtocolError:
-            self.bad_frames += 1
-            return
-        if isinstance(msg, _STATE_TYPES):
-            self.counter_errors.check(frame_id(type(msg)), msg.counter)
-            state = self._assembler.feed(msg, arrival_s)
-            if state is not None:
-                self._on_state(state)
-        elif isinstance(msg, NodeStatus):
-            self._node = msg
-        elif isinstance(msg, HelloAck) and msg.client_id == self.client_id:
-            self._ack = msg
-        elif isinstance(msg, ErrorFrame) and msg.client_id in (self.client_id, 0):
-            self.node_errors.append(msg)
-            del self.node_errors[:-256]
-
-    def _on_state(self, state: CanState) -> None:
-        self._time_us = unwrap(state.plant_time_us, self._time_us, TIME_MODULUS_US)
-        self._latest = state
-        if state.applied_seq is None or self._last_sent_seq < 0:
-            return
-        applied = unwrap(state.applied_seq, self._last_sent_seq, SEQ_MODULUS)
-        self._latency.applied(applied, state.applied_arrival_s)
-
-    def _observation(self, state: CanState) -> Observation:
-        applied_seq = -1
-        applied_stamp_s = math.nan
-        if state.applied_seq is not None and self._last_sent_seq >= 0:
-            applied_seq = unwrap(state.applied_seq, self._last_sent_seq, SEQ_MODULUS)
-            applied_us = unwrap(state.applied_time_us, self._time_us, TIME_MODULUS_US)
-            applied_stamp_s = applied_us / 1e6
-        robot = RobotState(
-            hand_mm=state.hand_mm,
-            joints_rad=(),
-            status=state.status,
-            last_applied_seq=applied_seq,
-            last_applied_stamp_s=applied_stamp_s,
-        )
-        return Observation(
-            seq=self._obs_seq,
-            stamp_s=self._time_us / 1e6,
-            hand_px=state.hand_px,
-            target_px=state.target_px,
-            robot_state=robot,
         )
 
 
