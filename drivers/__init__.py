@@ -1,6 +1,7 @@
 """Drivers: one plant (simulated or real) behind one transport.
 
-:mod:`drivers.base` holds the :class:`Driver` base and its lifecycle,
+:mod:`drivers.base` holds the :class:`Driver` base and its per-tick rules,
+:mod:`drivers.lifecycle` its states and transitions (:class:`DriverState`),
 :mod:`drivers.types` the messages, :mod:`drivers.context` what a driver is built
 from, :mod:`drivers.registry` the schemes (``sim``, ``loopback``,
 ``socket://host:port``, ``can://interface/channel``, and plug-ins),
@@ -9,8 +10,9 @@ from, :mod:`drivers.registry` the schemes (``sim``, ``loopback``,
 importing this package imports no transport.
 """
 
-from .base import Driver, DriverState, DriverStats
+from .base import Driver, DriverStats
 from .context import DriverContext
+from .lifecycle import DriverState
 from .registry import DriverEntry, Registry, default_registry
 from .types import Command, Observation, RobotState, Truth
 from .uri import DriverSpec, UriForm

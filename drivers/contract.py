@@ -32,7 +32,8 @@ import numpy as np
 from hil_bench.errors import LifecycleError, LimitError, LinkError
 from hil_bench.types import RobotStatus
 
-from .base import Driver, DriverState
+from .base import Driver
+from .lifecycle import DriverState
 from .types import Command, Observation, RobotState, Truth
 
 __all__ = ["CHECKS", "ContractOptions", "assert_well_formed", "check_driver"]

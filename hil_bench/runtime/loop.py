@@ -41,7 +41,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
-from drivers.base import Driver, DriverState
+from drivers.base import Driver
+from drivers.lifecycle import DriverState
 from drivers.types import Command, Observation
 from hil_bench.clock import Clock, MonotonicClock, next_slot
 from hil_bench.errors import ConfigError, LifecycleError

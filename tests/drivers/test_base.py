@@ -9,8 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivers.base import Driver, DriverState
+from drivers.base import Driver
 from drivers.context import DriverContext
+from drivers.lifecycle import DriverState
 from drivers.types import Command, Observation, RobotState
 from drivers.uri import UriForm, parse_uri
 from hil_bench.errors import ConfigError, LifecycleError, LimitError, LinkError, StaleDataError

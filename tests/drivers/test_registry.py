@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from drivers.base import DriverState
 from drivers.context import DriverContext
+from drivers.lifecycle import DriverState
 from drivers.loopback import LoopbackDriver
 from drivers.registry import DriverEntry, Registry, default_registry, shipped_registry
 from drivers.uri import DriverSpec, UriForm

@@ -7,8 +7,8 @@ from typing import Any
 
 import pytest
 
-from drivers.base import DriverState
 from drivers.contract import CHECKS, ContractOptions
+from drivers.lifecycle import DriverState
 from drivers.sim import SimDriver
 from drivers.types import Command
 from drivers.uri import UriForm, parse_uri

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from drivers.base import Driver, DriverState
+from drivers.base import Driver
+from drivers.lifecycle import DriverState
 from drivers.loopback import LoopbackDriver
 from drivers.types import Observation
 from hil_bench.errors import LinkError

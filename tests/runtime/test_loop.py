@@ -13,7 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from drivers.base import Driver, DriverState
+from drivers.base import Driver
+from drivers.lifecycle import DriverState
 from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
 from hil_bench.clock import FakeClock

@@ -14,9 +14,9 @@ from typing import Any
 import can
 import pytest
 
-from drivers.base import DriverState
 from drivers.can import CanDriver
 from drivers.can.bus import CanLink, open_bus
+from drivers.lifecycle import DriverState
 from hil_bench.errors import ConfigError, LinkError, LinkTimeoutError
 
 from .conftest import fresh_channel

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from drivers.base import DriverState
+from drivers.lifecycle import DriverState
 from drivers.socket import SocketDriver
 from drivers.socket.messages import Ack, Err, State, Welcome
 from drivers.socket.protocol import MAX_LINE_BYTES, MessageError, decode

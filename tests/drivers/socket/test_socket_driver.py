@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from drivers.base import DriverState
 from drivers.contract import CHECKS, ContractOptions
+from drivers.lifecycle import DriverState
 from drivers.socket import SocketDriver
 from drivers.socket.server import SocketPlantServer
 from drivers.types import Command

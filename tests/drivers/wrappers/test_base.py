@@ -6,8 +6,9 @@ from collections.abc import Callable
 
 import pytest
 
-from drivers.base import Driver, DriverState
+from drivers.base import Driver
 from drivers.contract import check_driver
+from drivers.lifecycle import DriverState
 from drivers.loopback import LoopbackDriver
 from drivers.types import Command
 from drivers.wrappers import (
