@@ -24,9 +24,22 @@ if TYPE_CHECKING:  # not imported at run time: choosing a double must not load P
     from hil_bench.plant import PlantConfig
     from hil_bench.server import ServiceConfig
 
-__all__ = ["DriverContext", "TimeModeName"]
+__all__ = ["DriverContext", "TimeModeName", "check_time_mode", "check_timing"]
 
 TimeModeName = Literal["lockstep", "realtime"]
+
+
+def check_time_mode(time_mode: str) -> None:
+    """Raise :class:`ConfigError` unless ``time_mode`` is ``"lockstep"`` or ``"realtime"``."""
+    if time_mode not in ("lockstep", "realtime"):
+        raise ConfigError(f"time_mode = {time_mode!r}: must be 'lockstep' or 'realtime'")
+
+
+def check_timing(time_mode: str, period_s: float) -> None:
+    """:func:`check_time_mode`, and :class:`ConfigError` unless ``period_s`` is finite and > 0."""
+    check_time_mode(time_mode)
+    if not (math.isfinite(period_s) and period_s > 0.0):
+        raise ConfigError(f"period_s = {period_s!r}: must be finite and > 0")
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,10 +71,7 @@ class DriverContext:
     options: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
 
     def __post_init__(self) -> None:
-        if self.time_mode not in ("lockstep", "realtime"):
-            raise ConfigError(f"time_mode = {self.time_mode!r}: must be 'lockstep' or 'realtime'")
-        if not (math.isfinite(self.period_s) and self.period_s > 0.0):
-            raise ConfigError(f"period_s = {self.period_s!r}: must be finite and > 0")
+        check_timing(self.time_mode, self.period_s)
 
     @property
     def lockstep(self) -> bool:

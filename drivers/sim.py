@@ -45,7 +45,7 @@ from hil_bench.server import (
 from hil_bench.types import PixelXY
 
 from .base import Driver
-from .context import DriverContext
+from .context import DriverContext, check_timing
 from .types import Command, Observation, RobotState, Truth
 from .uri import DriverSpec
 
@@ -108,10 +108,7 @@ class SimDriver(Driver):
         gui: bool = False,
     ) -> None:
         super().__init__()
-        if time_mode not in ("lockstep", "realtime"):
-            raise ConfigError(f"time_mode = {time_mode!r}: must be 'lockstep' or 'realtime'")
-        if not (math.isfinite(period_s) and period_s > 0.0):
-            raise ConfigError(f"period_s = {period_s!r}: must be finite and > 0")
+        check_timing(time_mode, period_s)
         config = plant_config if plant_config is not None else PlantConfig()
         if gui:
             config = dataclasses.replace(config, gui=True)

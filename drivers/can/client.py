@@ -38,7 +38,7 @@ from typing import Any
 from hil_bench.errors import ConfigError, LinkTimeoutError
 
 from ..base import Driver
-from ..context import DriverContext
+from ..context import DriverContext, check_time_mode
 from ..types import Command, Observation
 from ..uri import DriverSpec
 from .bus import CanLink, open_bus
@@ -94,8 +94,7 @@ class CanDriver(Driver):
     ) -> None:
         super().__init__()
         mode = time_mode or "lockstep"
-        if mode not in ("lockstep", "realtime"):
-            raise ConfigError(f"time_mode = {mode!r}: must be 'lockstep' or 'realtime'")
+        check_time_mode(mode)
         period = period_s or 0.02
         cid = client_id if client_id is not None else os.getpid() % 255 + 1
         if not 1 <= cid <= 255:

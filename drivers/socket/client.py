@@ -44,7 +44,6 @@ run log.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -60,7 +59,7 @@ from hil_bench.types import RobotStatus
 
 from ..base import Driver
 from ..camera.feed import CAMERA_MODES, CameraFeed, CameraOption, parse_camera_option
-from ..context import DriverContext
+from ..context import DriverContext, check_timing
 from ..types import Command, Observation, RobotState, Truth
 from ..uri import DriverSpec
 from .link import ClientLink, Received
@@ -120,10 +119,7 @@ class SocketDriver(Driver):
         camera: str | None = None,
     ) -> None:
         super().__init__()
-        if time_mode not in ("lockstep", "realtime"):
-            raise ConfigError(f"time_mode = {time_mode!r}: must be 'lockstep' or 'realtime'")
-        if not (math.isfinite(period_s) and period_s > 0.0):
-            raise ConfigError(f"period_s = {period_s!r}: must be finite and > 0")
+        check_timing(time_mode, period_s)
         if command not in ("vel", "alter"):
             raise ConfigError(f"command = {command!r}: must be 'vel' or 'alter'")
         self.host, self.port = host, port
