@@ -20,19 +20,24 @@ Durations are seconds; in lockstep they must be whole samples and each
 ``advance`` is one sample (:mod:`.timebase`); in real time they are seconds on an
 injected monotonic clock, and a delayed message is delivered at the first
 ``read``/``write``/``advance`` after it is due. The delivery rules live in
-:mod:`.channel`. Each wrapper draws from its own generators, seeded from its
-``seed`` and its name (:mod:`.draws`), so a run is deterministic for a seed.
-This package knows nothing of scenarios: ``hil_bench.runner.faults.wrap_faults``
-maps a scenario's ``[faults]`` table onto a stack of these.
+:mod:`.channel`; what the wrappers of one kind share in their bases:
+:class:`DelayWrapper` (the two delays), :class:`RateWrapper` (drop, duplicate,
+reorder), :class:`WindowedWrapper` (freeze, burst). Each wrapper draws from its
+own generators, seeded from its ``seed`` and its name (:mod:`.draws`), so a run
+is deterministic for a seed. This package knows nothing of scenarios:
+``hil_bench.runner.faults.wrap_faults`` maps a scenario's ``[faults]`` table onto
+a stack of these.
 """
 
 from .base import DriverWrapper
 from .burst import Burst
 from .camera_delay import CameraDelay
 from .command_delay import CommandDelay
+from .delay import DelayWrapper
 from .drop import Drop
 from .duplicate import Duplicate
 from .freeze import Freeze
+from .rates import RateWrapper
 from .reorder import Reorder
 from .windows import WindowedWrapper
 
@@ -40,10 +45,12 @@ __all__ = [
     "Burst",
     "CameraDelay",
     "CommandDelay",
+    "DelayWrapper",
     "DriverWrapper",
     "Drop",
     "Duplicate",
     "Freeze",
+    "RateWrapper",
     "Reorder",
     "WindowedWrapper",
 ]

@@ -2,20 +2,14 @@
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
-from ..base import Driver
 from ..types import Command, Observation
-from .base import DriverWrapper
 from .channel import CommandChannel
-from .draws import stream
-from .timebase import Timebase
+from .delay import DelayWrapper
 
 __all__ = ["CommandDelay"]
 
 
-class CommandDelay(DriverWrapper):
+class CommandDelay(DelayWrapper):
     """Delay each command by ``latency_s`` plus a delay drawn from ``[0, jitter_s]``.
 
     A delayed command is written to ``inner`` at the first ``read``, ``write`` or
@@ -24,44 +18,23 @@ class CommandDelay(DriverWrapper):
     overtake an earlier one; the earlier one is then refused downstream (its
     ``seq`` does not increase) and counted as ``commands_refused_downstream``.
     Commands still in flight are forgotten on deactivate. In lockstep both
-    durations must be whole samples.
-
-    Args:
-        inner: the wrapped driver.
-        latency_s: fixed delay, s (>= 0).
-        jitter_s: largest extra delay, s (>= 0).
-        period_s: the loop's sampling period, s.
-        seed: seed of the jitter draws.
-        clock: monotonic seconds, real time only.
+    durations must be whole samples. Arguments as
+    :class:`~drivers.wrappers.delay.DelayWrapper`.
     """
 
     injects = ("commands_refused_downstream",)
+    draws = "command_delay"
 
-    def __init__(
-        self,
-        inner: Driver,
-        *,
-        latency_s: float = 0.0,
-        jitter_s: float = 0.0,
-        period_s: float,
-        seed: int = 0,
-        clock: Callable[[], float] = time.monotonic,
-    ) -> None:
-        super().__init__(inner)
-        self._time = Timebase(self.name, lockstep=inner.lockstep, period_s=period_s, clock=clock)
-        self._latency = self._time.span("latency_s", latency_s)
-        self._jitter = self._time.span("jitter_s", jitter_s)
-        self._rng = stream(seed, "command_delay")
-        self._commands = CommandChannel(inner, self.injected)
+    def _setup(self) -> None:
+        self._commands = CommandChannel(self.inner, self.injected)
 
     def _deactivate(self) -> None:
         self._commands.clear()
         self.inner.deactivate()
 
     def _write(self, cmd: Command) -> None:
-        now = self._time.now()
-        delay = self._latency + self._time.jitter(self._rng, self._jitter)
-        self._commands.send(cmd, now + delay)
+        now, due = self._now_and_due()
+        self._commands.send(cmd, due)
         self._commands.flush(now)
 
     def _read(self) -> Observation:
@@ -70,5 +43,4 @@ class CommandDelay(DriverWrapper):
 
     def _advance(self, period_s: float) -> None:
         self._commands.flush(self._time.now())
-        self.inner.advance(period_s)
-        self._time.tick()
+        super()._advance(period_s)

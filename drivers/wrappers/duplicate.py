@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from ..base import Driver
 from ..types import Command, Observation
-from .base import DriverWrapper
-from .channel import CameraChannel, CommandChannel
-from .draws import chance, check_rate, stream
+from .channel import CommandChannel
+from .rates import RateWrapper
 
 __all__ = ["Duplicate"]
 
 
-class Duplicate(DriverWrapper):
+class Duplicate(RateWrapper):
     """Deliver each frame twice with probability ``frame_rate``, each command with ``command_rate``.
 
     A duplicated frame arrives again with the next one and supersedes it (the
@@ -21,26 +19,14 @@ class Duplicate(DriverWrapper):
     as ``commands_refused_downstream``. Counted as ``frames_duplicated`` and
     ``commands_duplicated``. Time here is reads, so "the next one" is the next
     read in lockstep and in real time alike.
-
-    Args:
-        inner: the wrapped driver.
-        frame_rate: probability a frame is duplicated, in [0, 1].
-        command_rate: probability a command is duplicated, in [0, 1].
-        seed: seed of the draws (one generator per channel).
+    Arguments as :class:`~drivers.wrappers.rates.RateWrapper`.
     """
 
     injects = ("frames_duplicated", "commands_duplicated", "commands_refused_downstream")
+    draws = "duplicate"
 
-    def __init__(
-        self, inner: Driver, *, frame_rate: float = 0.0, command_rate: float = 0.0, seed: int = 0
-    ) -> None:
-        super().__init__(inner)
-        self._frame_rate = check_rate(self.name, "frame_rate", frame_rate)
-        self._command_rate = check_rate(self.name, "command_rate", command_rate)
-        self._frame_rng = stream(seed, "duplicate/frames")
-        self._command_rng = stream(seed, "duplicate/commands")
-        self._camera = CameraChannel()
-        self._commands = CommandChannel(inner, self.injected)
+    def _setup(self) -> None:
+        self._commands = CommandChannel(self.inner, self.injected)
         self._read_count = 0
 
     def _read(self) -> Observation:
@@ -48,13 +34,13 @@ class Duplicate(DriverWrapper):
         self._read_count += 1
         now = float(self._read_count)
         self._camera.send(captured, now)
-        if chance(self._frame_rng, self._frame_rate):
+        if self._frame_chosen():
             self.injected["frames_duplicated"] += 1
             self._camera.send(captured, now + 1.0, rank=1)
         return self._camera.deliver(now, captured)
 
     def _write(self, cmd: Command) -> None:
         self.inner.write(cmd)
-        if chance(self._command_rng, self._command_rate):
+        if self._command_chosen():
             self.injected["commands_duplicated"] += 1
             self._commands.forward(cmd)

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from ..base import Driver
 from ..types import Command, Observation
-from .base import DriverWrapper
-from .channel import CameraChannel, CommandChannel
-from .draws import chance, check_rate, stream
+from .channel import CommandChannel
+from .rates import RateWrapper
 
 __all__ = ["Reorder"]
 
 
-class Reorder(DriverWrapper):
+class Reorder(RateWrapper):
     """Swap a frame (command) with the next one, with probability ``frame_rate`` (``command_rate``).
 
     A held-back frame arrives after its successor, at the next read: that read
@@ -21,26 +19,14 @@ class Reorder(DriverWrapper):
     successor and refused there (its ``seq`` does not increase), counted as
     ``commands_refused_downstream``; one still held on deactivate is forgotten.
     Counted as ``frames_reordered`` and ``commands_reordered``.
-
-    Args:
-        inner: the wrapped driver.
-        frame_rate: probability a frame is held back behind the next, in [0, 1].
-        command_rate: probability a command is held back behind the next, in [0, 1].
-        seed: seed of the draws (one generator per channel).
+    Arguments as :class:`~drivers.wrappers.rates.RateWrapper`.
     """
 
     injects = ("frames_reordered", "commands_reordered", "commands_refused_downstream")
+    draws = "reorder"
 
-    def __init__(
-        self, inner: Driver, *, frame_rate: float = 0.0, command_rate: float = 0.0, seed: int = 0
-    ) -> None:
-        super().__init__(inner)
-        self._frame_rate = check_rate(self.name, "frame_rate", frame_rate)
-        self._command_rate = check_rate(self.name, "command_rate", command_rate)
-        self._frame_rng = stream(seed, "reorder/frames")
-        self._command_rng = stream(seed, "reorder/commands")
-        self._camera = CameraChannel()
-        self._commands = CommandChannel(inner, self.injected)
+    def _setup(self) -> None:
+        self._commands = CommandChannel(self.inner, self.injected)
         self._read_count = 0
         self._held_frame: tuple[Observation, float] | None = None
         self._held_command: Command | None = None
@@ -58,7 +44,7 @@ class Reorder(DriverWrapper):
             self._held_frame = None
             self._camera.send(captured, held_due)
             self._camera.send(held, now)
-        elif chance(self._frame_rng, self._frame_rate):
+        elif self._frame_chosen():
             self.injected["frames_reordered"] += 1
             self._held_frame = (captured, now)
         else:
@@ -70,7 +56,7 @@ class Reorder(DriverWrapper):
             held, self._held_command = self._held_command, None
             self.inner.write(cmd)
             self._commands.forward(held)
-        elif chance(self._command_rng, self._command_rate):
+        elif self._command_chosen():
             self.injected["commands_reordered"] += 1
             self._held_command = cmd
         else:
