@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import socket
 
 from hil_bench.errors import ConfigError, LinkError
@@ -32,3 +33,11 @@ def listen_tcp(host: str, port: int, backlog: int, poll_s: float, what: str) -> 
         raise ConfigError(f"cannot listen for the {what} on {host}:{port}: {exc}") from exc
     listener.settimeout(poll_s)
     return listener
+
+
+def close_tcp(sock: socket.socket) -> None:
+    """Shut ``sock`` down both ways (a peer blocked on it sees EOF; an error because it is
+    already gone is ignored), then close it."""
+    with contextlib.suppress(OSError):
+        sock.shutdown(socket.SHUT_RDWR)
+    sock.close()

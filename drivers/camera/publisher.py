@@ -12,13 +12,12 @@ a frame that was rendered before it connected.
 
 from __future__ import annotations
 
-import contextlib
 import select
 import socket
 import threading
 from collections.abc import Callable
 
-from drivers.tcp import listen_tcp
+from drivers.tcp import close_tcp, listen_tcp
 from hil_bench.errors import ConfigError
 from hil_bench.types import FrameU8
 
@@ -131,9 +130,7 @@ class FrameStreamServer:
     def _drop_locked(self) -> None:
         client, self._client = self._client, None
         if client is not None:
-            with contextlib.suppress(OSError):
-                client.shutdown(socket.SHUT_RDWR)
-            client.close()
+            close_tcp(client)
 
     def close(self) -> None:
         """Stop accepting, drop the client, close the listener (idempotent)."""

@@ -20,14 +20,12 @@ come within its timeout is a :class:`LinkTimeoutError`.
 
 from __future__ import annotations
 
-import contextlib
-import socket
 import threading
 import time
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
-from drivers.tcp import connect_tcp
+from drivers.tcp import close_tcp, connect_tcp
 from hil_bench.errors import LinkError, LinkTimeoutError, ProtocolError
 from hil_bench.types import FrameU8
 
@@ -195,7 +193,5 @@ class FrameStreamSource:
         if self._closed:
             return
         self._closed = True
-        with contextlib.suppress(OSError):
-            self._sock.shutdown(socket.SHUT_RDWR)
-        self._sock.close()
+        close_tcp(self._sock)
         self._reader.join(timeout=2.0)

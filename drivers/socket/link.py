@@ -33,7 +33,7 @@ from collections import OrderedDict, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from drivers.tcp import connect_tcp
+from drivers.tcp import close_tcp, connect_tcp
 from hil_bench.errors import LinkError, LinkTimeoutError, ProtocolError
 
 from .messages import Message, Request, State
@@ -176,9 +176,7 @@ class ClientLink:
         if self._closed:
             return
         self._closed = True
-        with contextlib.suppress(OSError):
-            self._sock.shutdown(socket.SHUT_RDWR)
-        self._sock.close()
+        close_tcp(self._sock)
 
     # -- reading the socket ------------------------------------------------------------
     def _raise_if_failed(self) -> None:
