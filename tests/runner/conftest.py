@@ -8,6 +8,18 @@ from hil_bench.runner import RunResult, run_scenario
 from hil_bench.scenarios import load_scenario
 from hil_bench.telemetry import read_run_log
 
+#: the run-log columns the wall clock fills: they differ from run to run by nature
+TIMING_COLUMNS = {
+    "t_acquire_s",
+    "t_detect_s",
+    "t_control_s",
+    "t_send_s",
+    "period_s",
+    "period_error_s",
+    "overrun",
+    "latency_s",
+}
+
 
 def run_shipped(
     name: str, out: Path, overrides: tuple[str, ...] = (), figures: bool = False

@@ -7,18 +7,7 @@ import numpy as np
 
 from hil_bench.runner import RunResult
 from hil_bench.telemetry import RUN_LOG_COLUMNS
-from tests.runner.conftest import run_shipped
-
-TIMING_COLUMNS = {
-    "t_acquire_s",
-    "t_detect_s",
-    "t_control_s",
-    "t_send_s",
-    "period_s",
-    "period_error_s",
-    "overrun",
-    "latency_s",
-}
+from tests.runner.conftest import TIMING_COLUMNS, run_shipped
 
 
 def _tail_mean(columns: dict, seconds: float) -> float:

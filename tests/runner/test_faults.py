@@ -8,26 +8,15 @@ import pytest
 
 from drivers.base import Driver
 from drivers.loopback import LoopbackDriver
-from drivers.types import Command, Observation
+from drivers.types import Command
 from hil_bench.errors import ConfigError
 from hil_bench.runner.faults import wrap_faults
 from hil_bench.scenarios.schema import FaultsSpec
-
-PERIOD_S = 0.02
+from tests.drivers.wrappers.conftest import PERIOD_S, run_ticks
 
 
 def _wrapped(run_seed: int = 3, **faults: Any) -> Driver:
     return wrap_faults(LoopbackDriver(), FaultsSpec(**faults), period_s=PERIOD_S, seed=run_seed)
-
-
-def _run(driver: Driver, ticks: int) -> list[Observation]:
-    observations = []
-    with driver:
-        for k in range(ticks):
-            observations.append(driver.read())
-            driver.write(Command(k, (1.0, 0.0, 0.0), k * PERIOD_S))
-            driver.advance(PERIOD_S)
-    return observations
 
 
 def test_without_faults_the_driver_is_returned_as_it_is() -> None:
@@ -53,8 +42,8 @@ def test_only_the_wrappers_asked_for_are_stacked_in_the_documented_order() -> No
 
 
 def test_durations_in_samples_and_in_ms_are_the_same_delay() -> None:
-    in_samples = [o.seq for o in _run(_wrapped(camera_latency=2), 6)]
-    in_ms = [o.seq for o in _run(_wrapped(camera_latency="40ms"), 6)]
+    in_samples = [o.seq for o in run_ticks(_wrapped(camera_latency=2), 6)]
+    in_ms = [o.seq for o in run_ticks(_wrapped(camera_latency="40ms"), 6)]
     assert in_samples == in_ms == [-1, -1, 0, 1, 2, 3]
 
 
@@ -67,7 +56,7 @@ def test_a_duration_that_is_not_whole_periods_in_lockstep_is_a_config_error() ->
 
 def test_frame_drops_duplicates_and_reorders_show_as_stale_observations() -> None:
     driver = _wrapped(frame_drop_rate=0.1, duplicate_rate=0.1, reorder_rate=0.1)
-    _run(driver, 300)
+    run_ticks(driver, 300)
     injected = driver.injected_counts()
     assert injected["frames_dropped"] > 0
     assert injected["frames_duplicated"] > 0
@@ -77,7 +66,7 @@ def test_frame_drops_duplicates_and_reorders_show_as_stale_observations() -> Non
 
 def test_duplicated_and_reordered_commands_are_refused_by_the_robot_side() -> None:
     driver = _wrapped(duplicate_rate=0.2, reorder_rate=0.1)
-    _run(driver, 200)
+    run_ticks(driver, 200)
     injected = driver.injected_counts()
     assert injected["commands_duplicated"] > 0
     assert injected["commands_reordered"] > 0
@@ -92,7 +81,7 @@ def test_the_same_seed_injects_the_same_faults_and_faults_seed_wins() -> None:
     def run(**kwargs: Any) -> list[tuple[int, int]]:
         return [
             (o.seq, o.robot_state.last_applied_seq)  # type: ignore[union-attr]
-            for o in _run(_wrapped(**kwargs), 50)
+            for o in run_ticks(_wrapped(**kwargs), 50)
         ]
 
     first = run(**faults)

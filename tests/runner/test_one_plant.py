@@ -8,19 +8,7 @@ from pathlib import Path
 import pytest
 
 from tests.drivers.socket.conftest import running_server
-from tests.runner.conftest import run_shipped
-
-TIMING_COLUMNS = {
-    "t_acquire_s",
-    "t_detect_s",
-    "t_control_s",
-    "t_send_s",
-    "period_s",
-    "period_error_s",
-    "overrun",
-    "latency_s",
-    "e2e_latency_s",
-}
+from tests.runner.conftest import TIMING_COLUMNS, run_shipped
 
 
 def _same(a: object, b: object) -> bool:
@@ -41,7 +29,7 @@ def test_sim_and_socket_runs_give_identical_logs_in_every_non_timing_column(
         )
     assert set(sim) == set(wire)
     assert len(sim["sample"]) == len(wire["sample"]) > 30
-    for column in sorted(set(sim) - TIMING_COLUMNS):
+    for column in sorted(set(sim) - TIMING_COLUMNS - {"e2e_latency_s"}):
         different = [
             k
             for k, (a, b) in enumerate(zip(sim[column], wire[column], strict=True))

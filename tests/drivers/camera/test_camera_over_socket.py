@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import json
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -15,28 +12,11 @@ from drivers.socket.server import SocketPlantServer
 from drivers.types import Command
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
+from tests.drivers.socket.conftest import running_server
 from tests.drivers.socket.test_plant_process import PlantProcess
-from tests.helpers import core_for
 
 TIMEOUT_S = 5.0
-RENDERED = ["run.mode=rendered"]
-
-
-@contextmanager
-def camera_server(overrides: list[str]) -> Iterator[SocketPlantServer]:
-    """A plant server with a camera stream on a free port, serving in a thread."""
-    scenario, path = load_scenario("paper-static", overrides)
-    core = core_for(scenario, path.parent, servo_period_s=0.016)
-    server = SocketPlantServer(core, announce=lambda _: None, camera_port=0)
-    stop = threading.Event()
-    thread = threading.Thread(target=server.serve, args=(stop,), daemon=True)
-    thread.start()
-    try:
-        yield server
-    finally:
-        stop.set()
-        thread.join(TIMEOUT_S)
-        assert not thread.is_alive(), "the server did not stop"
+RENDERED = ("run.mode=rendered",)
 
 
 def _uri(server: SocketPlantServer) -> str:
@@ -45,7 +25,7 @@ def _uri(server: SocketPlantServer) -> str:
 
 
 def test_in_lockstep_each_read_carries_the_frame_of_that_step() -> None:
-    with camera_server(RENDERED) as server:
+    with running_server(RENDERED, camera_port=0) as server:
         assert server.camera is not None
         for _ in range(2):  # a second session gets the camera again
             driver = SocketDriver(
@@ -81,7 +61,7 @@ def test_paper_static_over_the_camera_stream_converges_like_the_in_process_rende
     overrides = ["run.duration_s=6.0", *RENDERED]
     local, path = load_scenario("paper-static", overrides)
     sim = run_scenario(local, tmp_path / "sim", base_dir=path.parent, figures=False)
-    with camera_server(RENDERED) as server:
+    with running_server(RENDERED, camera_port=0) as server:
         remote, _ = load_scenario("paper-static", [*overrides, f"run.driver={_uri(server)}"])
         over = run_scenario(remote, tmp_path / "socket", base_dir=path.parent, figures=False)
         assert server.camera is not None
@@ -105,7 +85,7 @@ def test_paper_static_over_the_camera_stream_converges_like_the_in_process_rende
 
 
 def test_without_a_camera_option_the_socket_run_is_logged_as_a_smart_camera(tmp_path: Path) -> None:
-    with camera_server([]) as server:
+    with running_server(camera_port=0) as server:
         scenario, path = load_scenario(
             "paper-static",
             ["run.duration_s=0.2", f"run.driver=socket://127.0.0.1:{server.address[1]}"],

@@ -22,15 +22,18 @@ TIMEOUT_S = 5.0  # every blocking read in these tests gives up after this
 
 @contextmanager
 def running_server(
-    overrides: tuple[str, ...] = (), scenario: str = "paper-static", **core_kwargs: Any
+    overrides: tuple[str, ...] = (),
+    scenario: str = "paper-static",
+    camera_port: int | None = None,
+    **core_kwargs: Any,
 ) -> Iterator[SocketPlantServer]:
-    """A :class:`SocketPlantServer` for ``scenario``'s plant, serving in a thread until the
-    block ends."""
+    """A :class:`SocketPlantServer` for ``scenario``'s plant (with a camera stream on
+    ``camera_port``, 0: a free one), serving in a thread until the block ends."""
     scenario, path = load_scenario(scenario, list(overrides))
     core_kwargs.setdefault("servo_period_s", SERVO_PERIOD_S)
     core = core_for(scenario, path.parent, **core_kwargs)
     lines: list[str] = []
-    server = SocketPlantServer(core, announce=lines.append)
+    server = SocketPlantServer(core, announce=lines.append, camera_port=camera_port)
     stop = threading.Event()
     thread = threading.Thread(target=server.serve, args=(stop,), daemon=True)
     thread.start()

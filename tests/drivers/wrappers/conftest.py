@@ -9,14 +9,17 @@ from drivers.types import Command, Observation
 PERIOD_S = 0.02
 
 
-def run_ticks(driver: Driver, ticks: int) -> list[Observation]:
-    """Run ``ticks`` loop ticks (read, write command ``k``, advance) inside ``with driver``."""
+def run_ticks(driver: Driver, ticks: int, clock: FakeClock | None = None) -> list[Observation]:
+    """Run ``ticks`` loop ticks (read, write command ``k``, advance) inside ``with driver``;
+    with a fake ``clock``, move it one period per tick."""
     observations = []
     with driver:
         for k in range(ticks):
             observations.append(driver.read())
             driver.write(Command(k, (1.0, 0.0, 0.0), k * PERIOD_S))
             driver.advance(PERIOD_S)
+            if clock is not None:
+                clock.now_s += PERIOD_S
     return observations
 
 
@@ -45,15 +48,3 @@ class RealTimeLoopback(LoopbackDriver):
     @property
     def lockstep(self) -> bool:
         return False
-
-
-def run_real_time(driver: Driver, clock: FakeClock, ticks: int) -> list[Observation]:
-    """As :func:`run_ticks`, with the fake clock moving one period per tick."""
-    observations = []
-    with driver:
-        for k in range(ticks):
-            observations.append(driver.read())
-            driver.write(Command(k, (1.0, 0.0, 0.0), k * PERIOD_S))
-            driver.advance(PERIOD_S)
-            clock.now_s += PERIOD_S
-    return observations

@@ -10,7 +10,6 @@ from tests.drivers.wrappers.conftest import (
     FakeClock,
     RealTimeLoopback,
     applied,
-    run_real_time,
     run_ticks,
     seqs,
 )
@@ -73,7 +72,7 @@ def test_jitter_delays_each_frame_by_zero_to_jitter_samples_and_repeats_for_a_se
 def test_in_real_time_a_frame_arrives_at_the_first_read_after_its_latency() -> None:
     clock = FakeClock()
     driver = CameraDelay(RealTimeLoopback(), latency_s=0.03, period_s=PERIOD_S, clock=clock)
-    observations = run_real_time(driver, clock, 8)
+    observations = run_ticks(driver, 8, clock)
     assert not driver.lockstep
     # captured at t, due at t + 30 ms: the read at t + 40 ms is the first after it
     assert seqs(observations) == [-1, -1, *range(6)]

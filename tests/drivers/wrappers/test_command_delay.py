@@ -11,7 +11,6 @@ from tests.drivers.wrappers.conftest import (
     FakeClock,
     RealTimeLoopback,
     applied,
-    run_real_time,
     run_ticks,
     seqs,
 )
@@ -55,7 +54,7 @@ def test_a_command_overtaken_through_jitter_is_refused_downstream_and_counted() 
 def test_in_real_time_a_command_reaches_the_robot_at_the_first_call_after_its_latency() -> None:
     clock = FakeClock()
     driver = CommandDelay(RealTimeLoopback(), latency_s=0.01, period_s=PERIOD_S, clock=clock)
-    observations = run_real_time(driver, clock, 6)
+    observations = run_ticks(driver, 6, clock)
     # written at t, due at t + 10 ms: written to the plant at the next read (t + 20 ms),
     # applied by the advance after it, seen at the read after that
     assert applied(observations) == [-1, -1, 0, 1, 2, 3]

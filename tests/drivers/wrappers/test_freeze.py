@@ -10,7 +10,6 @@ from tests.drivers.wrappers.conftest import (
     FakeClock,
     RealTimeLoopback,
     applied,
-    run_real_time,
     run_ticks,
     seqs,
 )
@@ -51,4 +50,4 @@ def test_in_real_time_a_window_is_seconds_from_activation() -> None:
     clock = FakeClock()
     driver = Freeze(RealTimeLoopback(), windows_s=[(0.05, 0.03)], period_s=PERIOD_S, clock=clock)
     # reads at 0, 20, 40, 60, 80, 100 ms: only 60 ms lies in [50, 80) ms
-    assert seqs(run_real_time(driver, clock, 6)) == [0, 1, 2, 2, 4, 5]
+    assert seqs(run_ticks(driver, 6, clock)) == [0, 1, 2, 2, 4, 5]
