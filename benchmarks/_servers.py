@@ -42,6 +42,13 @@ def stop(proc: subprocess.Popen[str]) -> None:
 @contextmanager
 def socket_plant(*extra: str) -> Iterator[str]:
     """``hil-bench plant --transport socket`` on a free port; yields ``socket://host:port``."""
+    with socket_plant_address(*extra) as (host, port):
+        yield f"socket://{host}:{port}"
+
+
+@contextmanager
+def socket_plant_address(*extra: str) -> Iterator[tuple[str, int]]:
+    """``hil-bench plant --transport socket`` on a free port; yields its ``(host, port)``."""
     proc, match = start(
         [
             sys.executable,
@@ -57,7 +64,7 @@ def socket_plant(*extra: str) -> Iterator[str]:
         r"listening on (\S+):(\d+)",
     )
     try:
-        yield f"socket://{match.group(1)}:{match.group(2)}"
+        yield match.group(1), int(match.group(2))
     finally:
         stop(proc)
 

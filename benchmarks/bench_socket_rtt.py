@@ -24,45 +24,14 @@ from __future__ import annotations
 import argparse
 import platform
 import random
-import re
-import subprocess
-import sys
 import time
 
 import numpy as np
+from _servers import socket_plant_address
 
 from drivers.socket import SocketDriver
 from drivers.socket.messages import State, StateRequest
 from drivers.types import Command
-
-
-def start_plant(rate_hz: float) -> tuple[subprocess.Popen[str], str, int]:
-    """The plant server process and the address it announced."""
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "hil_bench.cli",
-            "plant",
-            "--transport",
-            "socket",
-            "--port",
-            "0",
-            "--servo-rate-hz",
-            str(rate_hz),
-            "--watchdog-ms",
-            "1000",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    assert proc.stdout is not None
-    for line in proc.stdout:
-        match = re.search(r"listening on (\S+):(\d+)", line)
-        if match:
-            return proc, match.group(1), int(match.group(2))
-    raise RuntimeError("the plant server exited before announcing its port")
 
 
 def stats_us(values_s: list[float]) -> str:
@@ -110,12 +79,9 @@ def main() -> int:
     )
     print("client: SocketDriver in real time; server: hil-bench plant subprocess")
     for rate_hz in (float(r) for r in args.rates.split(",")):
-        proc, host, port = start_plant(rate_hz)
-        try:
+        plant = socket_plant_address("--servo-rate-hz", str(rate_hz), "--watchdog-ms", "1000")
+        with plant as (host, port):
             result = measure(host, port, args.n, 1.0 / rate_hz)
-        finally:
-            proc.terminate()
-            proc.wait(timeout=10)
         print(f"\nservo {rate_hz:g} Hz ({1e3 / rate_hz:.1f} ms cycle):")
         print(f"  ack   VEL -> ACK                 {stats_us(result['ack'])}")
         print(f"  state STATE? -> STATE            {stats_us(result['state'])}")
