@@ -1,4 +1,4 @@
-"""Small builders the tests share: a plant service and a driver from a scenario."""
+"""Small builders the tests share: a plant service and a driver from a scenario, a fake clock."""
 
 from __future__ import annotations
 
@@ -30,3 +30,13 @@ def driver_for(
 
         scenario, _ = load_scenario("paper-static")
     return default_registry().create(uri, driver_context(scenario, base_dir, options))
+
+
+class FakeClock:
+    """A monotonic clock advanced by hand (no sleeping), s."""
+
+    def __init__(self, now_s: float = 50.0) -> None:
+        self.now_s = now_s
+
+    def __call__(self) -> float:
+        return self.now_s

@@ -18,6 +18,7 @@ from hil_bench.scenarios import load_scenario
 from hil_bench.scenarios.plant import plant_config_from_scenario
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.types import RobotStatus
+from tests.helpers import FakeClock
 
 SCENARIO, _ = load_scenario("paper-static")
 
@@ -73,16 +74,8 @@ def test_an_observation_reports_the_last_applied_command() -> None:
     assert observations[2].robot_state.last_applied_stamp_s == pytest.approx(0.02)
 
 
-class _FakeWallClock:
-    def __init__(self) -> None:
-        self.now_s = 100.0
-
-    def __call__(self) -> float:
-        return self.now_s
-
-
 def test_real_time_mode_advances_the_plant_with_the_wall_clock() -> None:
-    clock = _FakeWallClock()
+    clock = FakeClock(100.0)
     driver = _sim(time_mode="realtime", clock=clock)
     with driver:
         assert not driver.lockstep

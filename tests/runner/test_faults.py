@@ -13,6 +13,7 @@ from hil_bench.errors import ConfigError
 from hil_bench.runner.faults import wrap_faults
 from hil_bench.scenarios.schema import FaultsSpec
 from tests.drivers.wrappers.conftest import PERIOD_S, run_ticks
+from tests.helpers import FakeClock
 
 
 def _wrapped(run_seed: int = 3, **faults: Any) -> Driver:
@@ -90,21 +91,11 @@ def test_the_same_seed_injects_the_same_faults_and_faults_seed_wins() -> None:
     assert first == run(run_seed=4, seed=3, **faults)  # [faults] seed wins over the run's
 
 
-class _WallClock:
-    """A fake monotonic clock, advanced by hand (no sleeping)."""
-
-    def __init__(self) -> None:
-        self.now_s = 50.0
-
-    def __call__(self) -> float:
-        return self.now_s
-
-
 def test_in_real_time_delays_are_milliseconds_on_the_clock() -> None:
     from hil_bench.scenarios import load_scenario
     from tests.helpers import driver_for
 
-    clock = _WallClock()
+    clock = FakeClock()
     scenario, _ = load_scenario("paper-static")
     inner = driver_for("sim?time_mode=realtime", scenario, clock=clock)
     driver = wrap_faults(

@@ -1,10 +1,11 @@
-"""Shared plant for the wrapper tests: the loopback double, a fake clock, a tick runner."""
+"""Shared plant for the wrapper tests: the loopback double, a tick runner."""
 
 from __future__ import annotations
 
 from drivers.base import Driver
 from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
+from tests.helpers import FakeClock
 
 PERIOD_S = 0.02
 
@@ -30,16 +31,6 @@ def seqs(observations: list[Observation]) -> list[int]:
 def applied(observations: list[Observation]) -> list[int]:
     """``robot_state.last_applied_seq`` of each observation."""
     return [o.robot_state.last_applied_seq for o in observations]  # type: ignore[union-attr]
-
-
-class FakeClock:
-    """A monotonic clock advanced by hand (no sleeping), s."""
-
-    def __init__(self, now_s: float = 50.0) -> None:
-        self.now_s = now_s
-
-    def __call__(self) -> float:
-        return self.now_s
 
 
 class RealTimeLoopback(LoopbackDriver):

@@ -7,12 +7,12 @@ from drivers.wrappers import CameraDelay
 from hil_bench.errors import ConfigError
 from tests.drivers.wrappers.conftest import (
     PERIOD_S,
-    FakeClock,
     RealTimeLoopback,
     applied,
     run_ticks,
     seqs,
 )
+from tests.helpers import FakeClock
 
 
 def test_a_latency_of_k_samples_delivers_the_frame_captured_k_samples_ago() -> None:

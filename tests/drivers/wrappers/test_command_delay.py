@@ -8,12 +8,12 @@ from drivers.wrappers import CommandDelay
 from hil_bench.errors import ConfigError
 from tests.drivers.wrappers.conftest import (
     PERIOD_S,
-    FakeClock,
     RealTimeLoopback,
     applied,
     run_ticks,
     seqs,
 )
+from tests.helpers import FakeClock
 
 
 def test_a_latency_of_k_samples_applies_each_command_k_samples_later() -> None:

@@ -7,12 +7,12 @@ from drivers.wrappers import CameraDelay, Freeze
 from hil_bench.errors import ConfigError
 from tests.drivers.wrappers.conftest import (
     PERIOD_S,
-    FakeClock,
     RealTimeLoopback,
     applied,
     run_ticks,
     seqs,
 )
+from tests.helpers import FakeClock
 
 
 def test_a_frozen_camera_repeats_the_same_frame_for_its_window() -> None:

@@ -6,7 +6,8 @@ import pytest
 
 from drivers.wrappers.timebase import Timebase
 from hil_bench.errors import ConfigError
-from tests.drivers.wrappers.conftest import PERIOD_S, FakeClock
+from tests.drivers.wrappers.conftest import PERIOD_S
+from tests.helpers import FakeClock
 
 
 def _lockstep() -> Timebase:
