@@ -38,7 +38,8 @@ import math
 from collections import deque
 from collections.abc import Callable
 
-from drivers.base import Driver, DriverState
+from drivers.base import Driver
+from drivers.lifecycle import DriverState
 from drivers.types import Command, Observation
 from hil_bench.errors import HilBenchError, LinkError, LinkTimeoutError
 from hil_bench.runner.controller import EyeHandController
