@@ -202,7 +202,10 @@ class Driver(DriverLifecycle, ABC):
         if self._state is not DriverState.ACTIVE:
             self._require("write", (DriverState.ACTIVE,))
         velocity = cmd.velocity_mm_s
-        if len(velocity) != 3 or not all(math.isfinite(v) for v in velocity):
+        isfinite = math.isfinite
+        if len(velocity) != 3 or not (
+            isfinite(velocity[0]) and isfinite(velocity[1]) and isfinite(velocity[2])
+        ):
             self._refused += 1
             raise LimitError(f"{self.name}: command {cmd.seq}: velocity {velocity!r} mm/s")
         if not math.isfinite(cmd.stamp_s):

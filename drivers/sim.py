@@ -57,24 +57,25 @@ _OPTIONS = ("gui", "deliver_frames", "clock")
 
 def observation_from_sample(seq: int, sample: PlantSample) -> Observation:
     """The :class:`Observation` (numbered ``seq``) of a plant service's sample."""
+    # positional arguments in field order: this runs every tick
     return Observation(
-        seq=seq,
-        stamp_s=sample.capture_time_s,
-        hand_px=sample.hand_px,
-        target_px=sample.target_px,
-        frame=sample.frame,
-        robot_state=RobotState(
-            hand_mm=sample.hand_mm,
-            joints_rad=sample.joints,
-            status=sample.status,
-            last_applied_seq=sample.last_applied_seq,
-            last_applied_stamp_s=sample.last_applied_time_s,
+        seq,
+        sample.capture_time_s,
+        sample.hand_px,
+        sample.target_px,
+        sample.frame,
+        RobotState(
+            sample.hand_mm,
+            sample.joints,
+            sample.status,
+            sample.last_applied_seq,
+            sample.last_applied_time_s,
         ),
-        truth=Truth(
-            hand_px_true=sample.hand_px_true,
-            jacobian_px_per_mm=sample.jacobian_px_per_mm,
-            applied_velocity_mm_s=sample.applied_velocity_mm_s,
-            target_px_true=sample.target_px_true,
+        Truth(
+            sample.hand_px_true,
+            sample.jacobian_px_per_mm,
+            sample.applied_velocity_mm_s,
+            sample.target_px_true,
         ),
     )
 

@@ -50,14 +50,49 @@ from hil_bench.types import PixelXY, RobotStatus, Vector3
 __all__ = ["Supervisor", "link_stop", "stop_robot"]
 
 _EDGE = 3  # samples averaged at each end of a window (the image noise is per sample)
+_AT_LIMIT = 1.0 - 1e-9  # |u| at least this fraction of u_max is saturated
+_CHECK_EVERY = 5  # the window rules look every this many fresh samples
+_isfinite = math.isfinite
+_LIMIT = int(RobotStatus.LIMIT_ACTIVE)
 _BAD_STATUS = RobotStatus.WATCHDOG_STOP | RobotStatus.FAULT
 
 
-def _mean(points: list[PixelXY]) -> PixelXY:
-    return (
-        sum(p[0] for p in points) / len(points),
-        sum(p[1] for p in points) / len(points),
-    )
+# one fresh sample: (hand x, hand y, target x, target y, error, u_x, u_y, |U|)
+_Sample = tuple[float, float, float, float, float, float, float, float]
+
+
+class _Window:
+    """The last ``n + 1`` fresh samples, with running sums of the controls (O(1) a tick)."""
+
+    __slots__ = ("items", "size", "sum_speed", "sum_ux", "sum_uy")
+
+    def __init__(self, n: int) -> None:
+        self.items: deque[_Sample] = deque()
+        self.size = n + 1
+        self.sum_ux = self.sum_uy = self.sum_speed = 0.0
+
+    def push(self, sample: _Sample) -> bool:
+        """Add ``sample``; True once the window is full."""
+        items = self.items
+        items.append(sample)
+        self.sum_ux += sample[5]
+        self.sum_uy += sample[6]
+        self.sum_speed += sample[7]
+        if len(items) > self.size:
+            old = items.popleft()
+            self.sum_ux -= old[5]
+            self.sum_uy -= old[6]
+            self.sum_speed -= old[7]
+        return len(items) == self.size
+
+    def ends(self) -> tuple[_Sample, _Sample]:
+        """The means of every field over the first three and the last three samples."""
+        items = self.items
+        a, b, c, x, y, z = items[0], items[1], items[2], items[-3], items[-2], items[-1]
+        k = 1.0 / _EDGE
+        first = tuple((a[i] + b[i] + c[i]) * k for i in range(8))
+        last = tuple((x[i] + y[i] + z[i]) * k for i in range(8))
+        return first, last  # type: ignore[return-value]
 
 
 class Supervisor:
@@ -88,8 +123,10 @@ class Supervisor:
         adrc = controller.adrc
         self._j_sign = (math.copysign(1.0, adrc.x.j_hat), math.copysign(1.0, adrc.y.j_hat))
         self._u_max = (adrc.x.u_max, adrc.y.u_max)
-        self._direction_ticks = max(2 * _EDGE, round(spec.direction_window_s / period_s))
-        self._stall_ticks = max(2 * _EDGE, round(spec.stall_s / period_s))
+        direction_n = max(2 * _EDGE, round(spec.direction_window_s / period_s))
+        stall_n = max(2 * _EDGE, round(spec.stall_s / period_s))
+        self._direction = _Window(direction_n)
+        self._stall = self._direction if stall_n == direction_n else _Window(stall_n)
         self._newest_seq = -1
         self._newest_stamp_s = -math.inf
         self._no_fresh = 0
@@ -97,10 +134,9 @@ class Supervisor:
         self._saturated = 0
         self._disabled = 0
         self._first: tuple[float, float] | None = None  # (loop time, plant stamp), real time
-        # (hand, target, error, u_x, u_y, |U|) of the recent fresh observations with features
-        self._window: deque[tuple[PixelXY, PixelXY, float, float, float, float]] = deque(
-            maxlen=max(self._direction_ticks, self._stall_ticks) + 1
-        )
+        self._pushed = 0
+        self._status: RobotStatus | None = None  # the last status checked, and its bits
+        self._limited = False
         self._fresh = False
         self._hand: PixelXY | None = None
         self._target: PixelXY | None = None
@@ -118,7 +154,8 @@ class Supervisor:
         velocity = self.controller.control(obs, tick)
         if not self.spec.enabled:
             return velocity
-        if not all(math.isfinite(v) for v in velocity):
+        vx, vy, vz = velocity
+        if not (_isfinite(vx) and _isfinite(vy) and _isfinite(vz)):
             raise RunStopped(
                 "non_finite_control",
                 f"the controller computed a non-finite velocity {velocity} mm/s at sample "
@@ -146,7 +183,9 @@ class Supervisor:
                 )
         state = obs.robot_state
         if state is not None:  # the robot's own report, current even when the camera is not
-            self._check_status(state.status, fresh, tick)
+            status = state.status
+            if status is not self._status or self._disabled:  # (IntFlag ops are slow)
+                self._check_status(status, fresh, tick)
         self._hand, self._target = obs.hand_px, obs.target_px
         if self._hand is None or self._target is None:
             self._missing += 1
@@ -173,6 +212,7 @@ class Supervisor:
                     "watchdog stopped it (the plant's watchdog_ms)",
                 )
             raise RunStopped("robot_fault", f"the robot reports FAULT at sample {tick.index}")
+        self._status, self._limited = status, bool(int(status) & _LIMIT)
         if status & RobotStatus.ENABLED:
             self._disabled = 0
             return
@@ -201,53 +241,58 @@ class Supervisor:
     # -- rules on the control ------------------------------------------------------------
     def _check_control(self, velocity: Vector3, obs: Observation, tick: Tick) -> None:
         spec, h = self.spec, self.period_s
-        u_x, u_y = self.controller.u_mm_s
-        at_limit = any(
-            u_max is not None and abs(u) >= u_max * (1.0 - 1e-9)
-            for u, u_max in zip((u_x, u_y), self._u_max, strict=True)
+        controller = self.controller
+        u_x, u_y = controller.u_mm_s
+        max_x, max_y = self._u_max
+        at_limit = (max_x is not None and abs(u_x) >= max_x * _AT_LIMIT) or (
+            max_y is not None and abs(u_y) >= max_y * _AT_LIMIT
         )
-        state = obs.robot_state
-        limited = state is not None and bool(state.status & RobotStatus.LIMIT_ACTIVE)
-        self._saturated = self._saturated + 1 if at_limit or limited else 0
-        if self._saturated * h > spec.saturated_s + 1e-9:
-            what = "the control at its saturation limit" if at_limit else "the plant limiting it"
-            raise RunStopped(
-                "saturated",
-                f"{what} for {self._saturated * h:.2f} s (u = ({u_x:.1f}, {u_y:.1f}) mm/s; "
-                f"limit supervise.saturated_s = {spec.saturated_s} s)",
-            )
+        limited = obs.robot_state is not None and self._limited
+        if at_limit or limited:
+            self._saturated += 1
+            if self._saturated * h > spec.saturated_s + 1e-9:
+                what = (
+                    "the control at its saturation limit" if at_limit else "the plant limiting it"
+                )
+                raise RunStopped(
+                    "saturated",
+                    f"{what} for {self._saturated * h:.2f} s (u = ({u_x:.1f}, {u_y:.1f}) mm/s; "
+                    f"limit supervise.saturated_s = {spec.saturated_s} s)",
+                )
+        else:
+            self._saturated = 0
         hand, target = self._hand, self._target
-        if hand is None or target is None or not self._fresh or self.controller.held:
+        if hand is None or target is None or not self._fresh or controller.held:
             return
-        error = math.hypot(target[0] - hand[0], target[1] - hand[1])
-        self._window.append((hand, target, error, u_x, u_y, math.hypot(*velocity)))
-        self._check_direction(tick)
-        self._check_stall(tick)
+        hx, hy = hand
+        tx, ty = target
+        sample = (hx, hy, tx, ty, math.hypot(tx - hx, ty - hy), u_x, u_y, math.hypot(*velocity))
+        self._pushed += 1
+        check = self._pushed % _CHECK_EVERY == 0  # the window rules look every 5th sample
+        direction_full = self._direction.push(sample)
+        stall_full = direction_full if self._stall is self._direction else self._stall.push(sample)
+        if check and direction_full:
+            self._check_direction(tick)
+        if check and stall_full:
+            self._check_stall(tick)
 
     def _check_direction(self, tick: Tick) -> None:
-        n = self._direction_ticks
-        if len(self._window) <= n:
-            return
-        recent = list(self._window)[-(n + 1) :]
-        first, last = recent[:_EDGE], recent[-_EDGE:]
-        hand0, hand1 = _mean([r[0] for r in first]), _mean([r[0] for r in last])
-        limit_px = self.spec.direction_px
-        for axis, name in ((0, "x"), (1, "y")):
-            u_mean = sum(r[3] if axis == 0 else r[4] for r in recent) / len(recent)
-            expected = self._j_sign[axis] * u_mean
-            moved = hand1[axis] - hand0[axis]
+        window, limit_px = self._direction, self.spec.direction_px
+        n = len(window.items)
+        first, last = window.ends()
+        for axis, name, u_sum in ((0, "x", window.sum_ux), (1, "y", window.sum_uy)):
+            expected = self._j_sign[axis] * u_sum
+            moved = last[axis] - first[axis]
             if expected != 0.0 and math.copysign(1.0, expected) * moved < -limit_px:
                 raise RunStopped(
                     "wrong_direction",
                     f"image {name}: the hand moved {moved:+.1f} px over "
                     f"{self.spec.direction_window_s} s against the command (mean u_{name} "
-                    f"{u_mean:+.1f} mm/s) at sample {tick.index}: a wrong control direction "
+                    f"{u_sum / n:+.1f} mm/s) at sample {tick.index}: a wrong control direction "
                     f"(limit supervise.direction_px = {limit_px} px)",
                 )
-        target0, target1 = _mean([r[1] for r in first]), _mean([r[1] for r in last])
-        error0 = sum(r[2] for r in first) / _EDGE
-        error1 = sum(r[2] for r in last) / _EDGE
-        target_moved = math.dist(target0, target1)
+        error0, error1 = first[4], last[4]
+        target_moved = math.hypot(last[2] - first[2], last[3] - first[3])
         if error1 - error0 > limit_px + target_moved:
             raise RunStopped(
                 "diverging",
@@ -257,22 +302,18 @@ class Supervisor:
             )
 
     def _check_stall(self, tick: Tick) -> None:
-        n = self._stall_ticks
-        if len(self._window) <= n:
+        window, spec = self._stall, self.spec
+        speed = window.sum_speed / len(window.items)
+        if speed <= spec.stall_mm_s:
             return
-        recent = list(self._window)[-(n + 1) :]
-        speed = sum(r[5] for r in recent) / len(recent)
-        if speed <= self.spec.stall_mm_s:
-            return
-        moved = math.dist(
-            _mean([r[0] for r in recent[:_EDGE]]), _mean([r[0] for r in recent[-_EDGE:]])
-        )
-        if moved < self.spec.stall_px:
+        first, last = window.ends()
+        moved = math.hypot(last[0] - first[0], last[1] - first[1])
+        if moved < spec.stall_px:
             raise RunStopped(
                 "hand_stalled",
-                f"commanded {speed:.0f} mm/s on average for {self.spec.stall_s} s, the hand "
+                f"commanded {speed:.0f} mm/s on average for {spec.stall_s} s, the hand "
                 f"moved {moved:.1f} px in the image (limits supervise.stall_mm_s = "
-                f"{self.spec.stall_mm_s}, stall_px = {self.spec.stall_px}) at sample {tick.index}",
+                f"{spec.stall_mm_s}, stall_px = {spec.stall_px}) at sample {tick.index}",
             )
 
 

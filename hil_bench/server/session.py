@@ -205,21 +205,21 @@ class ServoSession:
             hand_true = plant.hand_image_px()
         self._report_seq += 1
         time_s = plant.time_s
-        return PlantSample(
-            seq=self._report_seq,
-            plant_time_s=time_s,
-            hand_mm=plant.hand_position_mm(),
-            joints=plant.joint_positions(),
-            status=self.status,
-            last_applied_seq=self._applied_seq,
-            last_applied_time_s=self._applied_time_s,
-            applied_velocity_mm_s=plant.last_applied_velocity_mm_s,
-            hand_px=hand_px,
-            target_px=target_px,
-            capture_time_s=time_s,
-            stop_reason=self.stop_reason,
-            hand_px_true=hand_true,
-            target_px_true=plant.target_image_px(),
-            jacobian_px_per_mm=plant.true_image_jacobian_px_per_mm(),
-            frame=plant.render_frame() if with_frame else None,
+        return PlantSample(  # positional: this runs every tick (fields in declaration order)
+            self._report_seq,
+            time_s,
+            plant.hand_position_mm(),
+            plant.joint_positions(),
+            self.status,
+            self._applied_seq,
+            self._applied_time_s,
+            plant.last_applied_velocity_mm_s,
+            hand_px,
+            target_px,
+            time_s,
+            self.stop_reason,
+            hand_true,
+            plant.target_image_px(),
+            plant.true_image_jacobian_px_per_mm(),
+            plant.render_frame() if with_frame else None,
         )
