@@ -15,7 +15,7 @@ from hil_bench.cli import main
 from hil_bench.telemetry import RUN_LOG_FILENAME, read_run_log, read_run_meta
 
 SHIPPED = ("paper-circle", "paper-experiment", "paper-static")
-QUICK_RUN = ("--set", "run.duration_s=0.4", "--no-figures", "--no-progress")
+QUICK_RUN = ("--set", "run.duration_s=0.4", "--set", "expect={}", "--no-figures", "--no-progress")
 
 
 def _single_error_line(err: str) -> str:
@@ -195,3 +195,42 @@ def test_a_plant_server_that_is_not_there_is_one_line_naming_its_address(
         f"hil-bench: error: cannot connect to the plant server 127.0.0.1:{port}: "
     )
     assert not (tmp_path / "r").exists()  # nothing written for a run that never started
+
+
+def test_a_run_that_misses_an_expectation_exits_1_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(
+        [
+            "run",
+            "--set",
+            "expect.final_error_px=0.1",
+            "--out",
+            str(tmp_path / "r"),
+            "--no-figures",
+            "--no-progress",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "expect final_error_px: 0.2406 <= 0.1 px  FAIL" in out
+    assert "verdict: FAIL (final_error_px)" in out
+
+
+def test_a_run_the_supervisor_stops_exits_3_with_its_reason(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(
+        [
+            "run",
+            "--set",
+            'controller.pairing={x="-x", y="+y"}',
+            "--out",
+            str(tmp_path / "r"),
+            "--no-figures",
+            "--no-progress",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 3
+    assert "stopped by the supervisor: wrong_direction: image x:" in out

@@ -47,6 +47,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         timing_report,
         write_timing_report,
     )
+    from hil_bench.telemetry.verdicts import format_verdicts
 
     scenario, path = load_scenario(args.scenario, _run_overrides(args))
     out = (
@@ -68,7 +69,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"driver {scenario.run.driver}, seed {scenario.run.seed}; "
         f"ended by {result.reason} after {result.wall_s:.2f} s"
     )
+    if result.stop is not None:
+        print(f"stopped by the supervisor: {result.stop.reason}: {result.stop.message}")
     print(format_summary(result.summary))
+    if result.verdicts:
+        print(format_verdicts(result.verdicts))
     print(f"log: {result.log_path}")
     if result.figures:
         print(f"figures: {', '.join(p.name for p in result.figures)} in {result.out_dir}")
@@ -79,7 +84,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(format_timing_report(report))
         written = write_timing_report(report, result.out_dir, plot=not args.no_figures)
         print(f"timing report: {', '.join(str(p) for p in written)}")
-    return 130 if result.reason == "interrupted" else 0
+    return result.exit_code
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
