@@ -89,9 +89,8 @@ def main() -> None:
         print(f"  {name:20s} {value:12,.0f}")
     if len(counts) == 2:
         before, after = counts.values()
-        print(
-            f"  after / before = {after / before:.3f}  (throughput ratio about {before / after:.3f})"
-        )
+        ratio = after / before
+        print(f"  after / before = {ratio:.3f}  (throughput about {1.0 / ratio:.3f} x before)")
 
 
 if __name__ == "__main__":
