@@ -36,7 +36,6 @@ def _run_overrides(args: argparse.Namespace) -> list[str]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    import time
     from pathlib import Path
 
     from hil_bench.runner import run_scenario
@@ -50,15 +49,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from hil_bench.telemetry.verdicts import format_verdicts
 
     scenario, path = load_scenario(args.scenario, _run_overrides(args))
-    out = (
-        Path(args.out)
-        if args.out
-        else Path("runs") / scenario.name / time.strftime("%Y%m%d-%H%M%S")
-    )
+    default_parent = None if args.out else Path("runs") / scenario.name
     driver_options = {"gui": True} if args.gui else None
     result = run_scenario(
         scenario,
-        out,
+        args.out,
+        new_folder_in=default_parent,
         base_dir=path.parent,
         figures=not args.no_figures,
         progress=not args.no_progress,

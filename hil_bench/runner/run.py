@@ -25,11 +25,12 @@ from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
 from hil_bench.controllers.pairing import AxisPairing, default_pairing
-from hil_bench.errors import LinkError, ScenarioError
+from hil_bench.errors import ConfigError, LinkError, ScenarioError
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.detection import FrameDetector
 from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.markers import marker_features
+from hil_bench.runner.outdir import claim_run_dir, new_run_dir
 from hil_bench.runner.rows import RowBuilder
 from hil_bench.runner.supervisor import Supervisor, link_stop, stop_robot
 from hil_bench.runtime.loop import (
@@ -119,8 +120,9 @@ def _threshold_stop(threshold_px: float) -> Callable[[Observation, Tick], bool]:
 
 def run_scenario(
     scenario: Scenario,
-    out_dir: str | Path,
+    out_dir: str | Path | None,
     *,
+    new_folder_in: str | Path | None = None,
     base_dir: Path | None = None,
     figures: bool = True,
     progress: bool = False,
@@ -131,7 +133,10 @@ def run_scenario(
 
     Args:
         scenario: the validated scenario (its ``run.driver`` names the driver).
-        out_dir: the run's output folder (created once the driver is configured).
+        out_dir: the run's output folder (created once the driver is configured; refused
+            if it holds a run already).
+        new_folder_in: instead of ``out_dir``, a new ``YYYYmmdd-HHMMSS`` folder made
+            exclusively in this one (``hil-bench run``'s default).
         base_dir: folder that relative paths in the scenario are relative to.
         figures: write the PNG figures.
         progress: show a progress bar (tqdm, on stderr).
@@ -157,8 +162,16 @@ def run_scenario(
         if run.time_mode == "realtime" or not driver.lockstep
         else TimeMode.LOCKSTEP
     )
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        if new_folder_in is not None:
+            out = new_run_dir(new_folder_in)
+        elif out_dir is not None:
+            out = claim_run_dir(out_dir)
+        else:
+            raise ConfigError("run_scenario: give out_dir or new_folder_in")
+    except BaseException:
+        driver.close()
+        raise
     meta: dict[str, Any] = {
         "scenario": scenario.model_dump(mode="json"),
         "controller_params": params.to_dict(),
