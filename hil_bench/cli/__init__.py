@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     runs.add_sweep(sub)
     plant.add_plant(sub)
     runs.add_scenarios(sub)
+    runs.add_summarize(sub)
     adrc.add_presets(sub)
     adrc.add_period(sub)
     adrc.add_ideal(sub)

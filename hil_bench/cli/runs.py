@@ -11,7 +11,7 @@ from .options import add_set_option
 if TYPE_CHECKING:
     from .options import Subcommands
 
-__all__ = ["add_run", "add_scenarios", "add_sweep", "add_timing"]
+__all__ = ["add_run", "add_scenarios", "add_summarize", "add_sweep", "add_timing"]
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -197,3 +197,28 @@ def add_scenarios(sub: Subcommands) -> None:
     """``hil-bench scenarios``."""
     scenarios = sub.add_parser("scenarios", help="list the shipped scenarios")
     scenarios.set_defaults(func=_cmd_scenarios)
+
+
+def _cmd_summarize(args: argparse.Namespace) -> int:
+    from hil_bench.runner.summarize import summarize_run_dir
+    from hil_bench.telemetry import format_summary
+    from hil_bench.telemetry.verdicts import format_verdicts
+
+    result = summarize_run_dir(args.run_dir, figures=not args.no_figures)
+    print(f"{result.out_dir}: ended by {result.reason}")
+    print(format_summary(result.summary))
+    if result.verdicts:
+        print(format_verdicts(result.verdicts))
+    if result.figures:
+        print(f"figures: {', '.join(p.name for p in result.figures)} in {result.out_dir}")
+    return result.exit_code
+
+
+def add_summarize(sub: Subcommands) -> None:
+    """``hil-bench summarize RUN_DIR``."""
+    summarize = sub.add_parser(
+        "summarize", help="rebuild a run's summary, verdicts and figures from its log"
+    )
+    summarize.add_argument("run_dir", help="a run's output folder (run.csv and meta.json)")
+    summarize.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    summarize.set_defaults(func=_cmd_summarize)

@@ -12,11 +12,9 @@ first tick and completed with the summary (in its ``summary`` key) at the end.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +29,7 @@ from hil_bench.runner.detection import FrameDetector
 from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.markers import marker_features
 from hil_bench.runner.outdir import claim_run_dir, new_run_dir
+from hil_bench.runner.result import RunResult, finish_run
 from hil_bench.runner.rows import RowBuilder
 from hil_bench.runner.supervisor import Supervisor, link_stop, stop_robot
 from hil_bench.runtime.loop import (
@@ -46,36 +45,10 @@ from hil_bench.scenarios.schema import Scenario
 from hil_bench.telemetry import (
     RUN_LOG_FILENAME,
     RunLogWriter,
-    RunSummary,
     collect_versions,
-    read_run_log,
-    summarize_run,
-    summary_to_dict,
     write_run_meta,
 )
-from hil_bench.telemetry.verdicts import Verdict, exit_code, judge
 from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
-
-
-@dataclass
-class RunResult:
-    """What a run produced."""
-
-    summary: RunSummary
-    out_dir: Path
-    log_path: Path
-    reason: str
-    wall_s: float
-    figures: list[Path] = field(default_factory=list)
-    loop: LoopResult | None = None
-    counts: dict[str, Any] = field(default_factory=dict)
-    stop: RunStopped | None = None
-    """What the supervisor stopped the run for (reason ``supervisor``), else None."""
-    verdicts: list[Verdict] = field(default_factory=list)
-    """One per criterion of the scenario's ``[expect]`` table."""
-    exit_code: int = 0
-    """The run's exit status (docs/verdicts.md): 0 pass, 1 expectation failed, 3 stopped by
-    the supervisor, 130 interrupted."""
 
 
 def controller_params(scenario: Scenario, base_dir: Path | None = None) -> ControllerParams:
@@ -241,7 +214,7 @@ def run_scenario(
             meta["counts"] = _counts(driver, controller, rows)
             if stop is not None:
                 meta["supervisor"] = {"reason": stop.reason, "message": stop.message}
-            result = _finish(out, log_path, scenario, meta, reason, wall_s, figures)
+            result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures)
             result.loop = loop_result
             result.stop = stop
             result.counts = meta["counts"]
@@ -276,41 +249,6 @@ def _progress_bar(total: int, name: str) -> Any:
     from tqdm import tqdm
 
     return tqdm(total=total, desc=name, unit="sample", leave=False, mininterval=0.5)
-
-
-def _finish(
-    out: Path,
-    log_path: Path,
-    scenario: Scenario,
-    meta: dict[str, Any],
-    reason: str,
-    wall_s: float,
-    figures: bool,
-) -> RunResult:
-    columns = read_run_log(log_path)
-    summary = summarize_run(
-        columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
-    )
-    verdicts = judge(scenario.expect.model_dump(), summary, columns, meta.get("counts", {}))
-    code = exit_code(reason, verdicts)
-    meta.update(
-        {
-            "stop_reason": reason,
-            "wall_s": wall_s,
-            "summary": summary_to_dict(summary),
-            "verdicts": [dataclasses.asdict(v) for v in verdicts],
-            "exit_code": code,
-        }
-    )
-    write_run_meta(out, meta)
-    written: list[Path] = []
-    if figures and len(columns.get("sample", ())) > 1:
-        from hil_bench.telemetry.figures import write_figures
-
-        written = write_figures(columns, out, scenario.run.figures)
-    return RunResult(
-        summary, out, log_path, reason, wall_s, written, verdicts=verdicts, exit_code=code
-    )
 
 
 __all__ = [

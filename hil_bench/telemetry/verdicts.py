@@ -10,7 +10,8 @@ code  meaning
 ====  =====================================================
 0     the run completed and every expectation held
 1     an expectation failed
-2     an error (a bad scenario, option or link at start-up)
+2     an error (a bad scenario, option or link at start-up), or a run that was
+      killed before it finished (``hil-bench summarize``)
 3     the supervisor stopped the run
 130   interrupted (Ctrl-C)
 ====  =====================================================
@@ -178,6 +179,6 @@ def exit_code(reason: str, verdicts: list[Verdict]) -> int:
         return EXIT_INTERRUPTED
     if reason == "supervisor":
         return EXIT_SUPERVISOR
-    if reason == "error":
+    if reason in ("error", "killed"):  # killed: the run did not complete
         return EXIT_ERROR
     return EXIT_PASS if all(v.passed for v in verdicts) else EXIT_EXPECTATION

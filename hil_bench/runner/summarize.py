@@ -1,0 +1,44 @@
+"""``hil-bench summarize RUN_DIR``: the summary, verdicts and figures of a run, rebuilt.
+
+A run writes its log row by row and ``meta.json`` (with the whole scenario) before
+its first tick, so a run that was killed keeps both; this rebuilds what its end
+would have written. A run that did not finish (no ``stop_reason`` in its
+``meta.json``) is reported as ``killed`` and exits 2: it did not complete.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from hil_bench.errors import ConfigError
+from hil_bench.runner.result import RunResult, finish_run
+from hil_bench.scenarios.schema import Scenario
+from hil_bench.telemetry import META_FILENAME, RUN_LOG_FILENAME, read_run_meta
+
+__all__ = ["summarize_run_dir"]
+
+
+def summarize_run_dir(run_dir: str | Path, *, figures: bool = True) -> RunResult:
+    """Rebuild the summary, verdicts and figures of the run in ``run_dir``.
+
+    Raises:
+        ConfigError: the folder has no run log or no ``meta.json``, or its scenario
+            does not validate.
+    """
+    out = Path(run_dir)
+    log_path = out / RUN_LOG_FILENAME
+    for needed in (log_path, out / META_FILENAME):
+        if not needed.is_file():
+            raise ConfigError(f"{out}: no {needed.name}; is it a hil-bench run folder?")
+    meta = read_run_meta(out)
+    try:
+        scenario = Scenario.model_validate(meta.get("scenario"))
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise ConfigError(f"{out / META_FILENAME}: scenario.{where}: {first['msg']}") from None
+    reason = str(meta.get("stop_reason", "killed"))
+    wall_s = float(meta.get("wall_s", float("nan")))
+    return finish_run(out, log_path, scenario, meta, reason, wall_s, figures)

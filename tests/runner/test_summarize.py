@@ -1,0 +1,64 @@
+"""hil-bench summarize: a killed run's summary, verdicts and figures rebuilt from its log."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hil_bench.cli import main
+from hil_bench.errors import ConfigError
+from hil_bench.runner.summarize import summarize_run_dir
+from hil_bench.telemetry import read_run_meta
+from hil_bench.telemetry.verdicts import EXIT_ERROR
+from tests.runner.conftest import run_shipped
+
+
+def test_a_finished_run_summarizes_to_the_same_numbers(tmp_path: Path) -> None:
+    result, _ = run_shipped("paper-static", tmp_path)
+    again = summarize_run_dir(tmp_path, figures=False)
+    assert again.summary == result.summary
+    assert again.verdicts == result.verdicts
+    assert again.exit_code == result.exit_code == 0
+
+
+_KILLED_RUN = """
+import os, sys
+from hil_bench.telemetry import runlog
+write = runlog.RunLogWriter.write
+def dying_write(self, row):
+    write(self, row)
+    if self.rows_written == 250:
+        os._exit(137)  # killed: no clean-up runs, as after SIGKILL
+runlog.RunLogWriter.write = dying_write
+from hil_bench.cli import main
+main(["run", "--out", sys.argv[1], "--no-figures", "--no-progress"])
+"""
+
+
+def test_a_killed_run_keeps_its_log_and_summarize_rebuilds_the_rest(tmp_path: Path) -> None:
+    out = tmp_path / "killed"
+    run = subprocess.run(
+        [sys.executable, "-c", _KILLED_RUN, str(out)], capture_output=True, timeout=120
+    )
+    assert run.returncode == 137
+    assert "stop_reason" not in read_run_meta(out)  # it never finished
+    result = summarize_run_dir(out)
+    assert result.reason == "killed"
+    assert result.exit_code == EXIT_ERROR
+    assert result.summary.samples == 250  # every row written before the kill
+    assert result.figures  # drawn from the log
+    meta = read_run_meta(out)
+    assert meta["stop_reason"] == "killed"
+    assert meta["summary"]["samples"] == 250
+
+
+def test_a_folder_without_a_run_is_a_one_line_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(ConfigError, match=r"no run\.csv"):
+        summarize_run_dir(tmp_path)
+    assert main(["summarize", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith("hil-bench: error: ")
