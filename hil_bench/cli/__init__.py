@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from hil_bench import __version__
 from hil_bench.errors import HilBenchError
 
-from . import adrc, plant, runs
+from . import adrc, plant, runs, suite
 
 __all__ = ["build_parser", "main"]
 
@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     plant.add_plant(sub)
     runs.add_scenarios(sub)
     runs.add_summarize(sub)
+    suite.add_test(sub)
     adrc.add_presets(sub)
     adrc.add_period(sub)
     adrc.add_ideal(sub)

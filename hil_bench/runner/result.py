@@ -61,7 +61,10 @@ def finish_run(
     summary = summarize_run(
         columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
     )
-    verdicts = judge(scenario.expect.model_dump(), summary, columns, meta.get("counts", {}))
+    stopped = meta.get("supervisor", {}).get("reason") if reason == "supervisor" else None
+    verdicts = judge(
+        scenario.expect.model_dump(), summary, columns, meta.get("counts", {}), stopped
+    )
     code = exit_code(reason, verdicts)
     meta.update(
         {

@@ -8,7 +8,7 @@ a passing run must show; each field left out is not checked. See
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -17,7 +17,24 @@ NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 PositiveInt = Annotated[int, Field(gt=0)]
 NonNegativeInt = Annotated[int, Field(ge=0)]
 
-__all__ = ["ExpectSpec", "SuperviseSpec"]
+__all__ = ["STOP_REASONS", "ExpectSpec", "SuiteSpec", "SuperviseSpec"]
+
+STOP_REASONS = (
+    "watchdog_stop",
+    "robot_fault",
+    "robot_disabled",
+    "no_fresh_obs",
+    "feature_lost",
+    "wrong_direction",
+    "diverging",
+    "saturated",
+    "hand_stalled",
+    "non_finite_control",
+    "plant_lag",
+    "link_timeout",
+    "link_lost",
+)
+"""The supervisor's reasons (docs/verdicts.md)."""
 
 
 class SuperviseSpec(BaseModel):
@@ -71,3 +88,17 @@ class ExpectSpec(BaseModel):
     e2e_latency_p99_ms: NonNegativeFloat | None = None
     stale_ticks: NonNegativeInt | None = None
     lost_commands: NonNegativeInt | None = None
+    stop_reason: Literal[STOP_REASONS] | None = None  # type: ignore[valid-type]
+    """A case that must fail in a known way: the supervisor stops the run for this
+    reason (the run then passes, exit 0, if every other criterion holds too)."""
+
+
+class SuiteSpec(BaseModel):
+    """``[suite]``: how ``hil-bench test`` runs this scenario (docs/testing-a-cell.md)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    seeds: list[int] = []
+    """Run once per seed (empty: the scenario's ``run.seed``)."""
+    drivers: list[str] = []
+    """Run once per driver name or URI (empty: the scenario's ``run.driver``)."""

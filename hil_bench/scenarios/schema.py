@@ -31,7 +31,7 @@ from pydantic import (
     model_validator,
 )
 
-from hil_bench.scenarios.judging import ExpectSpec, SuperviseSpec
+from hil_bench.scenarios.judging import ExpectSpec, SuiteSpec, SuperviseSpec
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
@@ -311,3 +311,4 @@ class Scenario(_Strict):
     camera: CameraSpec = CameraSpec()
     supervise: SuperviseSpec = SuperviseSpec()
     expect: ExpectSpec = ExpectSpec()
+    suite: SuiteSpec = SuiteSpec()

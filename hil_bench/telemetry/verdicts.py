@@ -50,18 +50,26 @@ EXIT_INTERRUPTED = 130
 
 @dataclass(frozen=True, slots=True)
 class Verdict:
-    """One criterion: ``measured`` against ``limit`` (both in ``unit``)."""
+    """One criterion: ``measured`` against ``limit`` (both in ``unit``); for
+    ``stop_reason`` both are supervisor reasons (``measured`` None: not stopped)."""
 
     name: str
-    measured: float | None
-    limit: float
+    measured: float | str | None
+    limit: float | str
     unit: str
     passed: bool
 
     def line(self) -> str:
         """``expect settle_samples: 216 <= 260 samples  pass``."""
-        measured = "not measured" if self.measured is None else f"{self.measured:.4g}"
         verdict = "pass" if self.passed else "FAIL"
+        if isinstance(self.limit, str):
+            stopped = "ran to its end" if self.measured is None else f"stopped: {self.measured}"
+            return f"expect {self.name}: {stopped}, expected {self.limit}  {verdict}"
+        measured = (
+            "not measured"
+            if self.measured is None
+            else (self.measured if isinstance(self.measured, str) else f"{self.measured:.4g}")
+        )
         unit = f" {self.unit}" if self.unit else ""
         return f"expect {self.name}: {measured} <= {self.limit:g}{unit}  {verdict}"
 
@@ -141,10 +149,11 @@ def _measured(
 
 
 def judge(
-    expect: Mapping[str, float | int | None],
+    expect: Mapping[str, Any],
     summary: RunSummary,
     columns: Mapping[str, ArrayLike],
     counts: Mapping[str, Any],
+    stop_reason: str | None = None,
 ) -> list[Verdict]:
     """One :class:`Verdict` per criterion ``expect`` sets (``None`` fields are not checked).
 
@@ -153,8 +162,13 @@ def judge(
         summary: the run's summary.
         columns: the run log's columns.
         counts: the run's counts (``meta.json`` ``counts``).
+        stop_reason: the supervisor's reason if it stopped the run.
     """
     verdicts = []
+    expected_stop = expect.get("stop_reason")
+    if expected_stop is not None:
+        passed = stop_reason == expected_stop
+        verdicts.append(Verdict("stop_reason", stop_reason, str(expected_stop), "", passed))
     for name, unit in UNITS.items():
         limit = expect.get(name)
         if limit is None:
@@ -174,10 +188,15 @@ def format_verdicts(verdicts: list[Verdict]) -> str:
 
 
 def exit_code(reason: str, verdicts: list[Verdict]) -> int:
-    """The exit status of a run that ended for ``reason`` with ``verdicts``."""
+    """The exit status of a run that ended for ``reason`` with ``verdicts``.
+
+    A supervisor stop is 3 unless the scenario expected exactly that stop
+    (``stop_reason``): then the verdicts decide, as for a run that completed.
+    """
     if reason == "interrupted":
         return EXIT_INTERRUPTED
-    if reason == "supervisor":
+    expected_stop = any(v.name == "stop_reason" and v.passed for v in verdicts)
+    if reason == "supervisor" and not expected_stop:
         return EXIT_SUPERVISOR
     if reason in ("error", "killed"):  # killed: the run did not complete
         return EXIT_ERROR
