@@ -98,7 +98,10 @@ class SocketDriver(Driver):
         time_mode: ``"lockstep"`` or ``"realtime"``.
         period_s: the lockstep period, s (the controller's sampling period).
         command: ``"vel"`` (velocity set-points) or ``"alter"`` (ALTER displacements).
-        reply_timeout_s: longest wait for a reply, s.
+        reply_timeout_s: longest wait for the reply to HELLO (connecting), s.
+        command_timeout_s: longest wait for the reply to any later request (ENABLE,
+            VEL, ALTER, STEP, STATE?, DISABLE), s: a plant that stops answering ends
+            the run this soon (``LinkTimeoutError``, the supervisor's ``link_timeout``).
         read_timeout_s: real time: longest wait for a new pushed STATE, s.
         camera: ``"stream"``, ``"stream:PORT"``, ``"video:INDEX|PATH"``, or None (the
             server's features, a smart camera).
@@ -115,6 +118,7 @@ class SocketDriver(Driver):
         period_s: float = 0.02,
         command: str = "vel",
         reply_timeout_s: float = 5.0,
+        command_timeout_s: float = 0.5,
         read_timeout_s: float | None = None,
         camera: str | None = None,
     ) -> None:
@@ -125,6 +129,7 @@ class SocketDriver(Driver):
         self.host, self.port = host, port
         self.time_mode, self.period_s, self.command = time_mode, period_s, command
         self.reply_timeout_s = reply_timeout_s
+        self.command_timeout_s = command_timeout_s
         self.read_timeout_s = read_timeout_s
         self.camera: CameraOption | None = None if camera is None else parse_camera_option(camera)
         #: the camera (after ``configure``, with a ``camera`` option)
@@ -144,7 +149,9 @@ class SocketDriver(Driver):
 
     @classmethod
     def from_spec(cls, spec: DriverSpec, context: DriverContext) -> SocketDriver:
-        """``socket://HOST:PORT?time_mode=..&period_s=..&command=vel|alter&timeout_s=..``.
+        """``socket://HOST:PORT?time_mode=..&period_s=..&command=vel|alter&timeout_s=..``
+        (``timeout_s`` sets both the handshake's and the commands' timeouts;
+        ``command_timeout_s`` only the latter).
 
         Without options the time mode and the lockstep period come from ``context``.
         """
@@ -160,8 +167,10 @@ class SocketDriver(Driver):
                     kwargs[key] = value
                 elif key == "period_s":
                     kwargs[key] = float(value)
-                elif key == "timeout_s":
-                    kwargs["reply_timeout_s"] = float(value)
+                elif key == "timeout_s":  # every request, the handshake included
+                    kwargs["reply_timeout_s"] = kwargs["command_timeout_s"] = float(value)
+                elif key == "command_timeout_s":
+                    kwargs["command_timeout_s"] = float(value)
                 else:
                     raise ConfigError(f"driver URI {spec.uri!r}: unknown option {key!r}")
             except ValueError as exc:
@@ -198,11 +207,23 @@ class SocketDriver(Driver):
         self._msg_seq += 1
         return self._msg_seq
 
-    def _request(self, message: Request, *, command: bool = False) -> Received:
+    def _request(
+        self, message: Request, *, command: bool = False, handshake: bool = False
+    ) -> Received:
         link = self._require_link()
         link.send(message, command=command)
-        received = link.reply(self.reply_timeout_s)
+        timeout_s, limit = (
+            (self.reply_timeout_s, "timeout_s")
+            if handshake
+            else (self.command_timeout_s, "command_timeout_s")
+        )
+        received = link.reply(timeout_s, limit)
         reply = received.message
+        while 0 <= getattr(reply, "re", message.seq) < message.seq:
+            # a late reply to a request that timed out before (re -1: the server's own
+            # word, e.g. busy, which answers this request)
+            received = link.reply(timeout_s, limit)
+            reply = received.message
         if isinstance(reply, Err):
             self.server_errors[reply.code] = self.server_errors.get(reply.code, 0) + 1
             raise _ERRORS.get(reply.code, ProtocolError)(
@@ -226,7 +247,7 @@ class SocketDriver(Driver):
         try:
             period_s = self.period_s if self.lockstep else 0.0
             hello = Hello(self._next_seq(), self._link.clock(), VERSION, self.time_mode, period_s)
-            reply = self._request(hello).message
+            reply = self._request(hello, handshake=True).message
             if not isinstance(reply, Welcome):
                 raise ProtocolError(f"HELLO answered by {reply.verb}, expected WELCOME")
             self.welcome = reply

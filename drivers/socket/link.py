@@ -121,8 +121,9 @@ class ClientLink:
         return t
 
     # -- receiving ---------------------------------------------------------------------
-    def reply(self, timeout_s: float) -> Received:
-        """The next reply (not a pushed STATE), waiting up to ``timeout_s`` seconds.
+    def reply(self, timeout_s: float, limit: str = "timeout_s") -> Received:
+        """The next reply (not a pushed STATE), waiting up to ``timeout_s`` seconds
+        (``limit`` names the option that sets it, for the message).
 
         Raises:
             LinkTimeoutError: no reply within ``timeout_s``.
@@ -135,12 +136,15 @@ class ClientLink:
             left_s = deadline - self.clock()
             if left_s <= 0.0:
                 raise LinkTimeoutError(
-                    f"no reply from the plant server {self.peer} in {timeout_s} s"
+                    f"no reply from the plant server {self.peer} in {timeout_s} s "
+                    f"(limit: the socket driver's {limit})"
                 )
             self._pump(left_s)
         return self._replies.popleft()
 
-    def next_push(self, after: int, timeout_s: float) -> tuple[int, Received]:
+    def next_push(
+        self, after: int, timeout_s: float, limit: str = "read_timeout_s"
+    ) -> tuple[int, Received]:
         """The newest pushed STATE whose count is above ``after``; waits up to ``timeout_s``.
 
         Raises:
@@ -154,7 +158,8 @@ class ClientLink:
             left_s = deadline - self.clock()
             if left_s <= 0.0:
                 raise LinkTimeoutError(
-                    f"the plant server {self.peer} sent no state for {timeout_s * 1e3:.0f} ms"
+                    f"the plant server {self.peer} sent no state for {timeout_s * 1e3:.0f} ms "
+                    f"(limit: the socket driver's {limit})"
                 )
             self._pump(left_s)
         return self._pushes, self._latest

@@ -168,8 +168,13 @@ class RemoteBus:
 
 
 @contextmanager
-def remote_bus(tmp: Path, plant_args: tuple[str, ...] = ()) -> Iterator[RemoteBus]:
-    """``python -m can_remote`` on 127.0.0.1 (free port) + ``hil-bench plant`` on it."""
+def remote_bus(
+    tmp: Path, plant_args: tuple[str, ...] = (), *, plant_may_die: bool = False
+) -> Iterator[RemoteBus]:
+    """``python -m can_remote`` on 127.0.0.1 (free port) + ``hil-bench plant`` on it.
+
+    ``plant_may_die``: the test kills or stops the plant itself (no clean exit asked).
+    """
     server, match, server_seen = _start(
         [
             sys.executable,
@@ -210,8 +215,12 @@ def remote_bus(tmp: Path, plant_args: tuple[str, ...] = ()) -> Iterator[RemoteBu
         try:
             yield RemoteBus(url, plant_log, plant_seen, server_seen, plant)
         finally:
-            code = terminate(plant)
-            assert code == 0, "\n".join(plant_seen)
+            if plant_may_die:
+                plant.kill()
+                plant.wait()
+            else:
+                code = terminate(plant)
+                assert code == 0, "\n".join(plant_seen)
     finally:
         terminate(server)
 

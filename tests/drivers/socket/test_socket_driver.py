@@ -188,3 +188,34 @@ def test_the_status_bits_cross_the_link(server: SocketPlantServer) -> None:
     status = driver.read().robot_state.status  # type: ignore[union-attr]
     assert status == RobotStatus.POWERED | RobotStatus.ENABLED
     driver.close()
+
+
+def test_a_late_reply_to_a_timed_out_request_is_not_taken_for_the_next_one() -> None:
+    import threading
+
+    from drivers.lifecycle import DriverState
+
+    with running_server() as server:
+        host, port = server.address
+        driver = SocketDriver(host, port, command_timeout_s=0.1)
+        driver.configure()
+        driver.activate()
+        release = threading.Event()
+        held = threading.Event()
+
+        def stall() -> None:  # the server answers nothing for a while
+            with server.core.lock:
+                held.set()
+                release.wait(5.0)
+
+        staller = threading.Thread(target=stall)
+        staller.start()
+        held.wait(5.0)
+        with pytest.raises(LinkTimeoutError, match="command_timeout_s"):
+            driver.write(Command(0, (1.0, 0.0, 0.0), 0.0))
+        assert driver.state is DriverState.ERROR
+        release.set()
+        staller.join()
+        driver.deactivate()  # its DISABLE skips the late ACK of VEL 0 and gets its own
+        assert driver.state is DriverState.INACTIVE
+        driver.close()
