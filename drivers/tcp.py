@@ -27,9 +27,11 @@ def connect_tcp(host: str, port: int, timeout_s: float, what: str) -> socket.soc
 def listen_tcp(host: str, port: int, backlog: int, poll_s: float, what: str) -> socket.socket:
     """A listening socket whose ``accept`` times out every ``poll_s`` (to look at a stop
     flag); :class:`ConfigError` naming ``what`` if the address cannot be bound."""
+    if not 0 <= port <= 65535:
+        raise ConfigError(f"port {port} for the {what}: must be 1..65535 (0 picks a free one)")
     try:
         listener = socket.create_server((host, port), backlog=backlog)
-    except OSError as exc:
+    except (OSError, OverflowError) as exc:
         raise ConfigError(f"cannot listen for the {what} on {host}:{port}: {exc}") from exc
     listener.settimeout(poll_s)
     return listener

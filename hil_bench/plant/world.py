@@ -6,7 +6,6 @@ Positions in this module's public methods are mm in the work frame.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -14,6 +13,7 @@ import numpy as np
 import pybullet as p
 
 from hil_bench.errors import ConfigError
+from hil_bench.plant.display import require_display
 from hil_bench.types import FloatArray
 from robots import RobotDescription
 
@@ -51,11 +51,8 @@ class RobotWorld:
         self, desc: RobotDescription, physics_step_s: float, gravity: bool, gui: bool = False
     ) -> None:
         self.desc = desc
-        if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise ConfigError(
-                "PyBullet's GUI needs a display, and DISPLAY is not set here; "
-                "run without --gui (DIRECT mode)"
-            )
+        if gui:
+            require_display()
         self.client_id: int = p.connect(p.GUI if gui else p.DIRECT)
         if self.client_id < 0:
             raise ConfigError("PyBullet could not open its GUI (only one GUI per process)")

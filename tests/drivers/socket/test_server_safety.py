@@ -228,3 +228,12 @@ def test_listening_beyond_loopback_needs_allow_remote_and_warns() -> None:
     server = SocketPlantServer(core, host="0.0.0.0", allow_remote=True, announce=lines.append)
     server._listener.close()
     assert any("WARNING" in line for line in lines)
+
+
+@pytest.mark.parametrize("port", [-1, 65536, 70000])
+def test_a_port_outside_the_range_is_a_one_line_config_error(port: int) -> None:
+    from drivers.tcp import listen_tcp
+    from hil_bench.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"port {port} for the controller: must be 1..65535"):
+        listen_tcp("127.0.0.1", port, 4, 0.1, "controller")
