@@ -147,7 +147,11 @@ def run_sweep(
     jobs: int | None = None,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Run the grid; write ``sweep.csv`` and ``sweep.png`` in ``out_dir``; return the rows."""
+    """Run the grid; write ``sweep.csv`` and ``sweep.png`` in ``out_dir``; return the rows.
+
+    On Ctrl-C the points not yet started are cancelled, ``sweep.csv`` holds the points
+    done, and :class:`KeyboardInterrupt` propagates (``hil-bench sweep`` exits 130).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     points = grid(axes)
@@ -155,6 +159,14 @@ def run_sweep(
     own = executor is None
     pool: Executor = executor or ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
     rows: list[dict[str, Any]] = [{} for _ in points]
+    interrupted = complete = False
+    futures: dict[Any, int] = {}
+
+    def record(future: Any) -> None:
+        i = futures[future]
+        shown = {name: value.strip('"') for name, value in points[i].items()}
+        rows[i] = {**shown, **future.result()}
+
     try:
         futures = {
             pool.submit(
@@ -176,14 +188,21 @@ def run_sweep(
             unit="run",
             disable=not progress,
         ):
-            i = futures[future]
-            shown = {name: value.strip('"') for name, value in points[i].items()}
-            rows[i] = {**shown, **future.result()}
+            record(future)
+        complete = True
+    except KeyboardInterrupt:  # cancel the points not started; keep the table of those done
+        interrupted = True
+        for pending in futures:
+            if not pending.cancel() and pending.done() and pending.exception() is None:
+                record(pending)
+        raise
     finally:
         if own:
-            pool.shutdown()
-    _write_table(out / "sweep.csv", [a.name for a in axes], rows)
-    _plot(out / "sweep.png", axes, rows)
+            pool.shutdown(wait=not interrupted, cancel_futures=interrupted)
+        if complete or interrupted:
+            _write_table(out / "sweep.csv", [a.name for a in axes], [r for r in rows if r])
+        if complete:
+            _plot(out / "sweep.png", axes, rows)
     return rows
 
 

@@ -235,3 +235,32 @@ def test_a_failing_point_propagates_its_error(tmp_path: Path) -> None:
             progress=False,
         )
     assert not (tmp_path / "sweep.csv").exists()
+
+
+class _InterruptedExecutor(InlineExecutor):
+    """Runs the first task; the second is where the user pressed Ctrl-C."""
+
+    def submit(self, fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Future[T]:
+        if len(self.calls) == 1:
+            self.calls.append(args)
+            future: Future[T] = Future()
+            future.set_exception(KeyboardInterrupt())
+            return future
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_ctrl_c_keeps_the_table_of_the_points_done(tmp_path: Path) -> None:
+    axes = [parse_vary("latency=0,1,2")]
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(
+            "paper-static",
+            axes,
+            tmp_path,
+            overrides=["run.duration_s=0.2"],
+            executor=_InterruptedExecutor(),
+            progress=False,
+        )
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    # the header and the points that had finished (the inline executor ran the third
+    # before the interrupted second was looked at); the interrupted one is not there
+    assert [line.split(",")[0] for line in lines] == ["latency", "0", "2"]

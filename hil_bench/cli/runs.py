@@ -93,9 +93,18 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     axes = [parse_vary(text) for text in args.vary]
     load_scenario(args.scenario, list(args.set))  # refuse a bad scenario before any run
     out = Path(args.out) if args.out else Path("runs") / "sweeps" / time.strftime("%Y%m%d-%H%M%S")
-    rows = run_sweep(
-        args.scenario, axes, out, overrides=args.set, jobs=args.jobs, progress=not args.no_progress
-    )
+    try:
+        rows = run_sweep(
+            args.scenario,
+            axes,
+            out,
+            overrides=args.set,
+            jobs=args.jobs,
+            progress=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        print(f"interrupted: the points done are in {out / 'sweep.csv'}")
+        return 130
     names = [a.name for a in axes]
     shown = [
         c
