@@ -14,9 +14,10 @@ Two time modes:
   by exactly one period per tick, holding the last set-point; as fast as the
   machine allows, deterministic for a seed. The watchdog runs in plant time.
 * ``realtime`` -- plant time follows the wall clock: before each read and each
-  write the session is advanced by the whole physics steps that elapsed since
-  the driver was activated, under the set-point in force, so the loop's pacing
-  (and its lateness) shows up in the plant as it would on a robot.
+  write the session runs the servo cycles (``servo_period_s``) completed since
+  the driver was activated, each under the commands that had arrived by its start,
+  so a command moves the hand from the next cycle after it arrived and the loop's
+  pacing (and its lateness) shows up in the plant as on a plant server.
 
 Observation modes (the plant config's ``render_mode``): ``analytic`` projects the
 hand and target through the camera model; ``rendered`` renders a TinyRenderer
@@ -31,9 +32,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 
-from hil_bench.errors import ConfigError
+from hil_bench.errors import ConfigError, LifecycleError, ProtocolError
 from hil_bench.plant import PlantConfig
 from hil_bench.server import (
     PlantSample,
@@ -124,8 +126,12 @@ class SimDriver(Driver):
         self._session: ServoSession | None = None
         self._seq = -1
         self._t_activated = 0.0
-        self._steps_done = 0
+        self._cycles_done = 0
         self._running = False  # real time: the plant follows the wall clock while True
+        #: real time: commands waiting for the next servo cycle, with their arrival times
+        self._arrived: deque[tuple[float, Command]] = deque()
+        #: real time: commands the robot refused when their cycle came (watchdog stop)
+        self.refused_late = 0
 
     @classmethod
     def from_spec(cls, spec: DriverSpec, context: DriverContext) -> SimDriver:
@@ -183,12 +189,14 @@ class SimDriver(Driver):
     def _activate(self) -> None:
         self.session.enable()
         self._t_activated = self._clock()
-        self._steps_done = 0
+        self._cycles_done = 0
+        self._arrived.clear()
         self._running = True
 
     def _deactivate(self) -> None:
         self._catch_up()
         self._running = False
+        self._arrived.clear()
         self.session.disable()
 
     def _close(self) -> None:
@@ -196,15 +204,29 @@ class SimDriver(Driver):
         self._session = None
 
     def _catch_up(self) -> None:
-        """Real time: advance the session by the physics steps elapsed on the wall clock."""
+        """Real time: run the servo cycles completed on the wall clock since activation.
+
+        Before each cycle the commands that arrived by its start are handed to the
+        session, so a command moves the hand from the first cycle that starts after it
+        arrived (as on the plant servers; docs/drivers.md). A command the robot refuses
+        then (its watchdog stopped it meanwhile) is counted in ``refused_late``.
+        """
         session = self._session
         if self._lockstep or session is None or not self._running:
             return
-        step_s = session.plant.config.physics_step_s
-        due = math.floor((self._clock() - self._t_activated) / step_s) - self._steps_done
-        if due > 0:
-            session.advance(due * step_s)
-            self._steps_done += due
+        cycle_s = session.servo_period_s
+        due = math.floor((self._clock() - self._t_activated) / cycle_s) - self._cycles_done
+        queue = self._arrived
+        for _ in range(max(0, due)):
+            start = self._t_activated + self._cycles_done * cycle_s
+            while queue and queue[0][0] <= start:
+                _, cmd = queue.popleft()
+                try:
+                    session.set_velocity(cmd.seq, cmd.velocity_mm_s)
+                except (LifecycleError, ProtocolError):
+                    self.refused_late += 1
+            session.advance(cycle_s)
+            self._cycles_done += 1
 
     # the per-tick hooks run only while configured (the base checks the state), so the
     # session is there; they read it directly rather than through the property
@@ -213,9 +235,14 @@ class SimDriver(Driver):
             self._session.advance(period_s)  # type: ignore[union-attr]
 
     def _write(self, cmd: Command) -> None:
-        if not self._lockstep:
-            self._catch_up()
-        self._session.set_velocity(cmd.seq, cmd.velocity_mm_s)  # type: ignore[union-attr]
+        session = self._session
+        if self._lockstep:
+            session.set_velocity(cmd.seq, cmd.velocity_mm_s)  # type: ignore[union-attr]
+            return
+        self._catch_up()
+        if not session.enabled:  # type: ignore[union-attr]  # refused now, as a server would
+            session.set_velocity(cmd.seq, cmd.velocity_mm_s)  # type: ignore[union-attr]
+        self._arrived.append((self._clock(), cmd))
 
     def _read(self) -> Observation:
         if not self._lockstep:

@@ -1,8 +1,12 @@
 """The real-time servo loop of a plant server: one cycle every ``servo_period_s``.
 
-Each cycle, under the core's lock, a real-time session (if one is open) is
-advanced by exactly one servo period and its state report is handed to
-``publish`` (the transport sends it: a socket line, CAN frames). Deadlines are
+Each cycle, under the core's lock, a real-time session (if one is open) reports
+its state (handed to ``publish``: the transport sends it, a socket line, CAN
+frames) and is then advanced by exactly one servo period. Reporting first keeps
+plant time on the wall clock: the report stamped ``t_k`` leaves at the cycle that
+starts at ``t_k``, and a command that arrived before that cycle moves the hand from
+``t_k`` on, so the end-to-end latency (capture to motion) is never shorter than the
+wait for the next cycle, as on a real controller. Deadlines are
 absolute (``t0 + k * servo_period_s``); a cycle that ends past the next deadline
 is counted as an overrun and the loop skips to the next future deadline — plant
 time then lags the wall clock by the skipped cycles, exactly as a real
@@ -58,8 +62,11 @@ class ServoLoop:
             session = self.core.realtime_session
             if session is None:
                 return None
-            session.advance(self.core.servo_period_s)
+            # report the state at the cycle's start, then compute the cycle: the report
+            # stamped t_k leaves at wall time t_k (not the state of t_k + T, computed
+            # ahead), and a command that arrived before it moves the hand from t_k on
             state = session.sample()
+            session.advance(self.core.servo_period_s)
         self.publish(state)
         return state
 

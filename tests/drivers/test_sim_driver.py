@@ -82,12 +82,28 @@ def test_real_time_mode_advances_the_plant_with_the_wall_clock() -> None:
         first = driver.read()
         driver.write(Command(0, (40.0, 0.0, 0.0), 0.0))
         driver.advance(0.02)  # a no-op in real time
-        assert driver.read().stamp_s == first.stamp_s
-        clock.now_s += 0.5  # half a second of wall time
+        assert driver.read().stamp_s == first.stamp_s  # no wall time has passed
+        for k in range(1, 26):  # half a second of wall time, a command every 20 ms
+            clock.now_s += 0.02
+            driver.write(Command(k, (40.0, 0.0, 0.0), k * 0.02))
         later = driver.read()
-    assert later.stamp_s == pytest.approx(0.5, abs=1.0 / 240.0)
+    # plant time: the 31 whole 16 ms servo cycles completed in 0.5 s
+    assert later.stamp_s == pytest.approx(31 * 0.016)
     moved_px = later.truth.hand_px_true[0] - first.truth.hand_px_true[0]
-    assert moved_px == pytest.approx(0.713 * 40.0 * 0.5, rel=0.03)
+    assert moved_px == pytest.approx(0.713 * 40.0 * 31 * 0.016, rel=0.03)
+
+
+def test_in_real_time_a_command_moves_the_hand_from_the_next_servo_cycle_on() -> None:
+    clock = FakeClock(100.0)
+    driver = _sim(time_mode="realtime", clock=clock)
+    with driver:
+        driver.read()
+        clock.now_s += 0.010  # within the first 16 ms cycle
+        driver.write(Command(0, (40.0, 0.0, 0.0), 0.0))
+        clock.now_s += 0.030  # two cycles have started since: 16 and 32 ms
+        state = driver.read().robot_state
+    assert state.last_applied_seq == 0
+    assert state.last_applied_stamp_s == pytest.approx(0.016)  # not 0.010: causal
 
 
 def test_a_missing_marker_gives_no_positions_instead_of_a_crash() -> None:

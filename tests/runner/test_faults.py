@@ -118,6 +118,10 @@ def test_in_real_time_delays_are_milliseconds_on_the_clock() -> None:
     # i.e. two ticks later (40 ms); nothing has arrived before that
     assert seen[:2] == [-1, -1]
     assert seen[2:] == list(range(8))
-    # a command written at t reaches the robot at the first call at or after t + 10 ms:
-    # the next read, which then reports the one before it applied
-    assert applied[3] == 1
+    # a command written at t reaches the robot at the first call at or after t + 10 ms
+    # (the next read, t + 20 ms) and moves the hand from the next 16 ms servo cycle on:
+    # command 0 (written at 0, arrived at 20 ms) from 32 ms, which the read at 60 ms
+    # (cycles completed to 48 ms) reports; by the read at 80 ms (cycles to 80 ms)
+    # command 2 (arrived at 60 ms) has moved the hand from 64 ms on
+    assert applied[3] == 0
+    assert applied[4] == 2

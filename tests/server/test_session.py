@@ -141,8 +141,12 @@ def test_the_servo_loop_advances_a_real_time_session_and_publishes_its_state() -
     for _ in range(3):
         loop.cycle()
     core.close()
-    assert [s.plant_time_s for s in published] == pytest.approx([0.016, 0.032, 0.048])
-    assert published[-1].last_applied_seq == 1
+    # each cycle reports the state at its start, then computes the cycle: plant time on
+    # the wall clock; the command applied from the first cycle (t = 0) shows from the second
+    assert [s.plant_time_s for s in published] == pytest.approx([0.0, 0.016, 0.032])
+    assert published[0].last_applied_seq == -1
+    assert published[1].last_applied_seq == 1
+    assert published[1].last_applied_time_s == 0.0
 
 
 def test_a_lockstep_session_is_not_advanced_by_the_servo_loop() -> None:

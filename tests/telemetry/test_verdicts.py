@@ -28,7 +28,6 @@ def test_a_scenario_that_meets_its_expectations_exits_0(tmp_path: Path) -> None:
         "overshoot_px",
         "peak_control_mm_s",
         "stale_ticks",
-        "lost_commands",
     ]
     assert all(v.passed for v in result.verdicts)
 

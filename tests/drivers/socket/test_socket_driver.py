@@ -74,8 +74,9 @@ def test_a_realtime_run_over_the_socket_reaches_the_threshold(tmp_path: Path) ->
         result = run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
     assert result.reason == "stop_condition"
     assert result.summary.latency_p50_us is not None
-    # applied at the next servo cycle: at most one cycle plus the link and the loop's jitter
-    assert 0.0 < result.summary.latency_p50_us < 16_000 + 5_000
+    # applied from the next servo cycle, reported by the cycle after it: at most two
+    # cycles plus the link and the loop's jitter
+    assert 0.0 < result.summary.latency_p50_us < 2 * 16_000 + 5_000
 
 
 def test_realtime_reads_are_fresh_states_and_latency_is_measured(server: SocketPlantServer) -> None:
