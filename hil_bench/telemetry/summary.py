@@ -75,6 +75,10 @@ class RunSummary:
     overruns: int | None
     stage_p99_us: dict[str, float | None]
     latency_p50_us: float | None
+    measured_final_error_px: float | None = None
+    """The measured error (``error_px``, what the controller saw) of the last sample,
+    px: the like-for-like figure between a simulation and a driver without truth."""
+    measured_rms_error_tail_px: float | None = None
 
 
 def _column(columns: Columns, name: str, n: int) -> FloatArray | None:
@@ -163,6 +167,7 @@ def summarize_run(
     if error is None:
         source = "none"
 
+    measured = _column(columns, "error_px", n)
     to_threshold = time_to_threshold = to_settle = final = None
     iae = None
     tail_mask: NDArray[np.bool_] = np.ones(n, dtype=bool)
@@ -239,7 +244,15 @@ def summarize_run(
         overruns=None if overrun is None else int(np.nansum(overrun)),
         stage_p99_us={s: _stat(_column(columns, f"t_{s}_s", n), "99", 1e6) for s in _STAGES},
         latency_p50_us=_stat(_column(columns, "latency_s", n), "50", 1e6),
+        measured_final_error_px=_last_finite(measured),
+        measured_rms_error_tail_px=None if measured is None else _rms(measured[tail_mask]),
     )
+
+
+def _last_finite(values: FloatArray | None) -> float | None:
+    if values is None or values.size == 0 or not math.isfinite(values[-1]):
+        return None
+    return float(values[-1])
 
 
 def summary_to_dict(summary: RunSummary) -> dict[str, Any]:
@@ -265,15 +278,23 @@ def _fmt(value: float | int | None, unit: str = "", digits: int = 2) -> str:
 def format_summary(summary: RunSummary) -> str:
     """A short human-readable summary (a few lines, no trailing newline)."""
     s = summary
+    src = s.error_source  # every error line says where its numbers come from
     lines = [
-        f"samples {s.samples}, duration {_fmt(s.duration_s, 's', 3)}, "
-        f"error from {s.error_source} positions",
-        f"samples to threshold ({s.threshold_px:g} px, first entry) "
+        f"samples {s.samples}, duration {_fmt(s.duration_s, 's', 3)}, error from {src} positions",
+        f"samples to threshold ({s.threshold_px:g} px, first entry, {src}) "
         f"{_fmt(s.samples_to_threshold)}; settled from sample {_fmt(s.samples_to_settle)}",
-        f"error: final {_fmt(s.final_error_px, 'px')}, RMS {_fmt(s.rms_error_px, 'px')}, "
+        f"error ({src}): final {_fmt(s.final_error_px, 'px')}, RMS {_fmt(s.rms_error_px, 'px')}, "
         f"last {s.tail_s:g} s: RMS {_fmt(s.rms_error_tail_px, 'px')}, "
         f"mean {_fmt(s.mean_error_tail_px, 'px')}; IAE {_fmt(s.iae_px_s, 'px*s')}",
-        f"steady RMS tracking error: x {_fmt(s.steady_rms_x_px, 'px')}, "
+    ]
+    if src == "true":  # the like-for-like line for a driver that has no truth
+        lines.append(
+            f"error (measured, as the controller saw it): final "
+            f"{_fmt(s.measured_final_error_px, 'px')}, last {s.tail_s:g} s: RMS "
+            f"{_fmt(s.measured_rms_error_tail_px, 'px')}"
+        )
+    lines += [
+        f"steady RMS tracking error ({src}): x {_fmt(s.steady_rms_x_px, 'px')}, "
         f"y {_fmt(s.steady_rms_y_px, 'px')}",
         f"peak |u| {_fmt(s.peak_control_mm_s, 'mm/s', 1)}, "
         f"peak |command| {_fmt(s.peak_command_speed_mm_s, 'mm/s', 1)}",

@@ -170,6 +170,17 @@ def test_dict_is_json_ready_and_text_names_the_key_numbers() -> None:
     assert json.loads(json.dumps(data, allow_nan=False)) == data
     assert data["samples_to_threshold"] == 231
     text = format_summary(summary)
-    assert "samples to threshold (10 px, first entry) 231" in text
-    assert "measured" in text
+    assert "samples to threshold (10 px, first entry, measured) 231" in text
+    assert "error (measured): final" in text  # every error line names its source
     assert "IAE" in text
+
+
+def test_a_simulated_run_also_reports_the_measured_error_like_for_like() -> None:
+    columns = dict(_decay_run())
+    columns["true_error_px"] = np.asarray(columns["error_px"]) * 0.5
+    summary = summarize_run(columns, threshold_px=10.0)
+    assert summary.error_source == "true"
+    assert summary.measured_final_error_px == pytest.approx(float(columns["error_px"][-1]))
+    text = format_summary(summary)
+    assert "error (true): final" in text
+    assert "error (measured, as the controller saw it): final" in text
