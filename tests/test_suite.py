@@ -100,3 +100,38 @@ def test_the_test_command_exits_0_when_every_case_passes_and_1_otherwise(
     printed = capsys.readouterr().out
     assert "2 of 4 cases passed" in printed
     assert "FAIL  strict-static[seed=2,driver=sim]" in printed
+
+
+def test_ctrl_c_cancels_the_cases_not_started_and_keeps_the_reports_of_those_done(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import hil_bench.suite as suite_module
+
+    real = suite_module.run_case
+    calls: list[str] = []
+
+    def interrupted_on_the_second(case, out):  # type: ignore[no-untyped-def]
+        calls.append(case.name)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(case, out)
+
+    monkeypatch.setattr(suite_module, "run_case", interrupted_on_the_second)
+    junit = tmp_path / "junit.xml"
+    code = main(
+        [
+            "test",
+            "--jobs",
+            "1",
+            "--out",
+            str(tmp_path / "out"),
+            "--junit",
+            str(junit),
+            "--no-progress",
+        ]
+    )
+    assert code == 130
+    assert len(calls) == 2  # the three cases after it never started
+    assert "1 of 1 cases passed" in (tmp_path / "out" / "results.md").read_text()
+    assert next(iter(JUnitXml.fromfile(str(junit)))).tests == 1
+    assert "interrupted" in capsys.readouterr().out
