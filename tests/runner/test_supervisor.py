@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -241,3 +242,39 @@ def test_the_shipped_scenarios_are_not_stopped(tmp_path: Path) -> None:
     for name in ("paper-static", "paper-circle", "paper-experiment"):
         result, _ = run_shipped(name, tmp_path / name)
         assert result.stop is None, result.stop
+
+
+class RecordingLoopback(LoopbackDriver):
+    """The loopback double, keeping what it was told after the run ended."""
+
+    log: ClassVar[list[str]] = []
+
+    def _write(self, cmd: Command) -> None:
+        RecordingLoopback.log.append(f"write {cmd.velocity_mm_s}")
+        super()._write(cmd)
+
+    def _deactivate(self) -> None:
+        RecordingLoopback.log.append("deactivate")
+        super()._deactivate()
+
+    def _close(self) -> None:
+        RecordingLoopback.log.append("close")
+        super()._close()
+
+
+def test_a_stop_commands_zero_velocity_then_disables_and_closes(tmp_path: Path) -> None:
+    from drivers.registry import DriverEntry, default_registry
+    from hil_bench.runner import run_scenario
+    from hil_bench.scenarios import load_scenario
+
+    registry = default_registry().with_entry(
+        DriverEntry("recording", f"{__name__}:RecordingLoopback")
+    )
+    scenario, _ = load_scenario(
+        "paper-static", ['run.driver="recording"', 'controller.pairing={x="-x", y="+y"}']
+    )
+    RecordingLoopback.log.clear()
+    result = run_scenario(scenario, tmp_path, figures=False, registry=registry)
+    assert result.stop is not None
+    assert result.stop.reason == "wrong_direction"
+    assert RecordingLoopback.log[-3:] == ["write (0.0, 0.0, 0.0)", "deactivate", "close"]
