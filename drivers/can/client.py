@@ -42,7 +42,7 @@ from ..context import DriverContext, check_time_mode
 from ..types import Command, Observation
 from ..uri import DriverSpec
 from .bus import CanLink, open_bus
-from .codec import CounterCheck, RollingCounter, encode, protocol_version
+from .codec import CounterCheck, RollingCounter, consumer_timeout_s, encode, protocol_version
 from .inbox import NodeInbox
 from .messages import (
     Enable,
@@ -108,6 +108,9 @@ class CanDriver(Driver):
         self.timeout_s, self.fresh_wait_s, self.log_path = timeout_s, fresh_wait_s, log_path
         self._link: CanLink | None = None
         self._inbox = NodeInbox(cid, timeout_s, self.name, f"{interface}/{channel}")
+        #: real time: longest silence of the node's STATE frames, s (the DBC's consumer
+        #: timeout, the same rule the node applies to this side's heartbeat)
+        self._state_timeout_s = consumer_timeout_s()
         self._cmd_counter, self._hb_counter = RollingCounter(), RollingCounter()
         self._delivered: CanState | None = None
         self._steps = 0
@@ -257,6 +260,13 @@ class CanDriver(Driver):
         state = inbox.latest
         if state is None:
             raise LinkTimeoutError(f"{self.name}: no state from the plant node")
+        if not self.lockstep:  # the DBC's consumer timeout, used on this side too
+            silent_s = time.perf_counter() - inbox.latest_arrival_s
+            if silent_s > self._state_timeout_s:
+                raise LinkTimeoutError(
+                    f"{self.name}: no STATE from the plant node for {silent_s * 1e3:.0f} ms "
+                    f"(limit: the DBC's ConsumerTimeoutMs, {self._state_timeout_s * 1e3:.0f} ms)"
+                )
         self._delivered = state
         self._last_latency_s = inbox.latency.take()
         self._obs_seq += 1

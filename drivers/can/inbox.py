@@ -59,6 +59,8 @@ class NodeInbox:
         self.counter_errors = CounterCheck()
         #: the newest complete state received; None before the first
         self.latest: CanState | None = None
+        #: arrival time (perf_counter, s) of the frame that completed ``latest``
+        self.latest_arrival_s = 0.0
         #: the plant time of :attr:`latest`, us, unwrapped
         self.time_us = 0
         #: ``seq`` of the last command sent; -1 before the first
@@ -140,6 +142,7 @@ class NodeInbox:
             self.counter_errors.check(frame_id(type(msg)), msg.counter)
             state = self._assembler.feed(msg, arrival_s)
             if state is not None:
+                self.latest_arrival_s = arrival_s
                 self._on_state(state)
         elif isinstance(msg, NodeStatus):
             self.node = msg
