@@ -29,9 +29,9 @@ import numpy as np
 from drivers.camera.publisher import FrameStreamServer
 from drivers.camera.source import FrameStreamSource
 from drivers.camera.stream import ENCODINGS, encode_frame
-from drivers.sim import plant_config_from_scenario
 from hil_bench.plant import Plant
 from hil_bench.scenarios import load_scenario
+from hil_bench.scenarios.plant import plant_config_from_scenario
 
 
 def _ms(values: list[float]) -> str:
