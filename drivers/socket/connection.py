@@ -30,6 +30,9 @@ class ServerStats:
 
     connections: int = 0
     refused_busy: int = 0
+    handshake_timeouts: int = 0
+    idle_timeouts: int = 0
+    evicted: int = 0
     dropped_links: int = 0
     errors: dict[str, int] = field(default_factory=dict)  # ERR replies (and losses) by code
 
@@ -41,10 +44,20 @@ class ServerStats:
 class Connection:
     """One controller's TCP connection: its socket, its mode, a send lock, message seqs."""
 
-    def __init__(self, sock: socket.socket, name: str) -> None:
+    def __init__(self, sock: socket.socket, name: str, opened_s: float = 0.0) -> None:
         self.sock, self.name = sock, name
         self.lockstep = False
         self.period_s = 0.0
+        #: monotonic time the connection was accepted, s
+        self.opened_s = opened_s
+        #: monotonic time of the last request answered without an ERR, s
+        self.last_valid_s = opened_s
+        #: whether this connection's HELLO opened the session (it holds the robot)
+        self.holds = False
+        #: whether it ever held the robot (its goodbye or its drop is announced)
+        self.held = False
+        #: set when the connection is to be closed after its reply (a refused HELLO)
+        self.closing = False
         self._seq = itertools.count()
         self._lock = threading.Lock()
 

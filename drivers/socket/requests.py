@@ -48,8 +48,8 @@ class RequestHandler:
         core: the robot.
         stats: the server's counters (ERR replies by code).
         clock: monotonic seconds; message timestamps count from this construction.
-        hold_realtime: called (the core's lock held) when ``conn`` opens a real-time
-            session: the servo thread pushes its STATEs to it from then on.
+        hold: called (the core's lock held) when ``conn``'s HELLO opened the session,
+            with whether it is real time (the servo thread then pushes its STATEs).
         release: stops the robot and frees it for the next controller; called on
             BYE before its ACK is sent.
     """
@@ -60,12 +60,12 @@ class RequestHandler:
         stats: ServerStats,
         clock: Callable[[], float],
         *,
-        hold_realtime: Callable[[Connection], None],
+        hold: Callable[[Connection, bool], None],
         release: Callable[[Connection], None],
     ) -> None:
         self.core, self.stats, self._clock = core, stats, clock
         self._t0 = clock()
-        self._hold_realtime, self._release = hold_realtime, release
+        self._hold, self._release = hold, release
         #: the camera stream, if the server has one (it reports each STATE's frame)
         self.camera: PlantCamera | None = None
 
@@ -85,6 +85,12 @@ class RequestHandler:
             reply = self.error(conn, re_, code_of(exc), str(exc))
         except Exception as exc:  # never let one message take the server down
             reply = self.error(conn, re_, p.INTERNAL, f"{type(exc).__name__}: {exc}")
+        if isinstance(reply, Err):
+            if reply.code == p.BUSY:  # a HELLO while another controller holds the robot
+                self.stats.refused_busy += 1
+                conn.closing = True
+        else:
+            conn.last_valid_s = self._clock()
         if bye and isinstance(reply, Ack):
             self._release(conn)  # before the ACK: a client that saw it may reconnect at once
         try:
@@ -131,8 +137,7 @@ class RequestHandler:
             conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None)
         )
         conn.lockstep, conn.period_s = lockstep, hello.period_s
-        if not lockstep:
-            self._hold_realtime(conn)
+        self._hold(conn, not lockstep)
         return Welcome(
             conn.next_seq(),
             self.now(),

@@ -5,8 +5,15 @@ listens on 127.0.0.1 (any other address needs ``allow_remote`` and prints a
 warning), one thread per connection plus the core's
 :class:`~hil_bench.server.servo.ServoLoop`:
 
-* the first controller that connects holds the robot; a second connection is
-  answered ``ERR ... busy ...`` and closed, the first keeps the robot;
+* the robot is held by the connection whose HELLO opened the session, not by the
+  first to connect: a HELLO while another controller holds it is answered
+  ``ERR ... busy ...`` and that connection is closed; a connection that has not
+  completed its HELLO within ``handshake_timeout_s`` (1 s) is closed, and one
+  that holds the robot but sends nothing valid for ``idle_timeout_s`` (5 s) is
+  ended (the watchdog has stopped the robot long before); at most
+  ``max_pending`` (32) connections may wait for their HELLO at once, and a new
+  one evicts the oldest, so a storm of idle connections cannot keep a controller
+  out;
 * every request gets exactly one reply, in order: WELCOME, ACK, STATE (to STEP
   and ``STATE?``) or ERR with a code (malformed, truncated, oversized, unknown,
   range, nonfinite, stale, not_enabled, lifecycle, busy, version, internal) --
@@ -43,8 +50,8 @@ from .requests import RequestHandler
 
 __all__ = ["ServerStats", "SocketPlantServer", "serve_socket"]
 
-_RECV_POLL_S = 0.1  # how often a connection thread looks at the stop flag
-_SEND_TIMEOUT_S = 1.0  # a client that does not read for this long is dropped
+_RECV_POLL_S = 0.1  # how often a connection thread looks at the stop flag and its timeouts
+_BACKLOG = 128  # connections the kernel queues before accept
 
 
 class SocketPlantServer:
@@ -60,6 +67,9 @@ class SocketPlantServer:
             no camera stream, STATE carries features only); see :attr:`camera`.
         camera_rate_hz: real time: frames per second on the stream (None: every servo cycle).
         camera_encoding: ``"raw"`` RGB or ``"png"``.
+        handshake_timeout_s: a connection without a valid HELLO by then is closed, s.
+        idle_timeout_s: a session that sends nothing valid for this long is ended, s.
+        max_pending: connections that may wait for their HELLO at once.
     """
 
     def __init__(
@@ -74,7 +84,15 @@ class SocketPlantServer:
         camera_port: int | None = None,
         camera_rate_hz: float | None = None,
         camera_encoding: str = "raw",
+        handshake_timeout_s: float = 1.0,
+        idle_timeout_s: float = 5.0,
+        max_pending: int = 32,
     ) -> None:
+        if not (handshake_timeout_s > 0 and idle_timeout_s > 0 and max_pending >= 1):
+            raise ConfigError(
+                f"handshake_timeout_s = {handshake_timeout_s}, idle_timeout_s = "
+                f"{idle_timeout_s}, max_pending = {max_pending}: must be > 0"
+            )
         if not is_loopback(host):
             if not allow_remote:
                 raise ConfigError(
@@ -85,13 +103,16 @@ class SocketPlantServer:
                 f"hil-bench plant: WARNING: listening on {host}, reachable from other "
                 "machines; anyone who connects first commands the robot"
             )
-        self.core, self.announce = core, announce
+        self.core, self.announce, self._clock = core, announce, clock
+        self.handshake_timeout_s, self.idle_timeout_s = handshake_timeout_s, idle_timeout_s
+        self.max_pending = max_pending
         self.stats = ServerStats()
         #: the requests' answers (:mod:`drivers.socket.requests`)
         self.requests = RequestHandler(
-            core, self.stats, clock, hold_realtime=self._hold_realtime, release=self._release
+            core, self.stats, clock, hold=self._hold, release=self._release
         )
-        self._listener = listen_tcp(host, port, 4, _RECV_POLL_S, "controller")
+        self._listener = listen_tcp(host, port, _BACKLOG, _RECV_POLL_S, "controller")
+        self._pending: list[Connection] = []  # accepted, no HELLO yet (oldest first)
         self.address: tuple[str, int] = self._listener.getsockname()[:2]
         self._active: Connection | None = None
         self._realtime: Connection | None = None
@@ -141,8 +162,9 @@ class SocketPlantServer:
             self.servo.stop()
             with self._idle:
                 active = self._active
-            if active is not None:
-                active.kill()
+                pending = list(self._pending)
+            for conn in [*pending, *([active] if active is not None else [])]:
+                conn.kill()
             for thread in self._threads:
                 thread.join(timeout=2.0)
             with self.core.lock:
@@ -163,38 +185,44 @@ class SocketPlantServer:
     def _admit(self, sock: socket.socket, name: str) -> None:
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         sock.settimeout(_RECV_POLL_S)
-        conn = Connection(sock, name)
+        conn = Connection(sock, name, self._clock())
         with self._idle:
-            holder = self._active
-            if holder is None:
-                self._active = conn
-        if holder is not None:
-            self.stats.refused_busy += 1
-            conn.send(
-                self.requests.error(
-                    conn,
-                    -1,
-                    p.BUSY,
-                    f"the robot is held by another controller ({holder.name}); "
-                    "only one controller may command it at a time",
-                )
-            )
-            sock.close()
-            return
+            self._pending = [c for c in self._pending if not c.holds and not c.closing]
+            if len(self._pending) >= self.max_pending:  # a storm: the oldest waiter goes
+                oldest = self._pending.pop(0)
+                oldest.closing = True
+                oldest.kill()
+                self.stats.evicted += 1
+            self._pending.append(conn)
         self.stats.connections += 1
-        self.announce(f"hil-bench plant: controller {name} connected")
         thread = threading.Thread(
             target=self._serve_connection, args=(conn,), name=f"socket {name}", daemon=True
         )
         self._threads = [t for t in self._threads if t.is_alive()] + [thread]
         thread.start()
 
+    def _timed_out(self, conn: Connection) -> str | None:
+        """Why ``conn`` is to be closed for silence now, or None."""
+        now = self._clock()
+        if not conn.holds and now - conn.opened_s > self.handshake_timeout_s:
+            self.stats.handshake_timeouts += 1
+            return f"no HELLO within {self.handshake_timeout_s} s"
+        if conn.holds and now - conn.last_valid_s > self.idle_timeout_s:
+            self.stats.idle_timeouts += 1
+            return f"nothing valid for {self.idle_timeout_s} s (idle timeout)"
+        return None
+
     # -- one connection ----------------------------------------------------------------
     def _serve_connection(self, conn: Connection) -> None:
         splitter = p.LineSplitter()
         said_bye = False
+        why = "link closed"
         try:
-            while not self._stop.is_set() and not said_bye:
+            while not self._stop.is_set() and not said_bye and not conn.closing:
+                timed_out = self._timed_out(conn)
+                if timed_out is not None:
+                    why = timed_out
+                    break
                 try:
                     data = conn.sock.recv(65536)
                 except TimeoutError:
@@ -205,16 +233,21 @@ class SocketPlantServer:
                     break
                 for line in splitter.feed(data):
                     said_bye = self.requests.handle(conn, line)
-                    if said_bye:
+                    if said_bye or conn.closing:
                         break
         finally:
             if splitter.pending_bytes and not said_bye:
                 self.stats.count(p.TRUNCATED)  # the link dropped in the middle of a line
-            if not said_bye:
+            held = conn.held
+            if not said_bye and conn.holds:
                 self.stats.dropped_links += 1
             self._release(conn)
-            how = "said goodbye" if said_bye else "link closed"
-            self.announce(f"hil-bench plant: controller {conn.name}: {how}; robot stopped")
+            with self._idle:
+                if conn in self._pending:
+                    self._pending.remove(conn)
+            if held:
+                how = "said goodbye" if said_bye else why
+                self.announce(f"hil-bench plant: controller {conn.name}: {how}; robot stopped")
             conn.sock.close()
 
     def _open_session(self) -> ServoSession | None:
@@ -222,10 +255,17 @@ class SocketPlantServer:
         holder = self.core.holder
         return None if holder is None else self.core.session(holder)
 
-    def _hold_realtime(self, conn: Connection) -> None:
-        """``conn`` opened a real-time session: the servo thread pushes its STATEs to it."""
+    def _hold(self, conn: Connection, realtime: bool) -> None:
+        """``conn``'s HELLO opened the session: it holds the robot (and, in real time, the
+        servo thread pushes its STATEs to it)."""
+        conn.holds = conn.held = True
         with self._idle:
-            self._realtime = conn
+            self._active = conn
+            if conn in self._pending:
+                self._pending.remove(conn)
+            if realtime:
+                self._realtime = conn
+        self.announce(f"hil-bench plant: controller {conn.name} holds the robot")
 
     def _release(self, conn: Connection) -> None:
         """Stop the robot and free it for the next controller (idempotent)."""
@@ -238,6 +278,7 @@ class SocketPlantServer:
                 self._realtime = None
             if self._active is conn:
                 self._active = None
+            conn.holds = False
             self._idle.notify_all()
 
     def _publish(self, state: PlantSample) -> None:
@@ -270,6 +311,8 @@ def serve_socket(
     camera_port: int | None = None,
     camera_rate_hz: float | None = None,
     camera_encoding: str = "raw",
+    handshake_timeout_s: float = 1.0,
+    idle_timeout_s: float = 5.0,
 ) -> None:
     """Serve ``core`` over ``hilbench/1`` on ``host:port`` until ``stop`` is set.
 
@@ -289,4 +332,6 @@ def serve_socket(
         camera_port=camera_port,
         camera_rate_hz=camera_rate_hz,
         camera_encoding=camera_encoding,
+        handshake_timeout_s=handshake_timeout_s,
+        idle_timeout_s=idle_timeout_s,
     ).serve(stop)

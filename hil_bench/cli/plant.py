@@ -60,6 +60,8 @@ def _cmd_plant(args: argparse.Namespace) -> int:
                 camera_port=args.camera_port,
                 camera_rate_hz=args.camera_rate_hz,
                 camera_encoding=args.camera_encoding,
+                handshake_timeout_s=args.handshake_timeout_s,
+                idle_timeout_s=args.idle_timeout_s,
             )
         else:
             from drivers.can.node import serve_can
@@ -93,6 +95,18 @@ def add_plant(sub: Subcommands) -> None:
         "--allow-remote",
         action="store_true",
         help="socket: allow listening on an address other than loopback",
+    )
+    plant.add_argument(
+        "--handshake-timeout-s",
+        type=float,
+        default=1.0,
+        help="socket: a connection without a valid HELLO by then is closed (default 1 s)",
+    )
+    plant.add_argument(
+        "--idle-timeout-s",
+        type=float,
+        default=5.0,
+        help="socket: a session that sends nothing valid this long is ended (default 5 s)",
     )
     plant.add_argument(
         "--camera-port",

@@ -25,6 +25,7 @@ def running_server(
     overrides: tuple[str, ...] = (),
     scenario: str = "paper-static",
     camera_port: int | None = None,
+    server_options: dict[str, Any] | None = None,
     **core_kwargs: Any,
 ) -> Iterator[SocketPlantServer]:
     """A :class:`SocketPlantServer` for ``scenario``'s plant (with a camera stream on
@@ -33,7 +34,9 @@ def running_server(
     core_kwargs.setdefault("servo_period_s", SERVO_PERIOD_S)
     core = core_for(scenario, path.parent, **core_kwargs)
     lines: list[str] = []
-    server = SocketPlantServer(core, announce=lines.append, camera_port=camera_port)
+    server = SocketPlantServer(
+        core, announce=lines.append, camera_port=camera_port, **(server_options or {})
+    )
     stop = threading.Event()
     thread = threading.Thread(target=server.serve, args=(stop,), daemon=True)
     thread.start()

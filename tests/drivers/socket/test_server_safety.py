@@ -126,13 +126,14 @@ def test_motion_before_enable_and_step_in_real_time_are_refused(
     assert again.code == "lifecycle"
 
 
-def test_a_second_connection_is_told_busy_and_closed(raw_client: Callable[[], RawClient]) -> None:
+def test_a_second_hello_is_told_busy_and_closed(raw_client: Callable[[], RawClient]) -> None:
     first = raw_client()
     assert isinstance(first.request("HELLO 1 0.0 hilbench/1 lockstep 0.02"), Welcome)
-    second = raw_client()
-    refusal = second.message()
+    second = raw_client()  # connecting takes nothing: only a valid HELLO holds the robot
+    refusal = second.request("HELLO 1 0.0 hilbench/1 lockstep 0.02")
     assert isinstance(refusal, Err)
     assert refusal.code == "busy"
+    assert refusal.re == 1
     assert "held by another controller" in refusal.text
     assert second.message() is None  # closed by the server
     assert isinstance(first.request("STATE? 2 0.0"), State)  # the first keeps the robot
