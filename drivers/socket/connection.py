@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import ipaddress
-import itertools
 import socket
 import threading
 from dataclasses import dataclass, field
@@ -58,18 +58,22 @@ class Connection:
         self.held = False
         #: set when the connection is to be closed after its reply (a refused HELLO)
         self.closing = False
-        self._seq = itertools.count()
+        self._sent = 0  # messages numbered on this connection
         self._lock = threading.Lock()
 
     def next_seq(self) -> int:
-        """The next server message seq on this connection."""
-        return next(self._seq) % (p.MAX_SEQ + 1)
+        """A placeholder seq for a message being built: :meth:`send` numbers it."""
+        return 0
 
     def send(self, message: Message) -> bool:
-        """Send one message; on failure drop the link (the handler closes the session)."""
-        data = p.encode(message)
+        """Number ``message`` (0, 1, 2, ... on this connection, in the order sent, whichever
+        thread sends it) and send it; on failure drop the link (the handler closes the
+        session). A client that does not read is dropped once a send blocks for longer
+        than the socket's timeout (its receive buffer is full)."""
         try:
-            with self._lock:
+            with self._lock:  # a message that cannot be encoded takes no number
+                data = p.encode(dataclasses.replace(message, seq=self._sent % (p.MAX_SEQ + 1)))
+                self._sent += 1
                 self.sock.sendall(data)
         except OSError:
             self.kill()

@@ -166,7 +166,12 @@ def decode(line: bytes) -> Message:
     text = _text(line)
     verb, _, rest = text.partition(" ")
     if verb not in _ARITY and verb not in ("ERR", "STATE"):
-        raise MessageError(UNKNOWN_VERB, f"unknown verb {verb[:32]!r}")
+        readable = rest.split(" ", 1)[0] if rest else ""  # answer its seq where it has one
+        try:
+            re_ = parse_int(readable, "seq", 0, MAX_SEQ)
+        except MessageError:
+            re_ = -1
+        raise MessageError(UNKNOWN_VERB, f"unknown verb {verb[:32]!r}", re_)
     head = rest.split(" ", 2) if rest else []
     if len(head) < 2:
         raise MessageError(TRUNCATED, f"{verb} needs a seq and a timestamp")

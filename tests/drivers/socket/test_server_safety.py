@@ -238,3 +238,26 @@ def test_a_port_outside_the_range_is_a_one_line_config_error(port: int) -> None:
 
     with pytest.raises(ConfigError, match=f"port {port} for the controller: must be 1..65535"):
         listen_tcp("127.0.0.1", port, 4, 0.1, "controller")
+
+
+def test_an_unknown_verb_is_answered_with_its_readable_seq(
+    raw_client: Callable[[], RawClient],
+) -> None:
+    client = raw_client()
+    reply = client.request("JUMP 7 0.0 1 2 3")
+    assert isinstance(reply, Err)
+    assert reply.code == "unknown"
+    assert reply.re == 7  # a client that matches replies by re gets its answer
+
+
+def test_server_messages_are_numbered_in_the_order_they_are_sent(
+    raw_client: Callable[[], RawClient],
+) -> None:
+    client = raw_client()
+    seqs = []
+    hello = client.request("HELLO 1 0.0 hilbench/1 realtime 0")  # pushes STATEs as well
+    seqs.append(hello.seq)
+    for k in range(2, 30):
+        seqs.append(client.request(f"STATE? {k} 0.0").seq)
+    assert seqs == sorted(seqs)
+    assert seqs[0] == 0
