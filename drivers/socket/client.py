@@ -62,14 +62,18 @@ from ..camera.feed import CAMERA_MODES, CameraFeed, CameraOption, parse_camera_o
 from ..context import DriverContext, check_timing
 from ..types import Command, Observation, RobotState, Truth
 from ..uri import DriverSpec
+from .auth import TOKEN_ENV, load_token, response_for
 from .link import ClientLink, Received
 from .messages import (
     Alter,
+    Auth,
     Bye,
+    Challenge,
     Disable,
     Enable,
     Err,
     Hello,
+    Message,
     Request,
     State,
     StateRequest,
@@ -87,6 +91,7 @@ _ERRORS: Mapping[str, type[Exception]] = {
     "not_enabled": LifecycleError,
     "lifecycle": LifecycleError,
     "busy": BusyError,
+    "auth": ConfigError,  # the shared secret is wrong: a configuration to fix
 }
 
 
@@ -105,6 +110,8 @@ class SocketDriver(Driver):
         read_timeout_s: real time: longest wait for a new pushed STATE, s.
         camera: ``"stream"``, ``"stream:PORT"``, ``"video:INDEX|PATH"``, or None (the
             server's features, a smart camera).
+        auth_token: the shared secret, for a server that requires authentication
+            (``?auth_token_file=PATH``; default ``$HIL_BENCH_AUTH_TOKEN``).
     """
 
     name = "socket"
@@ -121,6 +128,7 @@ class SocketDriver(Driver):
         command_timeout_s: float = 0.5,
         read_timeout_s: float | None = None,
         camera: str | None = None,
+        auth_token: bytes | None = None,
     ) -> None:
         super().__init__()
         check_timing(time_mode, period_s)
@@ -130,6 +138,8 @@ class SocketDriver(Driver):
         self.time_mode, self.period_s, self.command = time_mode, period_s, command
         self.reply_timeout_s = reply_timeout_s
         self.command_timeout_s = command_timeout_s
+        #: the shared secret for a server that asks (default: ``$HIL_BENCH_AUTH_TOKEN``)
+        self.auth_token = auth_token if auth_token is not None else load_token(None)
         self.read_timeout_s = read_timeout_s
         self.camera: CameraOption | None = None if camera is None else parse_camera_option(camera)
         #: the camera (after ``configure``, with a ``camera`` option)
@@ -171,6 +181,8 @@ class SocketDriver(Driver):
                     kwargs["reply_timeout_s"] = kwargs["command_timeout_s"] = float(value)
                 elif key == "command_timeout_s":
                     kwargs["command_timeout_s"] = float(value)
+                elif key == "auth_token_file":
+                    kwargs["auth_token"] = load_token(value)
                 else:
                     raise ConfigError(f"driver URI {spec.uri!r}: unknown option {key!r}")
             except ValueError as exc:
@@ -248,6 +260,8 @@ class SocketDriver(Driver):
             period_s = self.period_s if self.lockstep else 0.0
             hello = Hello(self._next_seq(), self._link.clock(), VERSION, self.time_mode, period_s)
             reply = self._request(hello, handshake=True).message
+            if isinstance(reply, Challenge):  # the server asks for the shared secret
+                reply = self._authenticate(reply)
             if not isinstance(reply, Welcome):
                 raise ProtocolError(f"HELLO answered by {reply.verb}, expected WELCOME")
             self.welcome = reply
@@ -260,6 +274,16 @@ class SocketDriver(Driver):
             self._link.close()
             self._link = None
             raise
+
+    def _authenticate(self, challenge: Challenge) -> Message:
+        if self.auth_token is None:
+            raise ConfigError(
+                f"the plant server {self.host}:{self.port} requires authentication: give "
+                f"?auth_token_file=PATH or set ${TOKEN_ENV} (docs/security.md)"
+            )
+        response = response_for(self.auth_token, challenge.nonce)
+        link = self._require_link()
+        return self._request(Auth(self._next_seq(), link.clock(), response), handshake=True).message
 
     def _activate(self) -> None:
         self._request(Enable(self._next_seq(), self._require_link().clock()))

@@ -19,7 +19,7 @@ from hil_bench.errors import (
 )
 
 from . import protocol as p
-from .messages import Message
+from .messages import Hello, Message
 
 __all__ = ["Connection", "ServerStats", "code_of", "is_loopback"]
 
@@ -33,6 +33,7 @@ class ServerStats:
     handshake_timeouts: int = 0
     idle_timeouts: int = 0
     evicted: int = 0
+    auth_refused: int = 0
     dropped_links: int = 0
     errors: dict[str, int] = field(default_factory=dict)  # ERR replies (and losses) by code
 
@@ -58,6 +59,9 @@ class Connection:
         self.held = False
         #: set when the connection is to be closed after its reply (a refused HELLO)
         self.closing = False
+        #: authentication: this connection's challenge and the HELLO it answers
+        self.nonce: str | None = None
+        self.pending_hello: Hello | None = None
         self._sent = 0  # messages numbered on this connection
         self._lock = threading.Lock()
 

@@ -17,7 +17,9 @@ from hil_bench.types import PixelXY, Vector3
 __all__ = [
     "Ack",
     "Alter",
+    "Auth",
     "Bye",
+    "Challenge",
     "Disable",
     "Enable",
     "Err",
@@ -201,8 +203,31 @@ class State:
     verb: ClassVar[str] = "STATE"
 
 
-Request = Hello | Enable | Disable | Vel | Alter | Step | StateRequest | Bye
+@dataclass(frozen=True, slots=True)
+class Challenge:
+    """``CHALLENGE seq t_s re NONCE``: the server's answer to a HELLO when it requires
+    authentication; ``nonce`` is 32 hex digits, fresh for each connection."""
+
+    seq: int
+    t_s: float
+    re: int
+    nonce: str
+    verb: ClassVar[str] = "CHALLENGE"
+
+
+@dataclass(frozen=True, slots=True)
+class Auth:
+    """``AUTH seq t_s RESPONSE``: the client's answer to a CHALLENGE, 64 hex digits:
+    HMAC-SHA256 of the nonce under the shared secret (docs/security.md)."""
+
+    seq: int
+    t_s: float
+    response: str
+    verb: ClassVar[str] = "AUTH"
+
+
+Request = Hello | Auth | Enable | Disable | Vel | Alter | Step | StateRequest | Bye
 """What a client sends."""
 
-Message = Request | Welcome | Ack | Err | State
+Message = Request | Welcome | Challenge | Ack | Err | State
 """Any message."""

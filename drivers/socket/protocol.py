@@ -20,7 +20,9 @@ import re
 from .messages import (
     Ack,
     Alter,
+    Auth,
     Bye,
+    Challenge,
     Disable,
     Enable,
     Err,
@@ -34,6 +36,7 @@ from .messages import (
 )
 from .state_line import decode_state, encode_state_body
 from .tokens import (
+    AUTH_FAILED,
     BUSY,
     ERROR_CODES,
     INTERNAL,
@@ -62,6 +65,7 @@ from .tokens import (
 )
 
 __all__ = [
+    "AUTH_FAILED",
     "BUSY",
     "ERROR_CODES",
     "INTERNAL",
@@ -158,7 +162,10 @@ _ARITY = {
     "STATE?": 0,
     "BYE": 0,
     "ACK": 1,
+    "CHALLENGE": 2,
+    "AUTH": 1,
 }
+_HEX = re.compile(r"[0-9a-f]+")
 
 
 def decode(line: bytes) -> Message:
@@ -222,6 +229,16 @@ def _decode_fixed(verb: str, seq: int, t_s: float, tokens: list[str]) -> Message
         return Alter(seq, t_s, parse_vector(tokens, "displacement_mm", MAX_ALTER_MM, seq))
     if verb == "ACK":
         return Ack(seq, t_s, parse_int(tokens[0], "re", -1, MAX_SEQ, seq))
+    if verb == "CHALLENGE":
+        nonce = tokens[1]
+        if len(nonce) != 32 or _HEX.fullmatch(nonce) is None:
+            raise MessageError(MALFORMED, "a CHALLENGE nonce is 32 lower-case hex digits", seq)
+        return Challenge(seq, t_s, parse_int(tokens[0], "re", -1, MAX_SEQ, seq), nonce)
+    if verb == "AUTH":
+        response = tokens[0]
+        if len(response) != 64 or _HEX.fullmatch(response) is None:
+            raise MessageError(MALFORMED, "an AUTH response is 64 lower-case hex digits", seq)
+        return Auth(seq, t_s, response)
     simple: dict[str, type[Enable | Disable | Step | StateRequest | Bye]] = {
         "ENABLE": Enable,
         "DISABLE": Disable,
@@ -249,6 +266,10 @@ def encode(message: Message) -> bytes:
         body = f"ALTER {head} {fmt_vector(message.displacement_mm)}"
     elif isinstance(message, Ack):
         body = f"ACK {head} {message.re}"
+    elif isinstance(message, Challenge):
+        body = f"CHALLENGE {head} {message.re} {message.nonce}"
+    elif isinstance(message, Auth):
+        body = f"AUTH {head} {message.response}"
     elif isinstance(message, Err):
         text = "".join(c if " " <= c <= "~" else "?" for c in message.text)
         body = f"ERR {head} {message.re} {message.code}" + (f" {text}" if text else "")

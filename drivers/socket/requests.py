@@ -20,11 +20,14 @@ from hil_bench.server import PlantSample, PlantServerCore, ServoSession, Session
 
 from ..camera.plant_camera import PlantCamera
 from . import protocol as p
+from .auth import new_nonce, verify
 from .connection import Connection, ServerStats, code_of
 from .messages import (
     Ack,
     Alter,
+    Auth,
     Bye,
+    Challenge,
     Disable,
     Enable,
     Err,
@@ -52,6 +55,9 @@ class RequestHandler:
             with whether it is real time (the servo thread then pushes its STATEs).
         release: stops the robot and frees it for the next controller; called on
             BYE before its ACK is sent.
+        auth_token: the shared secret; with one, a HELLO gets a CHALLENGE and the
+            session opens only at a right AUTH (:mod:`drivers.socket.auth`).
+        log: one line for the user (a refused AUTH).
     """
 
     def __init__(
@@ -62,10 +68,15 @@ class RequestHandler:
         *,
         hold: Callable[[Connection, bool], None],
         release: Callable[[Connection], None],
+        auth_token: bytes | None = None,
+        log: Callable[[str], None] = print,
     ) -> None:
         self.core, self.stats, self._clock = core, stats, clock
         self._t0 = clock()
         self._hold, self._release = hold, release
+        #: the shared secret a client must prove it knows (None: no authentication)
+        self.auth_token = auth_token
+        self.log = log
         #: the camera stream, if the server has one (it reports each STATE's frame)
         self.camera: PlantCamera | None = None
 
@@ -103,6 +114,8 @@ class RequestHandler:
         now, seq = self.now(), message.seq
         if isinstance(message, Hello):
             return self._hello(conn, message)
+        if isinstance(message, Auth):
+            return self._auth(conn, message)
         if not isinstance(message, Enable | Disable | Vel | Alter | Step | StateRequest | Bye):
             raise p.MessageError(p.UNKNOWN_VERB, f"{message.verb} is a server's message", seq)
         session = self.core.session(conn.name)
@@ -130,8 +143,26 @@ class RequestHandler:
                 f"this server speaks {p.VERSION}, not {hello.version[:40]}",
                 hello.seq,
             )
-        if self.core.holder == conn.name:
+        if self.core.holder == conn.name or conn.nonce is not None:
             raise p.MessageError(p.LIFECYCLE, "HELLO twice in one connection", hello.seq)
+        if self.auth_token is not None:  # the session opens at a right AUTH, not here
+            conn.nonce, conn.pending_hello = new_nonce(), hello
+            return Challenge(conn.next_seq(), self.now(), hello.seq, conn.nonce)
+        return self._open(conn, hello, hello.seq)
+
+    def _auth(self, conn: Connection, auth: Auth) -> Message:
+        hello, nonce = conn.pending_hello, conn.nonce
+        if hello is None or nonce is None or self.auth_token is None:
+            raise p.MessageError(p.LIFECYCLE, "AUTH without a CHALLENGE", auth.seq)
+        conn.pending_hello = None  # one answer per challenge: no second try, no replay
+        if not verify(self.auth_token, nonce, auth.response):
+            self.stats.auth_refused += 1
+            conn.closing = True
+            self.log(f"hil-bench plant: controller {conn.name}: wrong AUTH response; refused")
+            raise p.MessageError(p.AUTH_FAILED, "wrong AUTH response: session refused", auth.seq)
+        return self._open(conn, hello, auth.seq)
+
+    def _open(self, conn: Connection, hello: Hello, re_: int) -> Message:
         lockstep = hello.mode == "lockstep"
         session = self.core.open_session(
             conn.name, SessionOptions(lockstep, hello.period_s if lockstep else None)
@@ -141,7 +172,7 @@ class RequestHandler:
         return Welcome(
             conn.next_seq(),
             self.now(),
-            hello.seq,
+            re_,
             p.VERSION,
             self.core.servo_period_s,
             session.watchdog_s,

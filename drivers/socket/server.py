@@ -70,6 +70,8 @@ class SocketPlantServer:
         handshake_timeout_s: a connection without a valid HELLO by then is closed, s.
         idle_timeout_s: a session that sends nothing valid for this long is ended, s.
         max_pending: connections that may wait for their HELLO at once.
+        auth_token: a shared secret clients must prove they know (challenge and
+            response, docs/security.md); required with a non-loopback ``host``.
     """
 
     def __init__(
@@ -87,7 +89,14 @@ class SocketPlantServer:
         handshake_timeout_s: float = 1.0,
         idle_timeout_s: float = 5.0,
         max_pending: int = 32,
+        auth_token: bytes | None = None,
     ) -> None:
+        if not is_loopback(host) and allow_remote and auth_token is None:
+            raise ConfigError(
+                f"refusing to listen on {host!r} without authentication: --allow-remote "
+                "needs a shared secret (--auth-token-file or $HIL_BENCH_AUTH_TOKEN); "
+                "see docs/security.md"
+            )
         if not (handshake_timeout_s > 0 and idle_timeout_s > 0 and max_pending >= 1):
             raise ConfigError(
                 f"handshake_timeout_s = {handshake_timeout_s}, idle_timeout_s = "
@@ -101,7 +110,8 @@ class SocketPlantServer:
                 )
             announce(
                 f"hil-bench plant: WARNING: listening on {host}, reachable from other "
-                "machines; anyone who connects first commands the robot"
+                "machines (a controller must prove the shared secret; the link is not "
+                "encrypted: docs/security.md)"
             )
         self.core, self.announce, self._clock = core, announce, clock
         self.handshake_timeout_s, self.idle_timeout_s = handshake_timeout_s, idle_timeout_s
@@ -109,7 +119,13 @@ class SocketPlantServer:
         self.stats = ServerStats()
         #: the requests' answers (:mod:`drivers.socket.requests`)
         self.requests = RequestHandler(
-            core, self.stats, clock, hold=self._hold, release=self._release
+            core,
+            self.stats,
+            clock,
+            hold=self._hold,
+            release=self._release,
+            auth_token=auth_token,
+            log=announce,
         )
         self._listener = listen_tcp(host, port, _BACKLOG, _RECV_POLL_S, "controller")
         self._pending: list[Connection] = []  # accepted, no HELLO yet (oldest first)
@@ -313,6 +329,7 @@ def serve_socket(
     camera_encoding: str = "raw",
     handshake_timeout_s: float = 1.0,
     idle_timeout_s: float = 5.0,
+    auth_token: bytes | None = None,
 ) -> None:
     """Serve ``core`` over ``hilbench/1`` on ``host:port`` until ``stop`` is set.
 
@@ -334,4 +351,5 @@ def serve_socket(
         camera_encoding=camera_encoding,
         handshake_timeout_s=handshake_timeout_s,
         idle_timeout_s=idle_timeout_s,
+        auth_token=auth_token,
     ).serve(stop)

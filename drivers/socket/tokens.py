@@ -30,6 +30,7 @@ MAX_PERIOD_S = 10.0
 MALFORMED, TRUNCATED, OVERSIZED, UNKNOWN_VERB = "malformed", "truncated", "oversized", "unknown"
 RANGE, NONFINITE, STALE, NOT_ENABLED = "range", "nonfinite", "stale", "not_enabled"
 LIFECYCLE, BUSY, VERSION_MISMATCH, INTERNAL = "lifecycle", "busy", "version", "internal"
+AUTH_FAILED = "auth"
 ERROR_CODES = (
     MALFORMED,
     TRUNCATED,
@@ -43,6 +44,7 @@ ERROR_CODES = (
     BUSY,
     VERSION_MISMATCH,
     INTERNAL,
+    AUTH_FAILED,
 )
 
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")

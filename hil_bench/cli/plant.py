@@ -48,6 +48,7 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     )
     try:
         if args.transport == "socket":
+            from drivers.socket.auth import load_token
             from drivers.socket.server import serve_socket
 
             serve_socket(
@@ -62,6 +63,7 @@ def _cmd_plant(args: argparse.Namespace) -> int:
                 camera_encoding=args.camera_encoding,
                 handshake_timeout_s=args.handshake_timeout_s,
                 idle_timeout_s=args.idle_timeout_s,
+                auth_token=load_token(args.auth_token_file),
             )
         else:
             from drivers.can.node import serve_can
@@ -95,6 +97,11 @@ def add_plant(sub: Subcommands) -> None:
         "--allow-remote",
         action="store_true",
         help="socket: allow listening on an address other than loopback",
+    )
+    plant.add_argument(
+        "--auth-token-file",
+        help="socket: require controllers to prove this shared secret (HMAC challenge and "
+        "response; default $HIL_BENCH_AUTH_TOKEN); needed with --allow-remote",
     )
     plant.add_argument(
         "--handshake-timeout-s",

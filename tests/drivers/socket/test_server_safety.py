@@ -220,13 +220,21 @@ def test_ten_times_the_speed_limit_moves_the_hand_at_the_limit(server: SocketPla
     assert all(s & RobotStatus.LIMIT_ACTIVE for s in statuses)
 
 
-def test_listening_beyond_loopback_needs_allow_remote_and_warns() -> None:
+def test_listening_beyond_loopback_needs_allow_remote_and_a_secret_and_warns() -> None:
     scenario, _ = load_scenario("paper-static")
     core = core_for(scenario)
     with pytest.raises(ConfigError, match="allow-remote"):
         SocketPlantServer(core, host="0.0.0.0", announce=lambda _: None)
+    with pytest.raises(ConfigError, match="without authentication"):
+        SocketPlantServer(core, host="0.0.0.0", allow_remote=True, announce=lambda _: None)
     lines: list[str] = []
-    server = SocketPlantServer(core, host="0.0.0.0", allow_remote=True, announce=lines.append)
+    server = SocketPlantServer(
+        core,
+        host="0.0.0.0",
+        allow_remote=True,
+        announce=lines.append,
+        auth_token=b"0123456789abcdef",
+    )
     server._listener.close()
     assert any("WARNING" in line for line in lines)
 
