@@ -37,6 +37,7 @@ class ErrorCode(IntEnum):
     BAD_CONFIG = 9
     NOT_HOLDER = 10
     INTERNAL = 11
+    SEQ_JUMP = 12
 
 
 class StopReason(IntEnum):

@@ -72,6 +72,8 @@ from .report import SEQ_MODULUS, state_frames, stop_reason_code, unwrap
 __all__ = ["CanPlantNode", "client_name"]
 
 _NO_SEQ = 65535
+SEQ_WINDOW = 16
+"""Motion commands whose seq runs more than this ahead of the last accepted are refused."""
 
 
 class CanPlantNode:
@@ -165,6 +167,11 @@ class CanPlantNode:
             self._refuse(0, ErrorCode.NO_SESSION, fid, msg.seq)
             return
         full = msg.seq if self._last_seq is None else unwrap(msg.seq, self._last_seq, SEQ_MODULUS)
+        if self._last_seq is not None and full - self._last_seq > SEQ_WINDOW:
+            # a motion frame whose seq runs far ahead of the holder's: not the holder's
+            # next command (a second node's, or a lost stream); refused, never applied
+            self._refuse(self.holder_id or 0, ErrorCode.SEQ_JUMP, fid, msg.seq)
+            return
         try:
             if isinstance(msg, VelocityCommand):
                 session.set_velocity(full, (msg.vx_mm_s, msg.vy_mm_s, msg.vz_mm_s))
@@ -204,9 +211,13 @@ class CanPlantNode:
             return
         holder = self.holder_id
         stale = self._holder_silent_s() > self.session_timeout_s
-        if holder is not None and (holder == cid or stale):
+        if holder is not None and stale:  # a dead holder's session may be taken over
             self.core.close_session(client_name(holder))
             self.holder_id = None
+        elif holder is not None:  # alive, even under the holder's own id: refused (a spoof)
+            self.core.refused_sessions += 1
+            self._refuse(cid, ErrorCode.BUSY, fid)
+            return
         lockstep = msg.mode is HelloMode.LOCKSTEP
         options = SessionOptions(
             lockstep=lockstep, period_s=msg.period_us / 1e6 if lockstep else None

@@ -261,3 +261,34 @@ def test_random_frames_never_crash_the_node() -> None:
         h.node.handle(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
 
     prop()
+
+
+def test_a_hello_spoofing_a_live_holders_id_is_refused_and_resets_nothing() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    h.command((40.0, 0.0, 0.0))
+    for _ in range(5):
+        h.step()
+    before = h.hand_mm()
+    h.send(Hello(1, 1, HelloMode.LOCKSTEP, 20000))  # a second node, under the holder's id
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.BUSY
+    np.testing.assert_allclose(h.hand_mm(), before)  # the plant was not reset
+    assert h.core.holder == "can-client-1"
+
+
+def test_a_command_whose_seq_jumps_far_ahead_is_refused_and_never_moves_the_robot() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    h.command((0.0, 0.0, 0.0))
+    h.step()
+    before = h.hand_mm()
+    # a second node injects a fast command with seq + 1000
+    h.send(VelocityCommand(800.0, 0.0, 0.0, counter=2, seq=(h._seq + 1000) % 4096))
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.SEQ_JUMP
+    for _ in range(5):  # the real controller goes on holding still
+        h.command((0.0, 0.0, 0.0))
+        h.step()
+    np.testing.assert_allclose(h.hand_mm(), before, atol=1e-6)  # never applied
+    h.command((10.0, 0.0, 0.0))  # the real controller's next command still applies
+    h.step()
+    assert h.hand_mm()[0] > before[0]
