@@ -120,13 +120,20 @@ class CanLink:
         try:
             with self._lock:
                 self.bus.send(msg)
-        except (can.CanError, OSError) as exc:
+        except Exception as exc:  # interfaces raise their own kinds (a remote's WebsocketClosed)
             raise LinkError(f"CAN bus {self.name}: send failed: {exc}") from exc
         self._record(msg)
 
     def recv(self, timeout_s: float) -> can.Message | None:
-        """The next frame within ``timeout_s`` seconds, or None (recorded on arrival)."""
-        msg = self.bus.recv(timeout_s)
+        """The next frame within ``timeout_s`` seconds, or None (recorded on arrival).
+
+        Raises:
+            LinkError: the bus went away (its interface failed, a remote server died).
+        """
+        try:
+            msg = self.bus.recv(timeout_s)
+        except Exception as exc:  # interfaces raise their own kinds (a remote's WebsocketClosed)
+            raise LinkError(f"the CAN bus {self.name} went away: {exc}") from None
         if msg is not None:
             self._record(msg)
         return msg
@@ -169,6 +176,9 @@ class CanLink:
             self._thread = None
         try:
             self.bus.shutdown()
+        except Exception:  # the bus is gone already (a remote server died)
+            # python-can's own marker: its finaliser would try the shutdown again
+            self.bus._is_shutdown = True
         finally:
             with self._lock:
                 writer, self._writer = self._writer, None

@@ -124,6 +124,8 @@ class NodeInbox:
         while True:
             item = link.get(max(0.0, deadline - time.perf_counter()))
             if item is None:
+                if isinstance(link.rx_error, LinkError):  # already names the bus
+                    raise LinkError(f"{self.name}: {link.rx_error}")
                 if link.rx_error is not None:
                     raise LinkError(f"{self.name}: receiver on {link.name} failed: {link.rx_error}")
                 return

@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
+from hil_bench.errors import HilBenchError, LinkError
 from hil_bench.server.core import PlantServerCore
 from hil_bench.server.servo import ServoLoop
 
@@ -42,7 +43,7 @@ def serve_can(
         announce: told which bus the node is on, once it listens.
         stop: set it to stop the node.
     """
-    link = CanLink(open_bus(interface, channel, bitrate), log_path)
+    link = CanLink(open_bus(interface, channel, bitrate), log_path, name=f"{interface}/{channel}")
     node = CanPlantNode(core, link.send)
     servo = ServoLoop(core, node.publish_state)
     try:
@@ -60,7 +61,14 @@ def serve_can(
                 node.handle(frame)
             node.tick()
             if servo.error is not None:
-                raise servo.error
+                error = servo.error
+                if isinstance(error, HilBenchError):
+                    raise error
+                raise LinkError(f"the servo loop failed: {type(error).__name__}: {error}")
+    except LinkError as exc:  # the bus went away: stop the robot, say so in one line
+        with core.lock:
+            core.close()
+        raise LinkError(f"{exc}; the robot was stopped and the node exits") from None
     finally:
         servo.stop()
         link.close()

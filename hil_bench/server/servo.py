@@ -84,6 +84,5 @@ class ServoLoop:
                 if following > k + 1:
                     self.overruns += 1
                 k = following
-        except BaseException as exc:  # the thread must not die silently
+        except Exception as exc:  # kept for the owner to report (not a thread traceback)
             self.error = exc
-            raise

@@ -103,3 +103,26 @@ def test_a_killed_or_stopped_can_plant_stops_the_run(sig: int, tmp_path: Path) -
             os.kill(bus.plant.pid, signal.SIGCONT)
     assert result.stop is not None
     assert result.stop.reason in ("no_fresh_obs", "link_timeout")
+
+
+def test_a_dead_can_server_stops_both_ends_with_one_line_each(tmp_path: Path) -> None:
+    """The can_remote server behind the bus dies mid-run: the controller's supervisor
+    stops the run (link_lost), and the plant stops its robot and exits 2 with one
+    ``hil-bench: error:`` line, not a traceback."""
+    from tests.drivers.can.conftest import remote_bus
+
+    with remote_bus(tmp_path, plant_may_die=True) as bus:
+        assert bus.server is not None
+        server = bus.server
+        uri = f"can://remote/{bus.url}?client_id=22"
+        result = _run_with_fault(uri, server.kill, tmp_path / "run")
+        plant_rc = bus.plant.wait(timeout=10)
+        plant_output = list(bus.plant_output)
+    assert result.stop is not None
+    assert result.stop.reason == "link_lost"
+    assert "went away" in result.stop.message or "send failed" in result.stop.message
+    assert plant_rc == 2
+    errors = [line for line in plant_output if line.startswith("hil-bench: error:")]
+    assert len(errors) == 1, plant_output
+    assert "the robot was stopped" in errors[0]
+    assert not any("Traceback" in line for line in plant_output), plant_output

@@ -165,6 +165,7 @@ class RemoteBus:
     plant_output: list[str]
     server_output: list[str]
     plant: subprocess.Popen[str]
+    server: subprocess.Popen[str] | None = None
 
 
 @contextmanager
@@ -213,7 +214,7 @@ def remote_bus(
             r"CAN node on remote",
         )
         try:
-            yield RemoteBus(url, plant_log, plant_seen, server_seen, plant)
+            yield RemoteBus(url, plant_log, plant_seen, server_seen, plant, server)
         finally:
             if plant_may_die:
                 plant.kill()

@@ -65,7 +65,7 @@ def test_a_receiver_that_died_is_a_link_error(monkeypatch: pytest.MonkeyPatch) -
 
     monkeypatch.setattr("drivers.can.client.open_bus", dead_bus)
     driver = CanDriver("virtual", "unplugged", client_id=4, timeout_s=2.0)
-    with pytest.raises(LinkError, match="receiver on virtual/unplugged failed: the adapter"):
+    with pytest.raises(LinkError, match="the CAN bus virtual/unplugged went away: the adapter"):
         driver.configure()
     driver.close()
 
