@@ -14,8 +14,10 @@
   ``bitrate`` passed through.
 
 :class:`CanLink` wraps a bus: it records every frame sent and received to a
-standard python-can log (``.blf`` or ``.asc``, through ``can.Logger``; readable
-by ``python -m can.player``, ``python -m can.viewer`` and ``can.LogReader``) and,
+standard python-can log (``.blf`` or ``.asc``, through
+:class:`~drivers.can.recording.BusRecorder`, which a killed process loses at most
+0.5 s of; readable by ``python -m can.player``, ``python -m can.viewer`` and
+``can.LogReader``) and,
 for the controller side, runs a receiver thread that stamps each frame's
 arrival on the monotonic clock.
 
@@ -37,12 +39,10 @@ from typing import Any
 
 import can
 
+from drivers.can.recording import LOG_SUFFIXES, BusRecorder
 from hil_bench.errors import ConfigError, LinkError
 
 __all__ = ["LOG_SUFFIXES", "CanLink", "open_bus"]
-
-LOG_SUFFIXES = (".blf", ".asc")
-"""Log formats written by :class:`CanLink` (by file suffix)."""
 
 
 def open_bus(interface: str, channel: str, bitrate: int | None = None) -> can.BusABC:
@@ -85,14 +85,10 @@ class CanLink:
         self.bus = bus
         self.name = name or bus.channel_info
         self._lock = threading.Lock()
-        self._writer: can.Listener | None = None
+        self._recorder: BusRecorder | None = None
         if log_path is not None:
-            path = Path(log_path)
             try:
-                if path.suffix.lower() not in LOG_SUFFIXES:
-                    raise ConfigError(f"CAN log {path}: use a .blf or .asc file")
-                path.parent.mkdir(parents=True, exist_ok=True)
-                self._writer = can.Logger(str(path))
+                self._recorder = BusRecorder(log_path)
             except BaseException:  # the link owns the bus: release it
                 bus.shutdown()
                 raise
@@ -104,10 +100,8 @@ class CanLink:
         self.rx_error: BaseException | None = None
 
     def _record(self, msg: can.Message) -> None:
-        if self._writer is not None:
-            with self._lock:
-                if self._writer is not None:
-                    self._writer.on_message_received(msg)
+        if self._recorder is not None:
+            self._recorder.record(msg)
 
     def send(self, msg: can.Message) -> None:
         """Send one frame (and record it, stamped now on the wall clock).
@@ -136,6 +130,8 @@ class CanLink:
             raise LinkError(f"the CAN bus {self.name} went away: {exc}") from None
         if msg is not None:
             self._record(msg)
+        elif self._recorder is not None:
+            self._recorder.flush_if_due()
         return msg
 
     # -- controller side: a receiver thread ------------------------------------------------
@@ -180,7 +176,5 @@ class CanLink:
             # python-can's own marker: its finaliser would try the shutdown again
             self.bus._is_shutdown = True
         finally:
-            with self._lock:
-                writer, self._writer = self._writer, None
-            if writer is not None:
-                writer.stop()
+            if self._recorder is not None:
+                self._recorder.close()
