@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import struct
+import zlib
 from dataclasses import dataclass
 
 import cv2
@@ -192,6 +193,7 @@ def decode_payload(header: FrameHeader, payload: bytes) -> FrameU8:
     if header.encoding == RAW:
         raw: FrameU8 = np.frombuffer(payload, dtype=np.uint8).reshape(shape).copy()
         return raw
+    _check_png(header, payload, where)
     decoded = cv2.imdecode(np.frombuffer(payload, dtype=np.uint8), cv2.IMREAD_COLOR)
     if decoded is None:
         raise _bad_payload(f"camera frame {where}: the PNG payload does not decode")
@@ -202,6 +204,47 @@ def decode_payload(header: FrameHeader, payload: bytes) -> FrameU8:
         )
     rgb: FrameU8 = np.ascontiguousarray(np.asarray(decoded, dtype=np.uint8)[:, :, ::-1])
     return rgb
+
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_PNG_CHUNK = struct.Struct(">I4s")
+
+
+def _check_png(header: FrameHeader, payload: bytes, where: str) -> None:
+    """Refuse a PNG payload before the decoder sees it unless its chunks are whole
+    and intact (length within the payload, CRC-32 right), its IHDR comes first and
+    gives the header's size, and it ends with IEND. A corrupted chunk otherwise made
+    OpenCV's decoder allocate gigabytes for an 88-byte payload (found by fuzzing)."""
+    if not payload.startswith(_PNG_SIGNATURE):
+        raise _bad_payload(f"camera frame {where}: the payload is not a PNG (no signature)")
+    at = len(_PNG_SIGNATURE)
+    first = True
+    while True:
+        if at + _PNG_CHUNK.size + 4 > len(payload):
+            raise _bad_payload(f"camera frame {where}: PNG chunk at byte {at} is cut short")
+        length, kind = _PNG_CHUNK.unpack_from(payload, at)
+        end = at + _PNG_CHUNK.size + length
+        if end + 4 > len(payload):
+            raise _bad_payload(
+                f"camera frame {where}: PNG chunk {kind!r} at byte {at} claims {length} bytes,"
+                f" {len(payload) - at - 12} are left"
+            )
+        (crc,) = struct.unpack_from(">I", payload, end)
+        if zlib.crc32(payload[at + 4 : end]) != crc:
+            raise _bad_payload(f"camera frame {where}: PNG chunk {kind!r} at byte {at}: bad CRC")
+        if first:
+            if kind != b"IHDR" or length != 13:
+                raise _bad_payload(f"camera frame {where}: PNG does not start with its IHDR")
+            width, height = struct.unpack_from(">II", payload, at + _PNG_CHUNK.size)
+            if (width, height) != (header.width_px, header.height_px):
+                raise _bad_payload(
+                    f"camera frame {where}: PNG of {width}x{height} px,"
+                    f" header says {header.width_px}x{header.height_px}"
+                )
+            first = False
+        at = end + 4
+        if kind == b"IEND":
+            return
 
 
 @dataclass(frozen=True, slots=True)

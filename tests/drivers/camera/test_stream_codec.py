@@ -109,9 +109,40 @@ def test_a_truncated_header_or_payload_is_refused() -> None:
         decode_payload(header, data[HEADER_BYTES:-1])
 
 
-def test_a_png_payload_that_does_not_decode_is_refused() -> None:
+# found by fuzz/fuzz_camera_header.py: an 88-byte PNG with a mangled IDAT chunk
+# type made OpenCV's decoder allocate 2.5 GB before refusing it
+_FUZZ_OOM_FRAME = bytes.fromhex(
+    "4842434601010000000000023ff0000000000000000600040000005889504e470d0a1a0a0000000d"
+    "49484452000000060000000408020000002266d9140000001f4944412d081d65c1b10d00000cc2b0"
+    "e4ffa3a960ad2d8f4c2829995052f21c51fe0205fa9ec5169900000049454e44ae426082"
+)
+
+
+def test_a_png_chunk_with_a_bad_crc_is_refused_before_decoding() -> None:
+    header = decode_header(_FUZZ_OOM_FRAME)
+    with pytest.raises(ProtocolError, match=r"PNG chunk b'IDA-' at byte 33: bad CRC"):
+        decode_payload(header, _FUZZ_OOM_FRAME[HEADER_BYTES:])
+
+
+def test_a_png_whose_own_size_differs_from_the_header_is_refused() -> None:
+    data = encode_frame(1, 0.0, np.zeros((4, 6, 3), np.uint8), PNG)
+    header = decode_header(data)
+    taller = FrameHeader(1, 0.0, 6, 5, PNG, header.payload_bytes)
+    with pytest.raises(ProtocolError, match="PNG of 6x4 px, header says 6x5"):
+        decode_payload(taller, data[HEADER_BYTES:])
+
+
+def test_a_png_chunk_claiming_more_bytes_than_remain_is_refused() -> None:
+    data = bytearray(encode_frame(1, 0.0, np.zeros((4, 6, 3), np.uint8), PNG)[HEADER_BYTES:])
+    data[33:37] = (1 << 30).to_bytes(4, "big")  # the second chunk's length
+    header = FrameHeader(1, 0.0, 6, 4, PNG, len(data))
+    with pytest.raises(ProtocolError, match="claims 1073741824 bytes"):
+        decode_payload(header, bytes(data))
+
+
+def test_a_png_payload_that_is_not_a_png_is_refused() -> None:
     header = FrameHeader(0, 0.0, 4, 2, PNG, 10)
-    with pytest.raises(ProtocolError, match="does not decode"):
+    with pytest.raises(ProtocolError, match="not a PNG"):
         decode_payload(header, b"\x89PNG-junk!")
 
 
