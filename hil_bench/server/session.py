@@ -8,8 +8,11 @@ Safety rules (the plant is safe by itself, whatever the client sends):
   nothing refused is ever applied;
 * the applied velocity follows the set-point within the acceleration limit
   ``max_accel_mm_s2`` and is clamped to the robot's speed limit (the plant
-  clamps it again, and keeps the hand in its workspace box); when a clamp acts,
-  the state's ``LIMIT_ACTIVE`` bit is set;
+  clamps it again, and keeps the hand in its workspace box); near a face of the
+  workspace box each axis is slowed so that the hand stops at the face within
+  the acceleration limit (a braking curve, not a wall); when a clamp acts, the
+  state's ``LIMIT_ACTIVE`` bit is set. The reach and joint limits are still
+  hard stops (issue 12);
 * the **watchdog**: when no valid command has arrived for ``watchdog_s`` of
   plant time (default 3 servo cycles), the hand is ramped to zero velocity at
   the acceleration limit with the power kept on (an IEC 60204-1 category-2
@@ -168,6 +171,7 @@ class ServoSession:
             )
             self._watchdog_stop = True
         target = self._setpoint if self.enabled else _ZERO
+        target = self._braked_at_box(target, period_s)
         step = self.max_accel_mm_s2 * period_s
         v = self._velocity
         change = (target[0] - v[0], target[1] - v[1], target[2] - v[2])
@@ -180,6 +184,28 @@ class ServoSession:
             self._applied_seq = self._pending_seq
             self._applied_time_s = plant.time_s
         plant.apply_velocity(self._velocity, period_s)
+
+    def _braked_at_box(self, target: Vector3, period_s: float) -> Vector3:
+        """``target`` (mm/s) with each axis capped to the speed from which the hand still
+        stops at the workspace box's face within the acceleration limit, slowing by
+        ``max_accel_mm_s2 * period_s`` per period: ``v (v + a h) / (2 a) <= d``."""
+        plant = self.plant
+        hand = plant.hand_position_mm()
+        a = self.max_accel_mm_s2
+        ah = a * period_s
+        braked = list(target)
+        for i in range(3):
+            to_upper = float(plant.box_max_mm[i]) - hand[i]
+            to_lower = hand[i] - float(plant.box_min_mm[i])
+            up = 0.5 * (math.sqrt(ah * ah + 8.0 * a * max(to_upper, 0.0)) - ah)
+            down = 0.5 * (math.sqrt(ah * ah + 8.0 * a * max(to_lower, 0.0)) - ah)
+            if braked[i] > up:
+                braked[i] = up
+                self._limit_active = True
+            elif braked[i] < -down:
+                braked[i] = -down
+                self._limit_active = True
+        return braked[0], braked[1], braked[2]
 
     # -- reports -------------------------------------------------------------------------
     @property

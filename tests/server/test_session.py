@@ -157,3 +157,35 @@ def test_a_lockstep_session_is_not_advanced_by_the_servo_loop() -> None:
     core.open_session("a", SessionOptions(lockstep=True, period_s=0.02))
     assert loop.cycle() is None
     core.close()
+
+
+def _push(core: PlantServerCore, commands: list[tuple[float, float, float]]) -> np.ndarray:
+    """Hold each command for one servo cycle; the hand positions (n + 1, 3) mm."""
+    session = _session(core)
+    positions = [session.plant.hand_position_mm()]
+    for seq, command in enumerate(commands):
+        session.set_velocity(seq, list(command))
+        session.advance(PERIOD_S)
+        positions.append(session.plant.hand_position_mm())
+    return np.asarray(positions)
+
+
+def _speeds_and_accels(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    v = np.diff(positions, axis=0) / PERIOD_S
+    return np.linalg.norm(v, axis=1), np.linalg.norm(np.diff(v, axis=0), axis=1) / PERIOD_S
+
+
+@pytest.mark.parametrize("vz_mm_s", [1e5, -1e5], ids=["up", "down"])
+def test_the_hand_brakes_into_a_workspace_face_within_the_acceleration_limit(
+    core: PlantServerCore, vz_mm_s: float
+) -> None:
+    positions = _push(core, [(0.0, 0.0, vz_mm_s)] * 60)
+    session = core.session("a")
+    plant = session.plant
+    face = plant.box_max_mm[2] if vz_mm_s > 0 else plant.box_min_mm[2]
+    assert positions[-1][2] == pytest.approx(face, abs=0.5)  # it got there
+    speeds, accels = _speeds_and_accels(positions)
+    assert speeds.max() <= plant.max_speed_mm_s * 1.001
+    # realised (finite-difference) acceleration: the ramp's 10 000 mm/s^2 within one
+    # servo cycle's discretisation (mean velocities per cycle), not a wall stop
+    assert accels.max() <= 1.2 * session.max_accel_mm_s2
