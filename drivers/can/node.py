@@ -13,7 +13,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
-from hil_bench.errors import HilBenchError, LinkError
+from hil_bench.errors import LinkError
 from hil_bench.server.core import PlantServerCore
 from hil_bench.server.servo import ServoLoop
 
@@ -60,11 +60,7 @@ def serve_can(
             if frame is not None:
                 node.handle(frame)
             node.tick()
-            if servo.error is not None:
-                error = servo.error
-                if isinstance(error, HilBenchError):
-                    raise error
-                raise LinkError(f"the servo loop failed: {type(error).__name__}: {error}")
+            servo.raise_if_failed()
     except LinkError as exc:  # the bus went away: stop the robot, say so in one line
         with core.lock:
             core.close()

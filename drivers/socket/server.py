@@ -168,6 +168,7 @@ class SocketPlantServer:
         self.servo.start()
         try:
             while not stop.is_set() and not self._stop.is_set():
+                self.servo.raise_if_failed()  # a dead servo thread ends the server
                 try:
                     sock, peer = self._listener.accept()
                 except TimeoutError:

@@ -19,6 +19,7 @@ import threading
 from collections.abc import Callable
 
 from hil_bench.clock import Clock, MonotonicClock, next_slot
+from hil_bench.errors import HilBenchError, LinkError
 from hil_bench.server.core import PlantServerCore
 from hil_bench.server.sample import PlantSample
 
@@ -49,6 +50,16 @@ class ServoLoop:
         """Start the servo thread."""
         self._thread = threading.Thread(target=self._run, name="servo", daemon=True)
         self._thread.start()
+
+    def raise_if_failed(self) -> None:
+        """Raise what ended the servo thread, if anything did: a :class:`HilBenchError`
+        as it is, anything else as a :class:`LinkError` naming it (one line)."""
+        error = self.error
+        if error is None:
+            return
+        if isinstance(error, HilBenchError):
+            raise error
+        raise LinkError(f"the servo loop failed: {type(error).__name__}: {error}")
 
     def stop(self, timeout_s: float = 2.0) -> None:
         """Stop the servo thread and wait for it."""

@@ -269,3 +269,28 @@ def test_server_messages_are_numbered_in_the_order_they_are_sent(
         seqs.append(client.request(f"STATE? {k} 0.0").seq)
     assert seqs == sorted(seqs)
     assert seqs[0] == 0
+
+
+def test_a_servo_thread_that_dies_ends_the_server_with_one_line_and_the_robot_stopped() -> None:
+    import threading
+
+    from hil_bench.errors import LinkError
+
+    scenario, path = load_scenario("paper-static", [])
+    core = core_for(scenario, path.parent, servo_period_s=SERVO_PERIOD_S)
+    server = SocketPlantServer(core, announce=lambda _: None)
+
+    def broken_cycle() -> None:
+        raise RuntimeError("plant exploded")
+
+    server.servo.cycle = broken_cycle  # type: ignore[method-assign,assignment]
+    stop = threading.Event()
+    timer = threading.Timer(TIMEOUT_S, stop.set)  # never needed: the server ends first
+    timer.start()
+    try:
+        with pytest.raises(LinkError, match="the servo loop failed: RuntimeError: plant exploded"):
+            server.serve(stop)
+    finally:
+        timer.cancel()
+    assert not stop.is_set()
+    assert core.realtime_session is None  # closed: no session left to move the robot
