@@ -92,7 +92,6 @@ class CanLink:
             except BaseException:  # the link owns the bus: release it
                 bus.shutdown()
                 raise
-        self.log_path = None if log_path is None else Path(log_path)
         self._rx: queue.SimpleQueue[tuple[float, can.Message]] = queue.SimpleQueue()
         self._running = False
         self._thread: threading.Thread | None = None

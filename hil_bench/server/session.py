@@ -96,6 +96,9 @@ class ServoSession:
         self.max_accel_mm_s2 = max_accel_mm_s2
         self.features: RenderMode = features
         self.max_speed_mm_s = plant.max_speed_mm_s
+        lo, hi = plant.box_min_mm, plant.box_max_mm
+        self._box_lower_mm: Vector3 = (float(lo[0]), float(lo[1]), float(lo[2]))
+        self._box_upper_mm: Vector3 = (float(hi[0]), float(hi[1]), float(hi[2]))
         self.enabled = False
         self.stop_reason = ""
         self._setpoint = _ZERO
@@ -189,14 +192,14 @@ class ServoSession:
         """``target`` (mm/s) with each axis capped to the speed from which the hand still
         stops at the workspace box's face within the acceleration limit, slowing by
         ``max_accel_mm_s2 * period_s`` per period: ``v (v + a h) / (2 a) <= d``."""
-        plant = self.plant
-        hand = plant.hand_position_mm()
+        hand = self.plant.hand_position_mm()
+        lower, upper = self._box_lower_mm, self._box_upper_mm
         a = self.max_accel_mm_s2
         ah = a * period_s
         braked = list(target)
         for i in range(3):
-            to_upper = float(plant.box_max_mm[i]) - hand[i]
-            to_lower = hand[i] - float(plant.box_min_mm[i])
+            to_upper = upper[i] - hand[i]
+            to_lower = hand[i] - lower[i]
             up = 0.5 * (math.sqrt(ah * ah + 8.0 * a * max(to_upper, 0.0)) - ah)
             down = 0.5 * (math.sqrt(ah * ah + 8.0 * a * max(to_lower, 0.0)) - ah)
             if braked[i] > up:
