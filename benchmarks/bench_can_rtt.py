@@ -39,6 +39,7 @@ from _servers import can_plant, can_remote_server
 from drivers.can import CanDriver
 from drivers.can.bus import CanLink, open_bus
 from drivers.can.codec import decode, encode
+from drivers.can.e2e import E2eSession
 from drivers.can.messages import ErrorFrame, VelocityCommand
 from drivers.types import Command
 from hil_bench.errors import ProtocolError
@@ -78,7 +79,8 @@ def measure_nack(url: str, n: int) -> list[float]:
     try:
         for seq in range(n):
             t0 = time.perf_counter()
-            link.send(encode(VelocityCommand(0.0, 0.0, 0.0, counter=seq % 16, seq=seq % 4096)))
+            command = VelocityCommand(0.0, 0.0, 0.0, counter=seq % 16, seq=seq % 1024)
+            link.send(encode(command, e2e=E2eSession(21, 0)))  # refused: NO_SESSION
             while True:
                 item = link.get(1.0)
                 if item is None:

@@ -2,12 +2,15 @@
 shape: any 11- or 29-bit ID, DLC, data, and the remote/error/FD flags.
 
 Contract: ``decode`` returns a message or raises FrameError, nothing else; a
-message it returns encodes back to a frame that decodes to the same message.
+message it returns encodes back to a frame that decodes to the same message
+(an E2E-protected one gets a new CRC, so its ``crc`` field is left out).
 
     .venv/bin/python fuzz/fuzz_can_frame.py -max_total_time=180 fuzz/corpus/can_frame
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import atheris
 
@@ -15,8 +18,12 @@ with atheris.instrument_imports():
     import can
 
     from drivers.can.codec import FrameError, decode, encode
+    from drivers.can.e2e import E2eSession
+    from drivers.can.messages import E2E_MESSAGES
 
 from _harness import check_refusal, run
+
+_SESSION = E2eSession(client_id=1, key=0)
 
 
 def target(data: bytes) -> None:
@@ -42,7 +49,10 @@ def target(data: bytes) -> None:
     except FrameError as exc:
         check_refusal(exc)
         return
-    assert decode(encode(message)) == message, message
+    again = decode(encode(message, e2e=_SESSION))
+    if isinstance(message, E2E_MESSAGES):
+        again, message = dataclasses.replace(again, crc=0), dataclasses.replace(message, crc=0)
+    assert again == message, message
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@ Lifecycle over the bus (``hilbench.dbc``; see ``docs/can.md``):
 * ``configure`` -- HELLO (lockstep with the period, or real time) and wait for
   HELLO_ACK (ERROR ``BUSY`` -> :class:`BusyError`) and the first complete state;
 * ``activate`` / ``deactivate`` -- ENABLE on / off, each confirmed by NODE_STATUS;
-* ``write`` -- one COMMAND frame (velocity mm/s, seq modulo 4096, rolling counter);
+* ``write`` -- one COMMAND frame (velocity mm/s, seq modulo 1024, rolling counter,
+  E2E CRC with the session key from HELLO_ACK; :mod:`drivers.can.e2e`);
 * ``advance`` -- one CTRL_HEARTBEAT every tick; lockstep: then STEP, and wait
   (``timeout_s``, else :class:`LinkTimeoutError`) for the five STATE frames of that step;
 * ``read`` -- lockstep: the state of the last step; real time: the newest
@@ -24,7 +25,13 @@ first STATE_APPLIED frame reporting it applied minus the time its COMMAND was
 sent: :attr:`CanDriver.last_latency_s` is the newest latency resolved since the
 previous read (None if none), :attr:`CanDriver.latencies_s` all of them.
 ERROR frames addressed to this client are kept in :attr:`CanDriver.node_errors`;
-counter errors of the STATE frames in :attr:`CanDriver.counter_errors`.
+counter errors of the STATE frames in :attr:`CanDriver.counter_errors`. An ERROR
+refusing one of this controller's own COMMAND or STEP frames (its seq among the
+last sent: ``BAD_CRC``, ``BAD_COUNTER``, ``SEQ_JUMP``, ``STALE_SEQ``,
+``BAD_VALUE``, ``NO_SESSION``) ends the run at the next read or step with a
+:class:`ProtocolError` naming it; ``NOT_ENABLED`` is left to the robot's status
+(the supervisor's rules). Refusals of frames it did not send (another node's
+injections) are counted in :attr:`CanDriver.other_refusals`, and the run goes on.
 """
 
 from __future__ import annotations
@@ -32,20 +39,30 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
-from hil_bench.errors import ConfigError, LinkTimeoutError
+from hil_bench.errors import ConfigError, LinkTimeoutError, ProtocolError
 
 from ..base import Driver
 from ..context import DriverContext, check_time_mode
 from ..types import Command, Observation
 from ..uri import DriverSpec
 from .bus import CanLink, open_bus
-from .codec import CounterCheck, RollingCounter, consumer_timeout_s, encode, protocol_version
+from .codec import (
+    CounterCheck,
+    RollingCounter,
+    consumer_timeout_s,
+    encode,
+    frame_id,
+    protocol_version,
+)
+from .e2e import E2eSession
 from .inbox import NodeInbox
 from .messages import (
     Enable,
+    ErrorCode,
     ErrorFrame,
     Heartbeat,
     Hello,
@@ -58,7 +75,18 @@ from .report import SEQ_MODULUS, CanState
 
 __all__ = ["CanDriver"]
 
-_V_MAX_MM_S = 16000.0  # the DBC's Cmd_V* range
+_V_MAX_MM_S = 4000.0  # the DBC's Cmd_V* range
+_RECENT = 4  # sent seqs kept to tell this controller's refused frames from others'
+_OWN_REFUSALS = frozenset(
+    {
+        ErrorCode.BAD_CRC,
+        ErrorCode.BAD_COUNTER,
+        ErrorCode.SEQ_JUMP,
+        ErrorCode.STALE_SEQ,
+        ErrorCode.BAD_VALUE,
+        ErrorCode.NO_SESSION,
+    }
+)
 _OPTIONS = ("bitrate", "client_id", "timeout_s", "time_mode", "log", "fresh_wait_s", "period_s")
 
 
@@ -112,6 +140,14 @@ class CanDriver(Driver):
         #: timeout, the same rule the node applies to this side's heartbeat)
         self._state_timeout_s = consumer_timeout_s()
         self._cmd_counter, self._hb_counter = RollingCounter(), RollingCounter()
+        self._step_counter, self._enable_counter = RollingCounter(), RollingCounter()
+        self._hello_counter = RollingCounter()
+        self._e2e: E2eSession | None = None
+        self._recent_cmds: deque[int] = deque(maxlen=_RECENT)  # seqs modulo SEQ_MODULUS
+        self._recent_steps: deque[int] = deque(maxlen=4)
+        self._errors_checked = 0
+        #: ERROR frames refusing frames this controller did not send (another node's)
+        self.other_refusals = 0
         self._delivered: CanState | None = None
         self._steps = 0
         self._obs_seq = -1
@@ -182,12 +218,28 @@ class CanDriver(Driver):
             period_us = round(self.period_s * 1e6) if self.lockstep else 0
             mode = HelloMode.LOCKSTEP if self.lockstep else HelloMode.REALTIME
             version = protocol_version()
-            self._send(
-                Hello(client_id=self.client_id, version=version, mode=mode, period_us=period_us)
+            self._e2e = E2eSession(self.client_id, 0)  # before a session: key 0
+            hello = Hello(
+                client_id=self.client_id,
+                version=version,
+                mode=mode,
+                period_us=period_us,
+                counter=self._hello_counter.next(),
             )
+            self._send(hello)
             inbox = self._inbox
             inbox.pump_until(link, lambda: inbox.ack is not None, "HELLO_ACK", refuse=True)
+            ack = inbox.ack
+            if ack is None:  # pump_until returned, so it came; for the type checker
+                raise ProtocolError(f"{self.name}: no HELLO_ACK")
+            if ack.version != version:
+                raise ProtocolError(
+                    f"{self.name}: the plant node speaks hilbench.dbc v{ack.version}, "
+                    f"this controller v{version}"
+                )
+            self._e2e = E2eSession(self.client_id, ack.session_key)
             inbox.pump_until(link, lambda: inbox.latest is not None, "the first state")
+            self._errors_checked = inbox.errors_total
         except BaseException:  # a failed configure releases what it opened (no _close follows)
             self._link = None
             link.close()
@@ -204,12 +256,14 @@ class CanDriver(Driver):
         link, self._link = self._link, None
         if link is None:
             return
+        bye = Hello(
+            client_id=self.client_id,
+            version=protocol_version(),
+            mode=HelloMode.BYE,
+            counter=self._hello_counter.next(),
+        )
         try:
-            link.send(
-                encode(
-                    Hello(client_id=self.client_id, version=protocol_version(), mode=HelloMode.BYE)
-                )
-            )
+            link.send(encode(bye, e2e=self._e2e))
         finally:
             link.close()
 
@@ -217,15 +271,17 @@ class CanDriver(Driver):
         v = cmd.velocity_mm_s
         peak = max(abs(c) for c in v)
         scale = _V_MAX_MM_S / peak if peak > _V_MAX_MM_S else 1.0  # keep the direction
+        seq = cmd.seq % SEQ_MODULUS
         self._send(
             VelocityCommand(
                 vx_mm_s=v[0] * scale,
                 vy_mm_s=v[1] * scale,
                 vz_mm_s=v[2] * scale,
                 counter=self._cmd_counter.next(),
-                seq=cmd.seq % SEQ_MODULUS,
+                seq=seq,
             )
         )
+        self._recent_cmds.append(seq)
         self._inbox.sent(cmd.seq, time.perf_counter())
 
     def _advance(self, period_s: float) -> None:
@@ -238,17 +294,21 @@ class CanDriver(Driver):
             )
         self._steps += 1
         step = self._steps % 256
-        self._send(Step(client_id=self.client_id, seq=step))
+        self._send(Step(client_id=self.client_id, seq=step, counter=self._step_counter.next()))
+        self._recent_steps.append(step)
         inbox = self._inbox
-        inbox.pump_until(
-            self._link,
-            lambda: inbox.latest is not None and inbox.latest.step == step,
-            f"the state of STEP {step}",
-        )
+
+        def stepped() -> bool:
+            self._check_refusals()  # raises if the node refused this STEP
+            return inbox.latest is not None and inbox.latest.step == step
+
+        inbox.pump_until(self._link, stepped, f"the state of STEP {step}")
 
     def _read(self) -> Observation:
         inbox, link = self._inbox, self._link
         inbox.pump(link, 0.0)
+        if inbox.errors_total != self._errors_checked:
+            self._check_refusals()
         if not self.lockstep and self.fresh_wait_s > 0 and inbox.latest is self._delivered:
             deadline = time.perf_counter() + self.fresh_wait_s
 
@@ -272,11 +332,37 @@ class CanDriver(Driver):
         self._obs_seq += 1
         return inbox.observation(self._obs_seq, state)
 
+    # -- refusals --------------------------------------------------------------------------
+    def _check_refusals(self) -> None:
+        """Look at the ERROR frames received since the last look: raise ProtocolError for
+        one refusing this controller's own COMMAND or STEP, count the others."""
+        inbox = self._inbox
+        new = inbox.errors_total - self._errors_checked
+        if new <= 0:
+            return
+        self._errors_checked = inbox.errors_total
+        for error in inbox.node_errors[-new:]:
+            if error.code in _OWN_REFUSALS and self._is_own(error):
+                what = "COMMAND" if error.ref_id == frame_id(VelocityCommand) else "STEP"
+                raise ProtocolError(
+                    f"{self.name}: the plant node on {self.interface}/{self.channel} refused "
+                    f"this controller's {what} seq {error.ref_seq}: {error.code.name} "
+                    f"(ERROR code {int(error.code)}; docs/can.md)"
+                )
+            self.other_refusals += 1
+
+    def _is_own(self, error: ErrorFrame) -> bool:
+        if error.ref_id == frame_id(VelocityCommand):
+            return error.ref_seq in self._recent_cmds
+        if error.ref_id == frame_id(Step):
+            return error.ref_seq in self._recent_steps
+        return False
+
     # -- bus -------------------------------------------------------------------------------
     def _send(self, msg: Any) -> None:
         if self._link is None:
             raise ConfigError(f"{self.name}: not configured")
-        self._link.send(encode(msg))
+        self._link.send(encode(msg, e2e=self._e2e))
 
     def _heartbeat(self) -> None:
         self._send(Heartbeat(client_id=self.client_id, counter=self._hb_counter.next()))
@@ -284,7 +370,7 @@ class CanDriver(Driver):
     def _switch(self, on: bool) -> None:
         inbox = self._inbox
         inbox.node = None
-        self._send(Enable(client_id=self.client_id, on=on))
+        self._send(Enable(client_id=self.client_id, on=on, counter=self._enable_counter.next()))
         word = "ENABLE" if on else "DISABLE"
         inbox.pump_until(
             self._link,
@@ -296,6 +382,7 @@ class CanDriver(Driver):
             f"NODE_STATUS after {word}",
             refuse=True,
         )
+        self._errors_checked = inbox.errors_total  # any refusal meanwhile was answered above
 
 
 def _options(spec: DriverSpec) -> dict[str, Any]:

@@ -6,7 +6,8 @@ loaded once from the DBC shipped next to this module):
 
 * encoding refuses a value outside its signal's DBC range (cantools' strict
   encoding) with :class:`FrameError` (a :class:`ProtocolError`), code
-  ``OUT_OF_RANGE``;
+  ``OUT_OF_RANGE``; a motion frame (``E2E_MESSAGES``) is encoded only with its
+  session's :class:`~drivers.can.e2e.E2eSession`, which writes its CRC;
 * decoding refuses, with :class:`FrameError`, an extended, remote, error or FD
   frame (``BAD_FRAME``), a data length other than the DBC's (``BAD_LENGTH``),
   a signal outside its DBC range or a code not in its ``VAL_`` table
@@ -38,7 +39,8 @@ from cantools.database.can import Message as DbcMessage
 
 from hil_bench.errors import ProtocolError
 
-from .messages import ALL_MESSAGES, CanMessage, ErrorCode, Heartbeat
+from .e2e import E2eSession
+from .messages import ALL_MESSAGES, E2E_MESSAGES, CanMessage, ErrorCode, Heartbeat
 
 __all__ = [
     "DBC_PATH",
@@ -137,16 +139,30 @@ def _raw(value: object) -> int | float:
     raise TypeError(f"{value!r} is not a number")
 
 
-def encode(msg: CanMessage, db: Database | None = None) -> can.Message:
-    """A classic CAN frame for ``msg``; :class:`FrameError` if a value is out of its DBC range."""
+def encode(
+    msg: CanMessage, db: Database | None = None, *, e2e: E2eSession | None = None
+) -> can.Message:
+    """A classic CAN frame for ``msg``; :class:`FrameError` if a value is out of its DBC range.
+
+    A motion frame (``E2E_MESSAGES``) needs ``e2e``, its session's identity: its CRC
+    (byte 0) is computed over the rest and written in; ``msg.crc`` is ignored.
+    """
     db = db or database()
     spec = _spec(db, msg.DBC_NAME)
+    protected = isinstance(msg, E2E_MESSAGES)
+    if protected and e2e is None:
+        raise FrameError(
+            f"{msg.DBC_NAME}: a motion frame needs the session's E2E identity",
+            ErrorCode.BAD_FRAME,
+            spec.frame_id,
+        )
     try:
         values = {signal: _raw(getattr(msg, field)) for field, signal in msg.SIGNALS}
         data = spec.encode(values, scaling=True, strict=True)
     except (cantools.database.EncodeError, ValueError, TypeError, OverflowError, KeyError) as exc:
         raise FrameError(f"{msg.DBC_NAME}: {exc}", ErrorCode.OUT_OF_RANGE, spec.frame_id) from None
-    return can.Message(arbitration_id=spec.frame_id, data=data, is_extended_id=False)
+    frame = can.Message(arbitration_id=spec.frame_id, data=data, is_extended_id=False)
+    return e2e.protect(frame) if e2e is not None and protected else frame
 
 
 def _check_range(spec: DbcMessage, values: dict[str, Any]) -> None:

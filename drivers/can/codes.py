@@ -38,6 +38,8 @@ class ErrorCode(IntEnum):
     NOT_HOLDER = 10
     INTERNAL = 11
     SEQ_JUMP = 12
+    BAD_CRC = 13
+    BAD_COUNTER = 14
 
 
 class StopReason(IntEnum):

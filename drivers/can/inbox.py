@@ -73,6 +73,8 @@ class NodeInbox:
         self.node: NodeStatus | None = None
         #: ERROR frames the node sent to this client (the newest 256)
         self.node_errors: list[ErrorFrame] = []
+        #: ERROR frames for this client received so far (``node_errors`` keeps the newest)
+        self.errors_total = 0
         #: frames from the bus that did not decode
         self.bad_frames = 0
 
@@ -153,6 +155,7 @@ class NodeInbox:
         elif isinstance(msg, ErrorFrame) and msg.client_id in (self.client_id, 0):
             self.node_errors.append(msg)
             del self.node_errors[:-256]
+            self.errors_total += 1
 
     def _on_state(self, state: CanState) -> None:
         self.time_us = unwrap(state.plant_time_us, self.time_us, TIME_MODULUS_US)

@@ -17,6 +17,7 @@ from typing import ClassVar
 from .codes import ErrorCode, HelloMode, NodeMode, StopReason
 
 __all__ = [
+    "E2E_MESSAGES",
     "Alter",
     "CanMessage",
     "Enable",
@@ -63,15 +64,20 @@ class Stop(_Frame):
 
 @dataclass(frozen=True, slots=True)
 class Enable(_Frame):
-    """ENABLE: enable (``on``) or disable motion."""
+    """ENABLE: enable (``on``) or disable motion; E2E-protected (``crc`` is filled in by
+    :func:`~drivers.can.codec.encode`)."""
 
     DBC_NAME: ClassVar[str] = "ENABLE"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
         ("client_id", "Enable_ClientId"),
         ("on", "Enable_Request"),
+        ("counter", "Enable_Counter"),
+        ("crc", "Enable_Crc"),
     )
     client_id: int
     on: bool
+    counter: int = 0
+    crc: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,7 +101,7 @@ class ErrorFrame(_Frame):
 
 @dataclass(frozen=True, slots=True)
 class VelocityCommand(_Frame):
-    """COMMAND: hand velocity set-point, mm/s, base frame; ``seq`` modulo 4096."""
+    """COMMAND: hand velocity set-point, mm/s, base frame; ``seq`` modulo 1024; E2E-protected."""
 
     DBC_NAME: ClassVar[str] = "COMMAND"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
@@ -104,17 +110,20 @@ class VelocityCommand(_Frame):
         ("vz_mm_s", "Cmd_Vz"),
         ("counter", "Cmd_Counter"),
         ("seq", "Cmd_Seq"),
+        ("crc", "Cmd_Crc"),
     )
     vx_mm_s: float
     vy_mm_s: float
     vz_mm_s: float
     counter: int
     seq: int
+    crc: int = 0
 
 
 @dataclass(frozen=True, slots=True)
 class Alter(_Frame):
-    """ALTER: displacement for the next servo cycle, mm, base frame; ``seq`` modulo 4096."""
+    """ALTER: displacement for the next servo cycle, mm, base frame; ``seq`` modulo 1024;
+    E2E-protected."""
 
     DBC_NAME: ClassVar[str] = "ALTER"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
@@ -123,25 +132,32 @@ class Alter(_Frame):
         ("dz_mm", "Alter_Dz"),
         ("counter", "Alter_Counter"),
         ("seq", "Alter_Seq"),
+        ("crc", "Alter_Crc"),
     )
     dx_mm: float
     dy_mm: float
     dz_mm: float
     counter: int
     seq: int
+    crc: int = 0
 
 
 @dataclass(frozen=True, slots=True)
 class Step(_Frame):
-    """STEP: lockstep, advance one period; ``seq`` modulo 256 is echoed in the state."""
+    """STEP: lockstep, advance one period; ``seq`` modulo 256 is echoed in the state;
+    E2E-protected."""
 
     DBC_NAME: ClassVar[str] = "STEP"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
         ("client_id", "Step_ClientId"),
         ("seq", "Step_Seq"),
+        ("counter", "Step_Counter"),
+        ("crc", "Step_Crc"),
     )
     client_id: int
     seq: int
+    counter: int = 0
+    crc: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -179,7 +195,7 @@ class StateStatus(_Frame):
 
 @dataclass(frozen=True, slots=True)
 class StateApplied(_Frame):
-    """STATE_APPLIED (2/5): last applied command seq (mod 4096) and its plant time, us."""
+    """STATE_APPLIED (2/5): last applied command seq (mod 1024) and its plant time, us."""
 
     DBC_NAME: ClassVar[str] = "STATE_APPLIED"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
@@ -251,7 +267,8 @@ class StateTargetPx(_Frame):
 
 @dataclass(frozen=True, slots=True)
 class HelloAck(_Frame):
-    """HELLO_ACK: session accepted; the node's servo period (us) and command watchdog (ms)."""
+    """HELLO_ACK: session accepted; the node's servo period (us), command watchdog (ms) and
+    the session key of the motion frames' E2E CRC."""
 
     DBC_NAME: ClassVar[str] = "HELLO_ACK"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
@@ -260,17 +277,20 @@ class HelloAck(_Frame):
         ("servo_period_us", "Ack_ServoPeriodUs"),
         ("watchdog_ms", "Ack_WatchdogMs"),
         ("lockstep", "Ack_Mode"),
+        ("session_key", "Ack_SessionKey"),
     )
     client_id: int
     version: int
     servo_period_us: int
     watchdog_ms: int
     lockstep: bool
+    session_key: int
 
 
 @dataclass(frozen=True, slots=True)
 class Hello(_Frame):
-    """HELLO: open a session (lockstep with ``period_us``, or real time) or say BYE."""
+    """HELLO: open a session (lockstep with ``period_us``, or real time) or say BYE;
+    E2E-protected (an opening HELLO with session key 0, a BYE with the session's)."""
 
     DBC_NAME: ClassVar[str] = "HELLO"
     SIGNALS: ClassVar[tuple[tuple[str, str], ...]] = (
@@ -278,11 +298,15 @@ class Hello(_Frame):
         ("version", "Hello_Version"),
         ("mode", "Hello_Mode"),
         ("period_us", "Hello_PeriodUs"),
+        ("counter", "Hello_Counter"),
+        ("crc", "Hello_Crc"),
     )
     client_id: int
     version: int
     mode: HelloMode
     period_us: int = 0
+    counter: int = 0
+    crc: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -343,6 +367,10 @@ CanMessage = (
     | NodeStatus
 )
 """Any frame of the DBC."""
+
+E2E_MESSAGES: tuple[type[_Frame], ...] = (VelocityCommand, Alter, Step, Enable, Hello)
+"""The frames that move the robot or its session, E2E-protected (a ``crc`` and a
+``counter`` field; :mod:`drivers.can.e2e`)."""
 
 ALL_MESSAGES: tuple[type[_Frame], ...] = (
     Stop,

@@ -20,12 +20,19 @@ The node's rules (see ``docs/can.md``):
   remote) or a command the session refuses (not enabled, stale seq, not
   finite) gets an ERROR frame and is counted; it is never applied and never
   stops the node. Unknown IDs (other devices' traffic) are counted and ignored;
-* **rolling counters** of COMMAND, ALTER and CTRL_HEARTBEAT are checked; a
-  skipped or repeated counter is counted (``Node_CounterErrors``).
+* **end-to-end protection** of the motion frames (COMMAND, ALTER, STEP, ENABLE;
+  :mod:`drivers.can.e2e`): a frame whose CRC is not the session's (another node,
+  another session, a corrupted frame) is refused with ERROR ``BAD_CRC``, one
+  whose rolling counter repeats or jumps with ``BAD_COUNTER``; neither moves the
+  robot or the counter's reference. The session key is drawn at each HELLO and
+  sent in HELLO_ACK;
+* **rolling counter** of CTRL_HEARTBEAT: a skipped or repeated counter is
+  counted (``Node_CounterErrors``).
 """
 
 from __future__ import annotations
 
+import secrets
 import time
 from collections.abc import Callable
 
@@ -50,6 +57,7 @@ from .codec import (
     protocol_version,
     session_timeout_s,
 )
+from .e2e import CounterWindow, E2eSession
 from .messages import (
     Alter,
     CanMessage,
@@ -83,6 +91,7 @@ class CanPlantNode:
         core: the robot (one session at a time).
         send: puts one frame on the bus (thread-safe).
         clock: wall-clock seconds (monotonic) for the real-time heartbeat, injectable.
+        draw_key: the session key of a new session, 0..255 (default: 8 random bits).
     """
 
     def __init__(
@@ -90,10 +99,15 @@ class CanPlantNode:
         core: PlantServerCore,
         send: Callable[[can.Message], None],
         clock: Callable[[], float] = time.monotonic,
+        draw_key: Callable[[], int] = lambda: secrets.randbits(8),
     ) -> None:
         self.core = core
         self._send = send
         self._clock = clock
+        self._draw_key = draw_key
+        #: the holder's E2E identity (None before the first session)
+        self.e2e: E2eSession | None = None
+        self._e2e_counters = CounterWindow()
         self.consumer_timeout_s = consumer_timeout_s()
         self.session_timeout_s = session_timeout_s()
         self.status_period_s = cycle_time_s(NodeStatus) or 0.1
@@ -124,12 +138,12 @@ class CanPlantNode:
             self._refuse(self.holder_id or 0, exc.code, exc.frame_id)
             return
         with self.core.lock:
-            self._dispatch(msg)
+            self._dispatch(msg, frame)
 
-    def _dispatch(self, msg: CanMessage) -> None:
+    def _dispatch(self, msg: CanMessage, frame: can.Message) -> None:
         fid = frame_id(type(msg))
         if isinstance(msg, VelocityCommand | Alter):
-            self._motion(msg, fid)
+            self._motion(msg, fid, frame)
         elif isinstance(msg, Heartbeat):
             self.counters.check(fid, msg.counter)
             if msg.client_id == self.holder_id:
@@ -138,11 +152,11 @@ class CanPlantNode:
                 self._last_hb_plant_s = session.plant.time_s if session else 0.0
                 self.heartbeat_lost = False
         elif isinstance(msg, Step):
-            self._step(msg, fid)
+            self._step(msg, fid, frame)
         elif isinstance(msg, Hello):
-            self._hello(msg, fid)
+            self._hello(msg, fid, frame)
         elif isinstance(msg, Enable):
-            self._enable(msg, fid)
+            self._enable(msg, fid, frame)
         elif isinstance(msg, Stop):
             session = self._session()
             if session is not None:
@@ -160,11 +174,27 @@ class CanPlantNode:
             return None
         return self.core.session(client_name(self.holder_id))
 
-    def _motion(self, msg: VelocityCommand | Alter, fid: int) -> None:
-        self.counters.check(fid, msg.counter)
+    def _genuine(self, frame: can.Message, fid: int, counter: int, ref_seq: int) -> bool:
+        """The E2E check of a motion frame against the holder's session (refused: ERROR).
+
+        The caller moves the counter's reference (``_e2e_counters.accept``) once it takes
+        the frame, so a frame refused for its seq does not throw the holder's stream off.
+        """
+        e2e, holder = self.e2e, self.holder_id or 0
+        if e2e is None or not e2e.verify(frame):
+            self._refuse(holder, ErrorCode.BAD_CRC, fid, ref_seq)
+            return False
+        if not self._e2e_counters.accepts(fid, counter):
+            self._refuse(holder, ErrorCode.BAD_COUNTER, fid, ref_seq)
+            return False
+        return True
+
+    def _motion(self, msg: VelocityCommand | Alter, fid: int, frame: can.Message) -> None:
         session = self._session()
         if session is None:
             self._refuse(0, ErrorCode.NO_SESSION, fid, msg.seq)
+            return
+        if not self._genuine(frame, fid, msg.counter, msg.seq):
             return
         full = msg.seq if self._last_seq is None else unwrap(msg.seq, self._last_seq, SEQ_MODULUS)
         if self._last_seq is not None and full - self._last_seq > SEQ_WINDOW:
@@ -172,6 +202,7 @@ class CanPlantNode:
             # next command (a second node's, or a lost stream); refused, never applied
             self._refuse(self.holder_id or 0, ErrorCode.SEQ_JUMP, fid, msg.seq)
             return
+        self._e2e_counters.accept(fid, msg.counter)  # fresh and genuine: the new reference
         try:
             if isinstance(msg, VelocityCommand):
                 session.set_velocity(full, (msg.vx_mm_s, msg.vy_mm_s, msg.vz_mm_s))
@@ -186,7 +217,7 @@ class CanPlantNode:
         else:
             self._last_seq = full
 
-    def _step(self, msg: Step, fid: int) -> None:
+    def _step(self, msg: Step, fid: int, frame: can.Message) -> None:
         if msg.client_id != self.holder_id:
             self._refuse(msg.client_id, ErrorCode.NOT_HOLDER, fid, msg.seq)
             return
@@ -195,19 +226,30 @@ class CanPlantNode:
         if session is None or not self.core.options.lockstep or period_s is None:
             self._refuse(msg.client_id, ErrorCode.BAD_CONFIG, fid, msg.seq)
             return
+        if not self._genuine(frame, fid, msg.counter, msg.seq):
+            return
+        self._e2e_counters.accept(fid, msg.counter)
         silent_s = session.plant.time_s - self._last_hb_plant_s
         if session.enabled and silent_s > self.consumer_timeout_s + 1e-9:
             self._heartbeat_stop(session, silent_s)
         session.advance(period_s)
         self.publish_state(session.sample(), step=msg.seq)
 
-    def _hello(self, msg: Hello, fid: int) -> None:
+    def _hello(self, msg: Hello, fid: int, frame: can.Message) -> None:
         cid = msg.client_id
         if msg.mode is HelloMode.BYE:
-            if cid == self.holder_id:
+            if cid == self.holder_id:  # only the holder's own BYE (its session's CRC) counts
+                if not self._genuine(frame, fid, msg.counter, _NO_SEQ):
+                    return
                 self.core.close_session(client_name(cid))
                 self.holder_id = None
             self.send_status()
+            return
+        if msg.version != protocol_version():  # another frame layout: nothing would decode right
+            self._refuse(cid, ErrorCode.BAD_CONFIG, fid)
+            return
+        if not E2eSession(cid, 0).verify(frame):  # before a session: key 0, corruption only
+            self._refuse(cid, ErrorCode.BAD_CRC, fid)
             return
         holder = self.holder_id
         stale = self._holder_silent_s() > self.session_timeout_s
@@ -231,6 +273,9 @@ class CanPlantNode:
             self._refuse(cid, ErrorCode.BAD_CONFIG, fid)
             return
         self.holder_id = cid
+        self.e2e = E2eSession(cid, self._draw_key() & 0xFF)
+        self._e2e_counters.reset()
+        self._e2e_counters.accept(fid, msg.counter)  # the BYE must follow this HELLO
         self._last_seq = None
         self._cause = None
         self.heartbeat_lost = False
@@ -243,18 +288,22 @@ class CanPlantNode:
                 servo_period_us=round(self.core.servo_period_s * 1e6),
                 watchdog_ms=min(65535, round(session.watchdog_s * 1e3)),
                 lockstep=lockstep,
+                session_key=self.e2e.key,
             )
         )
         if lockstep:  # the state before the first step; real time: the servo loop publishes
             self.publish_state(session.sample(), step=0)
         self.send_status()
 
-    def _enable(self, msg: Enable, fid: int) -> None:
+    def _enable(self, msg: Enable, fid: int, frame: can.Message) -> None:
         session = self._session()
         if session is None or msg.client_id != self.holder_id:
             code = ErrorCode.NO_SESSION if session is None else ErrorCode.NOT_HOLDER
             self._refuse(msg.client_id, code, fid)
             return
+        if not self._genuine(frame, fid, msg.counter, _NO_SEQ):
+            return
+        self._e2e_counters.accept(fid, msg.counter)
         if msg.on:
             session.enable()
             self._cause = None

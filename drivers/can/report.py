@@ -9,7 +9,7 @@ five of one report are in; the newest complete report wins, older partial
 ones are dropped.
 
 Times cross the bus modulo 2^32 us (71.6 minutes) and command numbers modulo
-4096; :func:`unwrap` restores them against a reference close to them.
+1024; :func:`unwrap` restores them against a reference close to them.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from .messages import (
 __all__ = ["CanState", "StateAssembler", "state_frames", "stop_reason_code", "unwrap"]
 
 TIME_MODULUS_US = 1 << 32
-SEQ_MODULUS = 4096
+SEQ_MODULUS = 1024
 REPORT_MODULUS = 256
 _FEATURE_LIMIT_PX = 650.0
 _POSE_LIMIT_MM = 1600.0
@@ -144,7 +144,7 @@ class CanState:
         plant_time_us: plant time of the report modulo 2^32 us.
         status: :class:`RobotStatus` bits.
         stop_reason: why the robot is stopped.
-        applied_seq: last applied command number modulo 4096, or None before any.
+        applied_seq: last applied command number modulo 1024, or None before any.
         applied_time_us: plant time it was first applied, modulo 2^32 us.
         hand_mm: hand position, mm.
         hand_px, target_px: camera features, px; None if not visible.

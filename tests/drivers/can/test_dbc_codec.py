@@ -26,8 +26,10 @@ from drivers.can.codec import (
     encode,
     frame_id,
 )
+from drivers.can.e2e import E2eSession
 from drivers.can.messages import (
     ALL_MESSAGES,
+    E2E_MESSAGES,
     ErrorCode,
     Heartbeat,
     NodeStatus,
@@ -38,6 +40,7 @@ from drivers.can.messages import (
 from hil_bench.errors import ProtocolError
 
 DB = database()
+SESSION = E2eSession(client_id=1, key=0x5A)
 
 
 def test_stop_has_the_highest_priority_and_ids_are_unique_standard_ids() -> None:
@@ -105,29 +108,43 @@ def any_message(draw: st.DrawFn) -> Any:
 @settings(max_examples=400, deadline=None)
 @given(any_message())
 def test_a_message_round_trips_within_its_scaling_resolution(msg: Any) -> None:
-    frame = encode(msg)
+    frame = encode(msg, e2e=SESSION)
     assert not frame.is_extended_id
     assert len(frame.data) <= 8
     back = decode(frame)
     assert type(back) is type(msg)
+    protected = isinstance(msg, E2E_MESSAGES)
+    assert SESSION.verify(frame) or not protected
     spec = DB.get_message_by_name(msg.DBC_NAME)
     for field, signal in msg.SIGNALS:
+        if field == "crc" and protected:  # written by encode, not taken from msg
+            assert back.crc == frame.data[0]
+            continue
         scale = spec.get_signal_by_name(signal).scale
         sent, got = getattr(msg, field), getattr(back, field)
         assert math.isclose(sent, got, abs_tol=scale / 2 + 1e-9), (field, sent, got)
 
 
 def test_a_value_outside_its_dbc_range_is_refused_on_encode() -> None:
-    for vx in (16000.5 + 1, -17000.0, math.nan, math.inf):
+    for vx in (4000.5 + 1, -4100.0, math.nan, math.inf):
         with pytest.raises(ProtocolError) as info:
-            encode(VelocityCommand(vx, 0.0, 0.0, counter=0, seq=1))
+            encode(VelocityCommand(vx, 0.0, 0.0, counter=0, seq=1), e2e=SESSION)
         assert info.value.code is ErrorCode.OUT_OF_RANGE  # type: ignore[attr-defined]
-    with pytest.raises(ProtocolError):
-        encode(VelocityCommand(1.0, 0.0, 0.0, counter=16, seq=1))
+    for bad in (
+        VelocityCommand(1.0, 0.0, 0.0, counter=16, seq=1),
+        VelocityCommand(1.0, 0.0, 0.0, counter=0, seq=1024),
+    ):
+        with pytest.raises(ProtocolError):
+            encode(bad, e2e=SESSION)
+
+
+def test_a_motion_frame_is_not_encoded_without_its_session_identity() -> None:
+    with pytest.raises(FrameError, match="E2E"):
+        encode(VelocityCommand(1.0, 0.0, 0.0, counter=0, seq=1))
 
 
 def test_truncated_oversized_unknown_and_odd_frames_are_refused_on_decode() -> None:
-    good = encode(VelocityCommand(1.0, 2.0, 3.0, counter=1, seq=2))
+    good = encode(VelocityCommand(1.0, 2.0, 3.0, counter=1, seq=2), e2e=SESSION)
     cases = {
         "truncated": can.Message(
             arbitration_id=good.arbitration_id, data=good.data[:5], is_extended_id=False

@@ -9,7 +9,16 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivers.can.codec import consumer_timeout_s, database, decode, encode, session_timeout_s
+from drivers.can.codec import (
+    RollingCounter,
+    consumer_timeout_s,
+    database,
+    decode,
+    encode,
+    protocol_version,
+    session_timeout_s,
+)
+from drivers.can.e2e import E2eSession
 from drivers.can.messages import (
     Enable,
     ErrorCode,
@@ -33,41 +42,60 @@ from tests.helpers import core_for
 PERIOD_S = 0.02
 SCENARIO, _ = load_scenario("paper-static", ["plant.noise.clip_px=0", "plant.noise.sigma_px=0"])
 DB = database()
+V = protocol_version()
 _M = TypeVar("_M")
 
 
 class Harness:
-    """A node whose frames go to a list, on a clock the test moves."""
+    """A node whose frames go to a list, on a clock the test moves; ``open``, ``enable``,
+    ``command``, ``step`` and ``bye`` speak as a controller does (E2E counters and CRC with
+    the key from HELLO_ACK)."""
 
     def __init__(self, **core_kwargs: Any) -> None:
         self.now_s = 100.0
         self.core = core_for(SCENARIO, **core_kwargs)
         self.sent: list[can.Message] = []
         self.node = CanPlantNode(self.core, self.sent.append, clock=lambda: self.now_s)
+        self.e2e = E2eSession(1, 0)
+        self._counters: dict[type, RollingCounter] = {}
         self._seq = 0
         self._steps = 0
 
-    def send(self, msg: Any) -> None:
-        self.node.handle(encode(msg))
+    def send(self, msg: Any, e2e: E2eSession | None = None) -> None:
+        self.node.handle(encode(msg, e2e=e2e or self.e2e))
+
+    def counter(self, kind: type) -> int:
+        return self._counters.setdefault(kind, RollingCounter()).next()
 
     def out(self, kind: type[_M]) -> list[_M]:
         return [m for m in (decode(f) for f in self.sent) if isinstance(m, kind)]
 
     def open(self, client_id: int = 1, lockstep: bool = True, enable: bool = True) -> None:
         mode = HelloMode.LOCKSTEP if lockstep else HelloMode.REALTIME
-        self.send(Hello(client_id, 1, mode, round(PERIOD_S * 1e6) if lockstep else 0))
+        period_us = round(PERIOD_S * 1e6) if lockstep else 0
+        hello = Hello(client_id, V, mode, period_us, counter=self.counter(Hello))
+        self.send(hello, E2eSession(client_id, 0))
+        acks = [a for a in self.out(HelloAck) if a.client_id == client_id]
+        if acks:
+            self.e2e = E2eSession(client_id, acks[-1].session_key)
         if enable:
-            self.send(Enable(client_id, True))
+            self.enable(client_id)
+
+    def enable(self, client_id: int = 1, on: bool = True) -> None:
+        self.send(Enable(client_id, on, counter=self.counter(Enable)))
+
+    def bye(self, client_id: int = 1) -> None:
+        self.send(Hello(client_id, V, HelloMode.BYE, counter=self.counter(Hello)))
 
     def command(self, v_mm_s: tuple[float, float, float]) -> None:
         self._seq += 1
-        self.send(VelocityCommand(*v_mm_s, counter=self._seq % 16, seq=self._seq % 4096))
+        self.send(VelocityCommand(*v_mm_s, counter=self.counter(VelocityCommand), seq=self._seq))
 
     def step(self, client_id: int = 1, heartbeat: bool = True) -> StatePose:
         if heartbeat:
             self.send(Heartbeat(client_id, self._steps % 16))
         self._steps += 1
-        self.send(Step(client_id, self._steps % 256))
+        self.send(Step(client_id, self._steps % 256, counter=self.counter(Step)))
         return self.out(StatePose)[-1]
 
     def hand_mm(self) -> np.ndarray:
@@ -81,15 +109,15 @@ def test_hello_is_acknowledged_with_the_first_state_and_a_second_controller_gets
     assert [a.client_id for a in ack] == [1]
     assert ack[0].lockstep
     assert len(h.out(StateStatus)) == 1
-    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    h.send(Hello(2, V, HelloMode.LOCKSTEP, 20000), E2eSession(2, 0))
     errors = h.out(ErrorFrame)
     assert [(e.client_id, e.code) for e in errors] == [(2, ErrorCode.BUSY)]
     assert h.core.holder == "can-client-1"
     assert h.core.refused_sessions == 1
     h.send(Step(2, 1))  # nor may it step the robot
     assert h.out(ErrorFrame)[-1].code is ErrorCode.NOT_HOLDER
-    h.send(Hello(1, 1, HelloMode.BYE))
-    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    h.bye(1)
+    h.send(Hello(2, V, HelloMode.LOCKSTEP, 20000), E2eSession(2, 0))
     assert h.core.holder == "can-client-2"
 
 
@@ -97,10 +125,10 @@ def test_a_dead_holder_is_replaced_only_after_the_dbc_session_timeout() -> None:
     h = Harness()
     h.open(client_id=1)
     h.now_s += session_timeout_s() * 0.5
-    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    h.send(Hello(2, V, HelloMode.LOCKSTEP, 20000), E2eSession(2, 0))
     assert h.core.holder == "can-client-1"
     h.now_s += session_timeout_s()
-    h.send(Hello(2, 1, HelloMode.LOCKSTEP, 20000))
+    h.send(Hello(2, V, HelloMode.LOCKSTEP, 20000), E2eSession(2, 0))
     assert h.core.holder == "can-client-2"
 
 
@@ -124,7 +152,7 @@ def test_lockstep_heartbeat_silence_stops_the_robot_within_the_consumer_timeout(
     for _ in range(3):
         h.step()
     np.testing.assert_allclose(h.hand_mm(), before, atol=1e-6)  # ramped to zero, stays put
-    h.send(Enable(1, True))
+    h.enable(1)
     assert h.core.session("can-client-1").enabled
     assert h.out(NodeStatus)[-1].enabled
 
@@ -161,14 +189,17 @@ def test_a_stop_frame_from_any_node_stops_the_robot_until_it_is_reenabled() -> N
     assert h.out(ErrorFrame)[-1].code is ErrorCode.NOT_ENABLED
 
 
-def test_ten_times_the_velocity_limit_moves_the_hand_at_the_limit() -> None:
+def test_four_times_the_velocity_limit_moves_the_hand_at_the_limit() -> None:
     h = Harness()
     h.open()
     session = h.core.session("can-client-1")
     limit_mm_s = session.max_speed_mm_s
+    assert (
+        4.0 * limit_mm_s <= DB.get_message_by_name("COMMAND").get_signal_by_name("Cmd_Vx").maximum
+    )
     poses = []
     for _ in range(12):
-        h.command((10.0 * limit_mm_s, 0.0, 0.0))
+        h.command((4.0 * limit_mm_s, 0.0, 0.0))
         pose = h.step()
         poses.append((pose.x_mm, pose.y_mm, pose.z_mm))
     speed_mm_s = np.linalg.norm(np.diff(poses, axis=0)[-4:], axis=1) / PERIOD_S
@@ -177,14 +208,13 @@ def test_ten_times_the_velocity_limit_moves_the_hand_at_the_limit() -> None:
     assert h.out(StateStatus)[-1].limit_active
 
 
-def test_rolling_counter_skips_are_counted_but_valid_commands_still_apply() -> None:
+def test_heartbeat_counter_skips_are_counted_but_the_heartbeat_still_counts() -> None:
     h = Harness()
     h.open()
-    h.send(VelocityCommand(10.0, 0.0, 0.0, counter=0, seq=1))
-    h.send(VelocityCommand(10.0, 0.0, 0.0, counter=5, seq=2))
+    h.send(Heartbeat(1, 0))
+    h.send(Heartbeat(1, 5))
     assert h.node.counters.errors == 1
-    h.step()
-    assert h.core.session("can-client-1").sample().last_applied_seq == 2
+    assert not h.node.heartbeat_lost
 
 
 # -- malformed frames ------------------------------------------------------------------------
@@ -234,7 +264,7 @@ def test_malformed_or_out_of_range_frames_get_errors_and_never_move_the_robot() 
     @settings(max_examples=150, deadline=None)
     @given(st.lists(malformed_frame(), min_size=1, max_size=6))
     def prop(frames: list[can.Message]) -> None:
-        h.send(Enable(1, True))  # keeps the command watchdog from disabling the robot
+        h.enable(1)  # keeps the command watchdog from disabling the robot
         bad_before, errors_before = h.node.bad_frames, len(h.out(ErrorFrame))
         for frame in frames:
             h.node.handle(frame)
@@ -270,7 +300,7 @@ def test_a_hello_spoofing_a_live_holders_id_is_refused_and_resets_nothing() -> N
     for _ in range(5):
         h.step()
     before = h.hand_mm()
-    h.send(Hello(1, 1, HelloMode.LOCKSTEP, 20000))  # a second node, under the holder's id
+    h.send(Hello(1, V, HelloMode.LOCKSTEP, 20000), E2eSession(1, 0))  # under the holder's id
     assert h.out(ErrorFrame)[-1].code is ErrorCode.BUSY
     np.testing.assert_allclose(h.hand_mm(), before)  # the plant was not reset
     assert h.core.holder == "can-client-1"
@@ -282,8 +312,9 @@ def test_a_command_whose_seq_jumps_far_ahead_is_refused_and_never_moves_the_robo
     h.command((0.0, 0.0, 0.0))
     h.step()
     before = h.hand_mm()
-    # a second node injects a fast command with seq + 1000
-    h.send(VelocityCommand(800.0, 0.0, 0.0, counter=2, seq=(h._seq + 1000) % 4096))
+    # a second node injects a fast command with seq + 500 (1000 would unwrap as stale)
+    # (it knows the scheme: the CRC and the counter are right, only the seq gives it away)
+    h.send(VelocityCommand(800.0, 0.0, 0.0, counter=1, seq=(h._seq + 500) % 1024))
     assert h.out(ErrorFrame)[-1].code is ErrorCode.SEQ_JUMP
     for _ in range(5):  # the real controller goes on holding still
         h.command((0.0, 0.0, 0.0))
@@ -292,3 +323,80 @@ def test_a_command_whose_seq_jumps_far_ahead_is_refused_and_never_moves_the_robo
     h.command((10.0, 0.0, 0.0))  # the real controller's next command still applies
     h.step()
     assert h.hand_mm()[0] > before[0]
+
+
+# -- end-to-end protection -------------------------------------------------------------------
+def test_a_command_with_another_sessions_crc_is_refused_and_never_moves_the_robot() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    h.command((0.0, 0.0, 0.0))
+    h.step()
+    before = h.hand_mm()
+    key = h.e2e.key
+    for wrong in (E2eSession(1, key ^ 0x01), E2eSession(2, key), E2eSession(1, 0)):
+        forged = VelocityCommand(800.0, 0.0, 0.0, counter=h._seq % 16 + 1, seq=h._seq + 1)
+        h.send(forged, wrong)  # a previous session's key, another client's, no key
+        error = h.out(ErrorFrame)[-1]
+        assert (error.client_id, error.code, error.ref_seq) == (1, ErrorCode.BAD_CRC, h._seq + 1)
+    h.step()
+    np.testing.assert_allclose(h.hand_mm(), before, atol=1e-6)
+    h.command((10.0, 0.0, 0.0))  # the holder's stream is undisturbed
+    h.step()
+    assert h.hand_mm()[0] > before[0]
+    assert h.node.bad_frames == 3
+
+
+def test_a_repeated_or_far_jumped_counter_is_refused_and_the_holders_next_frame_applies() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    h.command((0.0, 0.0, 0.0))  # counter 0, seq 1
+    h.step()
+    before = h.hand_mm()
+    for counter in (0, 3, 9):  # repeated (a replay), three ahead, far off
+        h.send(VelocityCommand(800.0, 0.0, 0.0, counter=counter, seq=2))
+        assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_COUNTER
+    h.step()
+    np.testing.assert_allclose(h.hand_mm(), before, atol=1e-6)
+    h.command((10.0, 0.0, 0.0))  # counter 1: the reference did not move
+    h.step()
+    assert h.core.session("can-client-1").sample().last_applied_seq == 2
+
+
+def test_forged_step_enable_and_bye_frames_are_refused_and_the_session_stands() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    wrong = E2eSession(1, h.e2e.key ^ 0x80)
+    steps_before = len(h.out(StatePose))
+    h.send(Step(1, 99, counter=1), wrong)
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_CRC
+    assert len(h.out(StatePose)) == steps_before  # no step was taken
+    h.send(Enable(1, False, counter=1), wrong)
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_CRC
+    assert h.core.session("can-client-1").enabled
+    h.send(Hello(1, V, HelloMode.BYE, counter=1), E2eSession(1, 0))  # a spoofed BYE
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_CRC
+    assert h.core.holder == "can-client-1"
+    h.bye(1)  # the holder's own BYE closes it
+    assert h.core.holder is None
+
+
+def test_each_session_draws_a_new_key_and_the_old_sessions_frames_fail() -> None:
+    h = Harness()
+    h.node = CanPlantNode(
+        h.core, h.sent.append, clock=lambda: h.now_s, draw_key=iter([17, 42]).__next__
+    )
+    h.open(client_id=1)
+    old = h.e2e
+    assert old.key == 17
+    h.bye(1)
+    h.open(client_id=1)  # the same controller, restarted
+    assert h.e2e.key == 42
+    h.send(VelocityCommand(50.0, 0.0, 0.0, counter=0, seq=1), old)
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_CRC
+
+
+def test_a_hello_of_another_protocol_version_is_refused() -> None:
+    h = Harness()
+    h.send(Hello(1, V - 1, HelloMode.LOCKSTEP, 20000), E2eSession(1, 0))
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_CONFIG
+    assert h.core.holder is None

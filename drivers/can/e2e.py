@@ -1,0 +1,98 @@
+"""End-to-end protection of the motion frames, in the style of AUTOSAR E2E profile 1.
+
+COMMAND, ALTER, STEP and ENABLE move the robot, so each carries, in data byte 0,
+a CRC-8 and, in the low nibble of byte 1, a 4-bit rolling counter (the DBC's
+``*_Crc`` and ``*_Counter`` signals). The CRC is profile 1's: CRC-8 SAE J1850
+(polynomial 0x1D) with start and final-XOR values 0x00 (catalogue name
+CRC-8/GSM-A, from ``crccheck``), over
+
+* the data ID, low byte then high byte: here the frame's CAN ID (profile 1's
+  "both bytes" data-ID mode), so a frame cannot masquerade as another;
+* the session identity, our addition: the holder's client id and the session
+  key the node drew at HELLO and sent in HELLO_ACK (never in a motion frame);
+* the data bytes after the CRC byte.
+
+A frame from a node that does not follow the scheme, or from a previous
+session (a controller restarted under the same client id), fails the CRC.
+The receiver's :class:`CounterWindow` accepts a counter one or two ahead of
+the last accepted frame of that ID (one frame lost), and refuses a repeated,
+replayed or far-jumped one. This is integrity and freshness, not
+authentication: CAN carries no sender identity, the key crosses the bus in
+clear, and a node that reads HELLO_ACK can still forge frames (docs/can.md;
+AUTOSAR SecOC is the real answer).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import can
+import crccheck.crc
+
+__all__ = ["MAX_DELTA_COUNTER", "CounterWindow", "E2eSession", "crc8_p01"]
+
+MAX_DELTA_COUNTER = 2
+"""The largest counter step the receiver accepts (profile 1's MaxDeltaCounter): 2 = one
+frame may be lost."""
+
+_COUNTER_MODULUS = 16
+
+
+def crc8_p01(data: bytes) -> int:
+    """CRC-8 SAE J1850 with start value and final XOR 0x00 (E2E profile 1's), of ``data``."""
+    return int(crccheck.crc.Crc8GsmA.calc(data))
+
+
+@dataclass(frozen=True, slots=True)
+class E2eSession:
+    """The identity a session's motion frames are protected with.
+
+    Args:
+        client_id: the holder's client id, 1..255.
+        key: the session key from HELLO_ACK, 0..255.
+    """
+
+    client_id: int
+    key: int
+
+    def crc(self, frame_id: int, data: bytes | bytearray) -> int:
+        """The CRC of a frame with CAN ID ``frame_id`` and data ``data`` (byte 0 not used)."""
+        header = bytes((frame_id & 0xFF, (frame_id >> 8) & 0xFF, self.client_id, self.key))
+        return crc8_p01(header + bytes(data[1:]))
+
+    def protect(self, frame: can.Message) -> can.Message:
+        """``frame`` with its CRC written into data byte 0 (in place; returned)."""
+        frame.data[0] = self.crc(frame.arbitration_id, frame.data)
+        return frame
+
+    def verify(self, frame: can.Message) -> bool:
+        """True if the CRC in data byte 0 of ``frame`` is this session's."""
+        data = bytes(frame.data)
+        return len(data) >= 2 and data[0] == self.crc(frame.arbitration_id, data)
+
+
+class CounterWindow:
+    """The receiver's E2E counter check, per CAN ID (reset for each session).
+
+    The first frame of an ID sets the reference; after that a counter must be one
+    to :data:`MAX_DELTA_COUNTER` ahead (modulo 16) of the last *accepted* one. A
+    refused frame leaves the reference alone, so a forged frame in between does not
+    throw the holder's stream off.
+    """
+
+    def __init__(self, max_delta: int = MAX_DELTA_COUNTER) -> None:
+        self.max_delta = max_delta
+        self._last: dict[int, int] = {}
+
+    def accepts(self, frame_id: int, counter: int) -> bool:
+        """True if ``counter`` may follow the last accepted counter of ``frame_id``."""
+        last = self._last.get(frame_id)
+        return last is None or 1 <= (counter - last) % _COUNTER_MODULUS <= self.max_delta
+
+    def accept(self, frame_id: int, counter: int) -> None:
+        """Make ``counter`` the reference of ``frame_id`` (its frame was applied)."""
+        self._last[frame_id] = counter
+
+    def reset(self) -> None:
+        """Forget every reference (a new session)."""
+        self._last.clear()
