@@ -37,6 +37,10 @@ class RobotDescription:
     workspace_min_mm: tuple[float, float, float]
     workspace_max_mm: tuple[float, float, float]
     max_speed_mm_s: float
+    #: joints whose 0 is a straight-arm singularity: Cartesian motion keeps each on the
+    #: side of 0 it starts on, at least ``branch_margin_rad`` from it
+    branch_joints: tuple[str, ...] = ()
+    branch_margin_rad: float = 0.1
 
 
 def robot_names() -> list[str]:
@@ -93,6 +97,8 @@ def robot_description(name: str) -> RobotDescription:
             workspace_min_mm=_vec3(data, "workspace_min_mm", source),
             workspace_max_mm=_vec3(data, "workspace_max_mm", source),
             max_speed_mm_s=float(data["max_speed_mm_s"]),
+            branch_joints=tuple(str(j) for j in data.get("branch_joints", [])),
+            branch_margin_rad=float(data.get("branch_margin_rad", 0.1)),
         )
     except KeyError as exc:
         raise ConfigError(f"{source}: missing field {exc.args[0]!r}") from exc
@@ -102,6 +108,10 @@ def robot_description(name: str) -> RobotDescription:
         raise ConfigError(f"{source}: rest_positions and ik_seeds need one value per joint")
     if not set(translation) <= set(joints):
         raise ConfigError(f"{source}: translation_joints must be a subset of joints")
+    if not set(desc.branch_joints) <= set(joints):
+        raise ConfigError(f"{source}: branch_joints must be a subset of joints")
+    if not 0.0 <= desc.branch_margin_rad < 1.0:
+        raise ConfigError(f"{source}: branch_margin_rad must be in [0, 1) rad")
     if not desc.urdf_path.is_file():
         raise ConfigError(f"{source}: URDF not found at {desc.urdf_path}")
     return desc

@@ -121,6 +121,9 @@ def _clamp_axis(v: float, x: float, lo: float, hi: float, inv_dt: float) -> floa
     return v_max if v > v_max else (v_min if v < v_min else v)
 
 
+_AT_LIMIT = 1e-9  # rad (or m): a joint this close to a limit is at it
+
+
 def resolve_joint_rates(
     jacobian_rows: Sequence[Sequence[float]],
     velocity_m_s: Sequence[float],
@@ -133,31 +136,61 @@ def resolve_joint_rates(
 ) -> list[float]:
     """Joint rates (n,) within position and velocity limits for hand velocity (3,).
 
+    A joint at a position limit that the solution would push further is held; a joint
+    that would pass a limit within ``dt_s`` is given the rate that reaches it exactly
+    at ``dt_s``; each time, the other joints are solved again for the rest of the hand
+    velocity (so a motion the limit does not block goes on).
     Plain floats in and out; ``jacobian_rows`` is 3 rows of n.
     """
     n = len(q)
-    active = [True] * n
-    qdot = [0.0] * n
+    fixed: dict[int, float] = {}  # joint -> its rate, out of the solve
+    target = velocity_m_s
     rows = jacobian_rows
-    copied = False
-    for _ in range(n):
-        qdot = dls_rates(rows, velocity_m_s, damping)
-        crossing = False
-        for i, rate in enumerate(qdot):
-            if not active[i]:
-                qdot[i] = 0.0
-            elif (rate > 0.0 and q[i] + rate * dt_s > upper[i]) or (
-                rate < 0.0 and q[i] + rate * dt_s < lower[i]
-            ):
-                crossing = True
-                active[i] = False
-                qdot[i] = 0.0
-                if not copied:  # the caller's rows are never changed
-                    rows, copied = [list(r) for r in rows], True
-                for row in rows:
-                    row[i] = 0.0  # type: ignore[index]
-        if not crossing:
-            break
+    qdot = [0.0] * n
+    for _ in range(n + 1):
+        qdot = dls_rates(rows, target, damping)
+        for i, rate in fixed.items():
+            qdot[i] = rate
+        # 1. a joint at a limit that the solution pushes further is held (all at once);
+        # 2. else the joint that would pass a limit by the most within dt_s is given the
+        #    rate that reaches it at dt_s (one a pass: the others' rates change with it)
+        held = [
+            i
+            for i, rate in enumerate(qdot)
+            if i not in fixed
+            and (
+                (rate > 0.0 and q[i] >= upper[i] - _AT_LIMIT)
+                or (rate < 0.0 and q[i] <= lower[i] + _AT_LIMIT)
+            )
+        ]
+        if held:
+            for i in held:
+                fixed[i] = 0.0
+        else:
+            worst, worst_over, worst_rate = -1, 0.0, 0.0
+            for i, rate in enumerate(qdot):
+                if i in fixed:
+                    continue
+                if rate > 0.0 and q[i] + rate * dt_s > upper[i]:
+                    over, reach = q[i] + rate * dt_s - upper[i], (upper[i] - q[i]) / dt_s
+                elif rate < 0.0 and q[i] + rate * dt_s < lower[i]:
+                    over, reach = lower[i] - q[i] - rate * dt_s, (lower[i] - q[i]) / dt_s
+                else:
+                    continue
+                if over > worst_over:
+                    worst, worst_over, worst_rate = i, over, reach
+            if worst < 0:
+                break
+            fixed[worst] = worst_rate
+        # the free joints make up the rest: the fixed columns out of the rows and their
+        # share out of the target (the caller's rows are never changed)
+        rows = [[0.0 if j in fixed else c for j, c in enumerate(row)] for row in jacobian_rows]
+        target = [
+            v - sum(row[j] * rate for j, rate in fixed.items())
+            for v, row in zip(velocity_m_s, jacobian_rows, strict=True)
+        ]
+    for i, rate in fixed.items():
+        qdot[i] = rate
     ratio = 0.0  # the largest |qdot| / max_rate; a joint without a rate may not move
     for v, r in zip(qdot, max_rate, strict=True):
         if v:

@@ -35,6 +35,8 @@ from robots import robot_description
 _DRIFT_GAIN_PER_CHUNK = 0.5  # fraction of the position lag corrected per rate update
 _RESOLVE_PERIOD_S = 0.02  # longest time joint rates are held before they are resolved again
 _IK_TOLERANCE_MM = 0.01
+_MAX_JOINT_STEP = 0.03  # rad (or m): a chunk whose joints move further is cut to one physics step
+_MAX_MARCH_STEPS = 24  # the most steps march_to_limit takes
 _IK_ITERATIONS = 200
 
 
@@ -85,13 +87,22 @@ class Plant:
         self._target_key_px: tuple[float, float] | None = None
         self._kinematic = cfg.dynamics == "kinematic"
         joints = self._world.joints
-        self._joint_lower = [float(v) for v in joints.lower]
-        self._joint_upper = [float(v) for v in joints.upper]
+        self._urdf_lower = [float(v) for v in joints.lower]
+        self._urdf_upper = [float(v) for v in joints.upper]
+        self._branch = tuple(self.robot.joints.index(n) for n in self.robot.branch_joints)
+        # the limits Cartesian motion keeps to: the URDF's, narrowed on each branch joint
+        self._joint_lower, self._joint_upper = list(self._urdf_lower), list(self._urdf_upper)
         self._joint_max_rate = [float(v) for v in joints.max_rate]
+        self._unlimited_rates = [math.inf] * len(self._joint_max_rate)
+        self._last_rates = [0.0] * len(self._urdf_lower)
+        self._no_growth = [0.0] * len(self._urdf_lower)
+        self._last_speed_mm_s = 0.0
+        self._stall_distance_mm = math.inf
         self._box_min = _vector3(self.box_min_mm)
         self._box_max = _vector3(self.box_max_mm)
         q_rest = np.asarray(self.robot.rest_positions, dtype=np.float64)
         self._world.set_joint_positions(q_rest)
+        self._keep_branch(q_rest)
         self._restart_clock()
 
     # ----- state -------------------------------------------------------------------
@@ -184,8 +195,113 @@ class Plant:
                 f"hand position {goal} mm is not reachable (misses by {best_miss_mm:.2f} mm)"
             )
         q = best_q
+        margin = self.robot.branch_margin_rad
+        for i in self._branch:
+            if abs(q[i]) < margin:
+                raise LimitError(
+                    f"hand position {goal} mm needs {self.robot.joints[i]} at {q[i]:.3f} rad, "
+                    f"within {margin} rad of its straight-arm singularity"
+                )
+        self._keep_branch(q)
         self._restart_clock()
         return q
+
+    def _keep_branch(self, q: Sequence[float] | FloatArray) -> None:
+        """Narrow each branch joint's motion limits to the side of 0 that ``q`` is on."""
+        margin = self.robot.branch_margin_rad
+        for i in self._branch:
+            if q[i] < 0.0:
+                self._joint_lower[i] = self._urdf_lower[i]
+                self._joint_upper[i] = min(self._urdf_upper[i], -margin)
+            else:
+                self._joint_lower[i] = max(self._urdf_lower[i], margin)
+                self._joint_upper[i] = self._urdf_upper[i]
+        self._last_rates = [0.0] * len(self._last_rates)
+        self._last_speed_mm_s = 0.0
+        self._stall_distance_mm = math.inf
+
+    def _time_to_limit_s(
+        self, q: Sequence[float], qdot: Sequence[float], qddot: Sequence[float]
+    ) -> float:
+        """The shortest time, s, in which a joint at rate ``qdot`` reaches its motion limit,
+        its rate growing at ``qddot`` where it grows towards the limit (a joint slowing
+        down is taken at its rate now: the prediction never runs long)."""
+        soonest_s = math.inf
+        for qi, rate, growth, lo, hi in zip(
+            q, qdot, qddot, self._joint_lower, self._joint_upper, strict=True
+        ):
+            if rate > 0.0:
+                gap, speed, accel = max(hi - qi, 0.0), rate, growth
+            elif rate < 0.0:
+                gap, speed, accel = max(qi - lo, 0.0), -rate, -growth
+            else:
+                continue
+            if accel > 0.0:  # gap = speed t + accel t^2 / 2
+                left_s = 2.0 * gap / (speed + math.sqrt(speed * speed + 2.0 * accel * gap))
+            else:
+                left_s = gap / speed
+            if left_s < soonest_s:
+                soonest_s = left_s
+        return soonest_s
+
+    def march_to_limit(
+        self, direction: Vector3, lookahead_mm: float, steps: int = 6
+    ) -> tuple[float, Vector3]:
+        """Where the joints' motion limits first stop or turn the hand moving along the
+        unit vector ``direction`` (3,) from here, looking ``lookahead_mm`` ahead: the
+        distance travelled along it, mm (inf if it gets that far), and the unit vector of
+        the motion the limit takes away there ((0, 0, 0) if none).
+
+        The plant's own rate resolution, marched in straight steps of
+        ``lookahead_mm / steps`` or shorter (no joint moves more than ``_MAX_JOINT_STEP``
+        in one, so the march follows the arm near a singularity); the limit is where a
+        step's displacement strays from its straight one by more than 10 % of it.
+        """
+        world = self._world
+        q = list(world.joint_position_tuple())
+        unlimited = self._unlimited_rates
+        travelled_mm = 0.0
+        for _ in range(_MAX_MARCH_STEPS):
+            step_mm = min(lookahead_mm / steps, lookahead_mm - travelled_mm)
+            step_m = (
+                direction[0] * step_mm / 1e3,
+                direction[1] * step_mm / 1e3,
+                direction[2] * step_mm / 1e3,
+            )
+            rows = world.hand_jacobian_rows(q)
+            dq = resolve_joint_rates(
+                rows, step_m, q, self._joint_lower, self._joint_upper, unlimited, 1.0
+            )
+            largest = max(abs(d) for d in dq)
+            if largest > _MAX_JOINT_STEP:  # a shorter step; its limits are checked again
+                k = _MAX_JOINT_STEP / largest
+                step_mm *= k
+                step_m = (step_m[0] * k, step_m[1] * k, step_m[2] * k)
+                dq = resolve_joint_rates(
+                    rows, step_m, q, self._joint_lower, self._joint_upper, unlimited, 1.0
+                )
+            moved = [1e3 * sum(c * r for c, r in zip(row, dq, strict=True)) for row in rows]
+            straight = (direction[0] * step_mm, direction[1] * step_mm, direction[2] * step_mm)
+            lost = (straight[0] - moved[0], straight[1] - moved[1], straight[2] - moved[2])
+            lost_mm = math.hypot(*lost)
+            if lost_mm > 0.1 * step_mm:
+                along_mm = (
+                    moved[0] * direction[0] + moved[1] * direction[1] + moved[2] * direction[2]
+                )
+                blocked = (lost[0] / lost_mm, lost[1] / lost_mm, lost[2] / lost_mm)
+                return travelled_mm + max(along_mm, 0.0), blocked
+            travelled_mm += step_mm
+            q = [qi + d for qi, d in zip(q, dq, strict=True)]
+            if travelled_mm >= lookahead_mm - 1e-9:
+                break
+        return math.inf, (0.0, 0.0, 0.0)
+
+    @property
+    def stall_distance_mm(self) -> float:
+        """How far the hand would still move at the last period's joint rates before a
+        joint reaches its motion limit, mm (a linear prediction; inf if no joint moves
+        towards one). The servo session brakes on it, as on the workspace box."""
+        return self._stall_distance_mm
 
     def _solve_ik(self, goal_mm: FloatArray, q: FloatArray) -> tuple[FloatArray, float]:
         """Damped least squares IK from ``q``; returns (joints, remaining miss in mm)."""
@@ -215,7 +331,9 @@ class Plant:
         """Drive the hand at U (3,) mm/s for one control period of whole physics steps.
 
         U is clamped to the speed limit and to the workspace box; joints stop at their
-        position limits and are slowed to their rate limits. Returns the realised mean
+        position limits (a branch joint short of its straight-arm singularity, see
+        ``branch_joints``) and are slowed to their rate limits; the hand's speed, the
+        path correction included, never exceeds the limit. Returns the realised mean
         hand velocity (x, y, z) mm/s over the period. Raises :class:`LimitError` if U or
         ``period_s`` is not finite.
         """
@@ -237,35 +355,53 @@ class Plant:
             steps = min(chunk_steps, n_steps - done)
             chunk_s = steps * dt_s
             q = world.joint_position_tuple()
-            v_mm_s = clamp_to_box(command, reference_mm, self._box_min, self._box_max, chunk_s)
-            gain = _DRIFT_GAIN_PER_CHUNK / chunk_s
-            hand_velocity_m_s = [  # the command plus a pull back onto the reference path
-                (v + gain * (r - h)) / 1000.0
-                for v, r, h in zip(v_mm_s, reference_mm, hand_mm, strict=True)
-            ]
+            rows = world.hand_jacobian_rows(q)
+            while True:
+                v_mm_s = clamp_to_box(command, reference_mm, self._box_min, self._box_max, chunk_s)
+                gain = _DRIFT_GAIN_PER_CHUNK / chunk_s
+                pulled = clamp_speed(  # the command plus a pull back onto the reference path
+                    (
+                        v_mm_s[0] + gain * (reference_mm[0] - hand_mm[0]),
+                        v_mm_s[1] + gain * (reference_mm[1] - hand_mm[1]),
+                        v_mm_s[2] + gain * (reference_mm[2] - hand_mm[2]),
+                    ),
+                    self.max_speed_mm_s,
+                )
+                qdot = resolve_joint_rates(
+                    rows,
+                    [pulled[0] / 1000.0, pulled[1] / 1000.0, pulled[2] / 1000.0],
+                    q,
+                    self._joint_lower,
+                    self._joint_upper,
+                    self._joint_max_rate,
+                    chunk_s,
+                )
+                if steps == 1 or max(abs(r) for r in qdot) * chunk_s <= _MAX_JOINT_STEP:
+                    break
+                # fast joints (near a singularity) carry the hand along arcs, not the
+                # straight step their rates were resolved for: resolve every physics step
+                steps, chunk_s = 1, dt_s
             reference_mm = (
                 reference_mm[0] + v_mm_s[0] * chunk_s,
                 reference_mm[1] + v_mm_s[1] * chunk_s,
                 reference_mm[2] + v_mm_s[2] * chunk_s,
             )
-            qdot = resolve_joint_rates(
-                world.hand_jacobian_rows(q),
-                hand_velocity_m_s,
-                q,
-                self._joint_lower,
-                self._joint_upper,
-                self._joint_max_rate,
-                chunk_s,
-            )
             if self._kinematic:
-                world.set_joint_positions(
-                    [
-                        min(max(qi + rate * chunk_s, lo), hi)
-                        for qi, rate, lo, hi in zip(
-                            q, qdot, self._joint_lower, self._joint_upper, strict=True
-                        )
-                    ]
+                before = q
+                q = tuple(  # a joint outside its motion range may only move back
+                    min(max(qi + rate * chunk_s, lo), hi) if lo <= qi <= hi else qi + rate * chunk_s
+                    for qi, rate, lo, hi in zip(
+                        q, qdot, self._joint_lower, self._joint_upper, strict=True
+                    )
                 )
+                world.set_joint_positions(q)
+                # and never faster than the speed limit
+                moved_mm = math.dist(self.hand_position_mm(), hand_mm)
+                allowed_mm = self.max_speed_mm_s * chunk_s
+                if moved_mm > allowed_mm:
+                    k = allowed_mm / moved_mm
+                    q = tuple(qi + (new - qi) * k for qi, new in zip(before, q, strict=True))
+                    world.set_joint_positions(q)
             else:
                 world.command_joint_rates(qdot)
                 for _ in range(steps):
@@ -274,12 +410,28 @@ class Plant:
             hand_mm = self.hand_position_mm()
         if not self._kinematic:
             world.command_joint_rates([0.0] * len(qdot))
+            q = world.joint_position_tuple()
         elapsed_s = n_steps * dt_s
         applied = (
             (hand_mm[0] - start_mm[0]) / elapsed_s,
             (hand_mm[1] - start_mm[1]) / elapsed_s,
             (hand_mm[2] - start_mm[2]) / elapsed_s,
         )
+        # the joint rates' growth at this hand speed (the arm's geometry, as near a
+        # singularity), not the growth that comes from the hand speeding up
+        speed = math.hypot(*applied)
+        last_speed, self._last_speed_mm_s = self._last_speed_mm_s, speed
+        if last_speed > 0.0 and speed > 0.0:
+            k = speed / last_speed
+            growth = [  # (a joint that turned has no growth to speak of)
+                (new - old * k) / elapsed_s if new * old > 0.0 else 0.0
+                for new, old in zip(qdot, self._last_rates, strict=True)
+            ]
+        else:
+            growth = self._no_growth
+        self._last_rates = qdot
+        left_s = self._time_to_limit_s(q, qdot, growth)
+        self._stall_distance_mm = math.inf if left_s == math.inf else left_s * speed
         self.time_s += elapsed_s
         self.sample_index += 1
         self._last_velocity_mm_s = applied

@@ -29,6 +29,7 @@ deterministic.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from hil_bench.errors import FeatureNotFoundError, LifecycleError, LimitError, ProtocolError
 from hil_bench.plant import Plant
@@ -62,6 +63,9 @@ _STATUS = {
 
 def _scaled(vector: Vector3, k: float) -> Vector3:
     return vector[0] * k, vector[1] * k, vector[2] * k
+
+
+_MARCH_GATE = 4.0  # the plant's limits are marched when its linear stall estimate is this close
 
 
 class ServoSession:
@@ -174,41 +178,103 @@ class ServoSession:
             )
             self._watchdog_stop = True
         target = self._setpoint if self.enabled else _ZERO
-        target = self._braked_at_box(target, period_s)
         step = self.max_accel_mm_s2 * period_s
         v = self._velocity
+        brake = self._brakes(period_s)
+        if brake is not None:
+            target = brake(target)
+            # braking comes first: the current velocity is brought within the curves,
+            # and only what is left of this period's velocity change goes to the set-point
+            held = brake(v)
+            dv = (held[0] - v[0], held[1] - v[1], held[2] - v[2])
+            used = math.hypot(*dv)
+            if used > step:
+                dv, used = _scaled(dv, step / used), step
+            v = (v[0] + dv[0], v[1] + dv[1], v[2] + dv[2])
+            step -= used
         change = (target[0] - v[0], target[1] - v[1], target[2] - v[2])
         norm = math.hypot(*change)
         if norm > step:
-            change = _scaled(change, step / norm)
+            change = _scaled(change, step / norm) if norm > 0.0 else change
             self._limit_active = True
         self._velocity = (v[0] + change[0], v[1] + change[1], v[2] + change[2])
         if self._pending_seq != self._applied_seq and self.enabled:
             self._applied_seq = self._pending_seq
             self._applied_time_s = plant.time_s
-        plant.apply_velocity(self._velocity, period_s)
+        applied = plant.apply_velocity(self._velocity, period_s)
+        if math.hypot(*applied) < math.hypot(*self._velocity):
+            # the arm went slower than asked (a joint at its limit or rate limit): the ramp
+            # goes on from what the hand did, so it never jumps back up to the set-point
+            self._velocity = applied
 
-    def _braked_at_box(self, target: Vector3, period_s: float) -> Vector3:
-        """``target`` (mm/s) with each axis capped to the speed from which the hand still
-        stops at the workspace box's face within the acceleration limit, slowing by
-        ``max_accel_mm_s2 * period_s`` per period: ``v (v + a h) / (2 a) <= d``."""
+    def _brakes(self, period_s: float) -> Callable[[Vector3], Vector3] | None:
+        """The braking curves in force this period, as a function that brings a velocity
+        (mm/s) within them; None where none is near.
+
+        Each limit allows, towards it, the speed from which the hand still stops short of
+        it within the acceleration limit ``a``, slowing by ``a h`` a period:
+        ``v (v + a h) / (2 a) <= d``, with ``d`` the distance to the limit less half a
+        period's travel. The limits: each face of the workspace box (per axis), and the
+        joints' motion limits (the reach edge, a joint's end stop), at the distance the
+        plant marches along the current motion (``Plant.march_to_limit``).
+        """
         hand = self.plant.hand_position_mm()
         lower, upper = self._box_lower_mm, self._box_upper_mm
         a = self.max_accel_mm_s2
         ah = a * period_s
-        braked = list(target)
+        v = self._velocity
+        ups: list[float] = []
+        downs: list[float] = []
+        near = False
         for i in range(3):
-            to_upper = upper[i] - hand[i]
-            to_lower = hand[i] - lower[i]
-            up = 0.5 * (math.sqrt(ah * ah + 8.0 * a * max(to_upper, 0.0)) - ah)
-            down = 0.5 * (math.sqrt(ah * ah + 8.0 * a * max(to_lower, 0.0)) - ah)
-            if braked[i] > up:
-                braked[i] = up
+            half_step = 0.5 * abs(v[i]) * period_s
+            up = 0.5 * (
+                math.sqrt(ah * ah + 8.0 * a * max(upper[i] - hand[i] - half_step, 0.0)) - ah
+            )
+            down = 0.5 * (
+                math.sqrt(ah * ah + 8.0 * a * max(hand[i] - lower[i] - half_step, 0.0)) - ah
+            )
+            ups.append(up)
+            downs.append(down)
+            near = near or up < self.max_speed_mm_s or down < self.max_speed_mm_s
+        cap, u = self._joint_brake(period_s)
+        if not near and u is None:
+            return None
+
+        def brake(w: Vector3) -> Vector3:
+            x = [min(max(w[i], -downs[i]), ups[i]) for i in range(3)]
+            if u is not None:
+                along = x[0] * u[0] + x[1] * u[1] + x[2] * u[2]
+                if along > cap:  # scaled as a whole: no component changes sign
+                    k = cap / along
+                    x = [x[0] * k, x[1] * k, x[2] * k]
+            if x[0] != w[0] or x[1] != w[1] or x[2] != w[2]:
                 self._limit_active = True
-            elif braked[i] < -down:
-                braked[i] = -down
-                self._limit_active = True
-        return braked[0], braked[1], braked[2]
+            return x[0], x[1], x[2]
+
+        return brake
+
+    def _joint_brake(self, period_s: float) -> tuple[float, Vector3 | None]:
+        """The speed cap, mm/s, along ``u``, the current motion's direction, from where the
+        joints' motion limits first stop or turn the hand ahead (``Plant.march_to_limit``),
+        and ``u``; ``(inf, None)`` where no joint limit is near."""
+        v = self._velocity
+        speed = math.hypot(*v)
+        if speed == 0.0:
+            return math.inf, None
+        a = self.max_accel_mm_s2
+        ah = a * period_s
+        # the distance it takes to stop from this speed, one period late
+        needed_mm = speed * (speed + ah) / (2.0 * a) + speed * period_s
+        stall_mm = self.plant.stall_distance_mm
+        if not stall_mm <= _MARCH_GATE * needed_mm:  # far from every limit (or unknown)
+            return math.inf, None
+        u = (v[0] / speed, v[1] / speed, v[2] / speed)
+        distance_mm, _ = self.plant.march_to_limit(u, needed_mm + 1.0)  # a millimetre further
+        if distance_mm == math.inf:
+            return math.inf, None
+        gap_mm = max(distance_mm - 0.5 * speed * period_s, 0.0)  # half a period short of it
+        return 0.5 * (math.sqrt(ah * ah + 8.0 * a * gap_mm) - ah), u
 
     # -- reports -------------------------------------------------------------------------
     @property

@@ -28,13 +28,31 @@ def test_clamp_to_box_stops_at_the_wall_and_allows_moving_back() -> None:
     assert_allclose(back, [0.0, 0.0, -50.0], atol=1e-12)
 
 
-def test_resolve_rates_freezes_joint_at_its_limit_and_scales_to_rate_limit() -> None:
+def test_resolve_rates_holds_a_joint_at_its_limit_and_scales_to_rate_limit() -> None:
     jac = np.eye(3).tolist()
-    q = [0.99, 0.0, 0.0]
+    q = [1.0, 0.0, 0.0]  # joint 0 at its upper limit, pushed further
     lower, upper = [-1.0] * 3, [1.0] * 3
     qdot = resolve_joint_rates(jac, [1.0, 4.0, 0.0], q, lower, upper, [2.0] * 3, 0.1)
     assert qdot[0] == 0.0
     assert_allclose(qdot[1], 2.0, rtol=1e-3)
+
+
+def test_resolve_rates_brings_a_joint_to_its_limit_exactly_and_the_others_go_on() -> None:
+    jac = np.eye(3).tolist()
+    q = [0.99, 0.0, 0.0]  # 0.01 short of the limit: at 1.0 it would pass it by 0.09
+    lower, upper = [-1.0] * 3, [1.0] * 3
+    qdot = resolve_joint_rates(jac, [1.0, 4.0, 0.0], q, lower, upper, [20.0] * 3, 0.1)
+    assert_allclose(q[0] + qdot[0] * 0.1, 1.0)  # at the limit at dt, not short of it
+    assert_allclose(qdot[1], 4.0, rtol=1e-3)  # a motion the limit does not block goes on
+
+
+def test_resolve_rates_lets_the_free_joints_make_up_for_one_at_its_limit() -> None:
+    # two joints drive x; the first is at its limit, so the second takes all of x
+    jac = [[1.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]
+    qdot = resolve_joint_rates(jac, [1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0] * 3, [1.0] * 3,
+                               [20.0] * 3, 0.1)  # fmt: skip
+    assert qdot[0] == 0.0
+    assert_allclose(qdot[1], 1.0, rtol=1e-3)
 
 
 def test_dls_stays_accurate_for_a_rank_deficient_jacobian_with_large_entries() -> None:

@@ -69,10 +69,13 @@ def test_saturated_control_for_too_long_stops_the_run(tmp_path: Path) -> None:
     assert len(columns["sample"]) - 1 - saturated[0] == 100
 
 
-def test_an_unreachable_target_stops_the_run_as_a_stalled_hand(tmp_path: Path) -> None:
+def test_an_unreachable_target_stops_the_run_with_the_plant_at_its_limit(tmp_path: Path) -> None:
+    # the plant brakes the hand to a stop at the shoulder's end stop and reports
+    # LIMIT_ACTIVE while it holds it there
     result, _ = _stopped(tmp_path, "plant.target.position_px=[-280, -250]")
-    assert result.stop.reason == "hand_stalled"
-    assert "supervise.stall_mm_s" in result.stop.message
+    assert result.stop.reason == "saturated"
+    assert "the plant limiting it" in result.stop.message
+    assert "supervise.saturated_s" in result.stop.message
 
 
 def test_the_plant_watchdog_stopping_the_robot_stops_the_run(tmp_path: Path) -> None:
