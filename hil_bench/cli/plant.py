@@ -43,7 +43,7 @@ def _cmd_plant(args: argparse.Namespace) -> int:
 
     announce(
         f"hil-bench plant: scenario {scenario.name} ({scenario.plant.robot}, camera "
-        f"{scenario.plant.camera}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
+        f"{scenario.plant.camera_label()}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
         f"{(watchdog_s or 3 * servo_period_s) * 1e3:.0f} ms"
     )
     try:

@@ -8,6 +8,7 @@ from typing import Literal
 
 from hil_bench.errors import ConfigError
 from hil_bench.plant.targets import StaticTarget, TargetPath
+from hil_bench.vision.camera import CameraModel
 
 RenderMode = Literal["analytic", "rendered"]
 Dynamics = Literal["kinematic", "physics"]
@@ -28,7 +29,7 @@ class PlantConfig:
     """
 
     robot: str = "scara_604s"
-    camera_preset: str = "overhead"
+    camera: CameraModel = field(default_factory=lambda: CameraModel.from_preset("overhead"))
     physics_step_s: float = 1.0 / 240.0
     workspace_min_mm: tuple[float, float, float] | None = None
     workspace_max_mm: tuple[float, float, float] | None = None

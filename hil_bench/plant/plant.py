@@ -27,7 +27,6 @@ from hil_bench.plant.noise import ImageNoise
 from hil_bench.plant.targets import TargetPath
 from hil_bench.plant.world import RobotWorld
 from hil_bench.types import FloatArray, JacobianRows, PixelXY, Vector3
-from hil_bench.vision.camera import CameraModel
 from hil_bench.vision.detect import detect_hand_and_target
 from hil_bench.vision.render import Renderer
 from robots import robot_description
@@ -65,7 +64,7 @@ class Plant:
         self.config = config or PlantConfig()
         cfg = self.config
         self.robot = robot_description(cfg.robot)
-        self.camera = CameraModel.from_preset(cfg.camera_preset)
+        self.camera = cfg.camera
         self.box_min_mm = np.asarray(cfg.workspace_min_mm or self.robot.workspace_min_mm, float)
         self.box_max_mm = np.asarray(cfg.workspace_max_mm or self.robot.workspace_max_mm, float)
         if np.any(self.box_min_mm >= self.box_max_mm):

@@ -72,12 +72,19 @@ def scenario_pairing(scenario: Scenario) -> AxisPairing:
     """The scenario's pairing, or the camera preset's default."""
     pairing = scenario.controller.pairing
     if pairing == "default":
-        if scenario.plant.camera not in CAMERA_PRESETS:
+        camera = scenario.plant.camera
+        if not isinstance(camera, str):
             raise ScenarioError(
-                f"plant.camera: unknown camera preset {scenario.plant.camera!r}; "
+                "controller.pairing: the default pairing is worked out for each camera "
+                "preset, and plant.camera is a table (its own pose): give controller.pairing "
+                '= { x = "+x", y = "+y" } or the like (docs/camera.md)'
+            )
+        if camera not in CAMERA_PRESETS:
+            raise ScenarioError(
+                f"plant.camera: unknown camera preset {camera!r}; "
                 f"known: {', '.join(sorted(CAMERA_PRESETS))}"
             )
-        return default_pairing(scenario.plant.camera)
+        return default_pairing(camera)
     return AxisPairing.from_names(pairing.x, pairing.y)
 
 

@@ -78,8 +78,10 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[s
             raise ScenarioError(f"override {item!r}: expected FIELD=VALUE")
         parts = key.strip().split(".")
         node: dict[str, Any] = result
-        for part in parts[:-1]:
+        for depth, part in enumerate(parts[:-1]):
             child = node.setdefault(part, {})
+            if isinstance(child, str) and parts[: depth + 1] == ["plant", "camera"]:
+                child = node[part] = {"preset": child}  # a preset, overridden field by field
             if not isinstance(child, dict):
                 raise ScenarioError(f"override {item!r}: {part} is not a table")
             node = child

@@ -48,7 +48,7 @@ def plant_config_from_scenario(scenario: Scenario, base_dir: Path | None = None)
     plant = scenario.plant
     return PlantConfig(
         robot=plant.robot,
-        camera_preset=plant.camera,
+        camera=plant.camera_model(),
         physics_step_s=plant.physics_step_s,
         noise_sigma_px=plant.noise.sigma_px,
         noise_clip_px=plant.noise.clip_px,

@@ -27,15 +27,21 @@ from pydantic import (
     ConfigDict,
     Field,
     PlainSerializer,
+    ValidationError,
     field_validator,
     model_validator,
 )
 
+from hil_bench.errors import ConfigError
 from hil_bench.scenarios.judging import ExpectSpec, SuiteSpec, SuperviseSpec
+from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
+from hil_bench.vision.camera import CameraModel
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 PixelPair = tuple[FiniteFloat, FiniteFloat]
+Vector3Mm = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+PositiveInt = Annotated[int, Field(gt=0)]
 
 
 class _Strict(BaseModel):
@@ -119,11 +125,153 @@ class CameraSpec(_Strict):
     target: MarkerSpec = MarkerSpec(rgb=(0, 200, 0))
 
 
+class CameraPoseSpec(_Strict):
+    """``plant.camera`` as a table (docs/camera.md, "Camera poses in scenarios").
+
+    The pose is a ``preset``, the Euler form (``psi_deg``, ``theta_deg``, ``phi_deg``,
+    ``t_mm``: ``P_c = Rz(psi) Ry(theta) Rx(phi) W + T``), or the look-at form
+    (``eye_mm``, ``target_mm``, ``up``); a preset's angles and ``t_mm`` may be
+    overridden one by one. Then ``tilt_x_deg`` / ``tilt_y_deg`` turn the camera about
+    its image x / y axes around the point it looks at on the work plane, and
+    ``roll_deg`` about its optical axis. Intrinsics default to the paper's; ``mirrored``
+    flips the image left-right. Checked at load: the work plane must be in front of
+    the camera along its optical axis.
+    """
+
+    preset: str | None = None
+    psi_deg: FiniteFloat | None = None
+    theta_deg: FiniteFloat | None = None
+    phi_deg: FiniteFloat | None = None
+    t_mm: Vector3Mm | None = None
+    eye_mm: Vector3Mm | None = None
+    target_mm: Vector3Mm | None = None
+    up: Vector3Mm = (0.0, 1.0, 0.0)
+    roll_deg: FiniteFloat = 0.0
+    tilt_x_deg: FiniteFloat = 0.0
+    tilt_y_deg: FiniteFloat = 0.0
+    f_mm: PositiveFloat | None = None
+    pitch_x_mm: PositiveFloat | None = None
+    pitch_y_mm: PositiveFloat | None = None
+    width_px: PositiveInt | None = None
+    height_px: PositiveInt | None = None
+    mirrored: bool = False
+
+    @model_validator(mode="after")
+    def _one_pose(self) -> CameraPoseSpec:
+        euler = {
+            "psi_deg": self.psi_deg,
+            "theta_deg": self.theta_deg,
+            "phi_deg": self.phi_deg,
+            "t_mm": self.t_mm,
+        }
+        given = [k for k, v in euler.items() if v is not None]
+        look = self.eye_mm is not None or self.target_mm is not None
+        if self.preset is not None and self.preset not in CAMERA_PRESETS:
+            raise ValueError(
+                f"preset: unknown camera preset {self.preset!r}; known: {sorted(CAMERA_PRESETS)}"
+            )
+        if look and given:
+            raise ValueError(
+                f"give the pose as eye_mm/target_mm or as {'/'.join(euler)}, not both "
+                f"(got {', '.join(given)} too)"
+            )
+        if look and (self.eye_mm is None or self.target_mm is None):
+            raise ValueError("eye_mm and target_mm go together")
+        if self.preset is None and not look and len(given) < len(euler):
+            missing = [k for k in euler if euler[k] is None]
+            raise ValueError(
+                "without a preset, give psi_deg, theta_deg, phi_deg and t_mm, or eye_mm "
+                f"and target_mm (missing: {', '.join(missing)})"
+            )
+        self.model()  # the view itself is checked there
+        return self
+
+    def model(self, plane_z_mm: float = 0.0) -> CameraModel:
+        """The camera this table describes; ValueError naming the field if its optical
+        axis does not meet the work plane in front of it."""
+        base = CameraModel.from_preset(self.preset or "workcell")
+        try:
+            camera = CameraModel(
+                psi_deg=base.psi_deg if self.psi_deg is None else self.psi_deg,
+                theta_deg=base.theta_deg if self.theta_deg is None else self.theta_deg,
+                phi_deg=base.phi_deg if self.phi_deg is None else self.phi_deg,
+                t_mm=base.t_mm if self.t_mm is None else self.t_mm,
+                f_mm=self.f_mm or base.f_mm,
+                width_px=self.width_px or base.width_px,
+                height_px=self.height_px or base.height_px,
+                pitch_x_mm=self.pitch_x_mm or base.pitch_x_mm,
+                pitch_y_mm=self.pitch_y_mm or base.pitch_y_mm,
+                mirrored=self.mirrored,
+            )
+            if self.eye_mm is not None and self.target_mm is not None:
+                camera = camera.looking_at(self.eye_mm, self.target_mm, self.up)
+            where = "the pose"
+            camera.backproject_px((0.0, 0.0), plane_z_mm)
+            if self.tilt_x_deg or self.tilt_y_deg:
+                where = "tilt_x_deg/tilt_y_deg"
+                camera = camera.orbited(self.tilt_x_deg, self.tilt_y_deg, plane_z_mm)
+            if self.roll_deg:
+                camera = camera.rolled(self.roll_deg)
+            camera.backproject_px((0.0, 0.0), plane_z_mm)
+            if not camera.position_mm[2] > plane_z_mm:
+                raise ConfigError(
+                    f"the camera centre, z = {camera.position_mm[2]:.0f} mm, is not above it"
+                )
+        except ConfigError as exc:
+            raise ValueError(
+                f"{where}: the camera does not look at the work plane z = {plane_z_mm} mm "
+                f"in front of it ({exc})"
+            ) from None
+        return camera
+
+
 class PlantSpec(_Strict):
     """The plant half."""
 
     robot: str = "scara_604s"
-    camera: str = "workcell"
+    camera: str | CameraPoseSpec = "workcell"
+    """A camera preset's name, or a table (:class:`CameraPoseSpec`)."""
+
+    @field_validator("camera", mode="before")
+    @classmethod
+    def _camera_form(cls, value: object) -> object:
+        """A table is a :class:`CameraPoseSpec`; its errors name its own fields."""
+        if not isinstance(value, dict):
+            return value
+        try:
+            return CameraPoseSpec.model_validate(value)
+        except ValidationError as exc:
+            problems = []
+            for error in exc.errors():
+                where = ".".join(str(part) for part in error["loc"])
+                message = str(error["msg"]).removeprefix("Value error, ")
+                problems.append(f"{where}: {message}" if where else message)
+            raise ValueError("; ".join(problems)) from None
+
+    @field_validator("camera")
+    @classmethod
+    def _known_preset(cls, value: str | CameraPoseSpec) -> str | CameraPoseSpec:
+        if isinstance(value, str) and value not in CAMERA_PRESETS:
+            raise ValueError(
+                f"unknown camera preset {value!r}; known: {sorted(CAMERA_PRESETS)}, "
+                "or a table (docs/camera.md)"
+            )
+        return value
+
+    def camera_model(self) -> CameraModel:
+        """The plant's camera (its pose, intrinsics and mirror)."""
+        camera = self.camera
+        if isinstance(camera, str):
+            return CameraModel.from_preset(camera)
+        return camera.model()
+
+    def camera_label(self) -> str:
+        """The camera in a few words, for messages: the preset's name, or ``table``."""
+        camera = self.camera
+        if isinstance(camera, str):
+            return camera
+        return f"{camera.preset} + overrides" if camera.preset else "custom pose"
+
     hand_start_px: PixelPair = (0.0, 0.0)
     target: TargetSpec
     noise: NoiseSpec = NoiseSpec()

@@ -9,11 +9,18 @@ Convention (see docs/camera.md):
 * Camera frame: x to the right of the image, y down the image, z along the optical
   axis (forward).
 * Image coordinates in px with the origin at the image centre, **x to the right and
-  y up**: ``x_px = fx * Xc / Zc``, ``y_px = -fy * Yc / Zc`` with ``fx = f / pitch_x``.
+  y up**: ``x_px = fx * Xc / Zc``, ``y_px = -fy * Yc / Zc`` with ``fx = f / pitch_x``;
+  a ``mirrored`` camera (a mirror in the optical path) flips x: ``x_px = -fx * Xc / Zc``.
+
+Other ways to give a pose (each returns a new :class:`CameraModel`):
+:meth:`CameraModel.looking_at` (eye, target, up), :meth:`CameraModel.rolled` (turned
+about its optical axis) and :meth:`CameraModel.orbited` (tilted about its image axes
+around the point where its optical axis meets a plane).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -43,6 +50,34 @@ PRESETS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]
 }
 
 
+def _rx(deg: float) -> FloatArray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(deg: float) -> FloatArray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(deg: float) -> FloatArray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def euler_zyx_deg(rotation: npt.ArrayLike) -> tuple[float, float, float]:
+    """``(psi, theta, phi)`` in degrees with ``rotation = Rz(psi) @ Ry(theta) @ Rx(phi)``."""
+    r = np.asarray(rotation, dtype=np.float64)
+    theta = math.asin(max(-1.0, min(1.0, -float(r[2, 0]))))
+    if abs(math.cos(theta)) > 1e-9:
+        psi = math.atan2(float(r[1, 0]), float(r[0, 0]))
+        phi = math.atan2(float(r[2, 1]), float(r[2, 2]))
+    else:  # gimbal lock: psi and phi turn about the same axis; put it all in phi
+        psi = 0.0
+        phi = math.atan2(-float(r[0, 1]), float(r[1, 1]))
+    return math.degrees(psi), math.degrees(theta), math.degrees(phi)
+
+
 def rotation_zyx_deg(psi_deg: float, theta_deg: float, phi_deg: float) -> FloatArray:
     """``Rz(psi) @ Ry(theta) @ Rx(phi)``, a (3, 3) rotation matrix."""
     a, b, c = (math.radians(v) for v in (psi_deg, theta_deg, phi_deg))
@@ -65,6 +100,7 @@ class CameraModel:
     height_px: int = PAPER_HEIGHT_PX
     pitch_x_mm: float = PAPER_PITCH_X_MM
     pitch_y_mm: float = PAPER_PITCH_Y_MM
+    mirrored: bool = False
     rotation: FloatArray = field(init=False, repr=False, compare=False)
     translation_mm: FloatArray = field(init=False, repr=False, compare=False)
     _rows: tuple[tuple[float, float, float], ...] = field(init=False, repr=False, compare=False)
@@ -88,6 +124,57 @@ class CameraModel:
             raise ConfigError(f"unknown camera preset {name!r}; known: {sorted(PRESETS)}")
         (psi, theta, phi), t_mm = PRESETS[name]
         return cls(psi_deg=psi, theta_deg=theta, phi_deg=phi, t_mm=t_mm)
+
+    def with_pose(self, rotation: npt.ArrayLike, position_mm: npt.ArrayLike) -> CameraModel:
+        """This camera's intrinsics at a new pose: ``rotation`` (3, 3) maps work-frame
+        directions into the camera frame, the camera centre is at ``position_mm`` (3,)."""
+        r = np.asarray(rotation, dtype=np.float64)
+        psi, theta, phi = euler_zyx_deg(r)
+        exact = rotation_zyx_deg(psi, theta, phi)  # T from the angles the model keeps
+        t = -exact @ np.asarray(position_mm, dtype=np.float64)
+        return dataclasses.replace(
+            self,
+            psi_deg=psi,
+            theta_deg=theta,
+            phi_deg=phi,
+            t_mm=(float(t[0]), float(t[1]), float(t[2])),
+        )
+
+    def looking_at(
+        self,
+        eye_mm: Sequence[float],
+        target_mm: Sequence[float],
+        up: Sequence[float] = (0.0, 1.0, 0.0),
+    ) -> CameraModel:
+        """This camera at ``eye_mm`` (3,), its optical axis through ``target_mm`` (3,),
+        ``up`` (3,, work frame) pointing up the image as far as it can."""
+        eye = np.asarray(eye_mm, dtype=np.float64)
+        forward = np.asarray(target_mm, dtype=np.float64) - eye
+        if np.linalg.norm(forward) < 1e-9:
+            raise ConfigError("the camera's eye and target are the same point")
+        z = forward / np.linalg.norm(forward)
+        u = np.asarray(up, dtype=np.float64)
+        down = -(u - float(u @ z) * z)
+        if np.linalg.norm(down) < 1e-9:
+            raise ConfigError("the camera's up vector is parallel to its viewing direction")
+        y = down / np.linalg.norm(down)
+        x = np.cross(y, z)
+        return self.with_pose(np.array([x, y, z]), eye)
+
+    def rolled(self, roll_deg: float) -> CameraModel:
+        """This camera turned by ``roll_deg`` about its optical axis (right-handed about
+        the viewing direction), in place: the image turns the other way."""
+        return self.with_pose(_rz(roll_deg).T @ self.rotation, self.position_mm)
+
+    def orbited(self, tilt_x_deg: float, tilt_y_deg: float, plane_z_mm: float = 0.0) -> CameraModel:
+        """This camera turned by ``tilt_x_deg`` about its image x axis, then ``tilt_y_deg``
+        about its (new) image y axis (right-handed), around the point where its optical
+        axis meets the plane z = ``plane_z_mm``: it keeps looking at that point."""
+        pivot = self.backproject_px((0.0, 0.0), plane_z_mm)
+        body = _rx(tilt_x_deg) @ _ry(tilt_y_deg)  # the turn, in the camera's own axes
+        rotation = body.T @ self.rotation
+        centre = pivot + rotation.T @ (self.rotation @ (self.position_mm - pivot))
+        return self.with_pose(rotation, centre)
 
     @property
     def fx_px(self) -> float:
@@ -116,8 +203,9 @@ class CameraModel:
         """
         pc = self.to_camera_mm(points_mm)
         z = pc[..., 2]
+        sx = -self.fx_px if self.mirrored else self.fx_px
         with np.errstate(divide="ignore", invalid="ignore"):
-            x_px = np.where(z > 0, self.fx_px * pc[..., 0] / z, np.nan)
+            x_px = np.where(z > 0, sx * pc[..., 0] / z, np.nan)
             y_px = np.where(z > 0, -self.fy_px * pc[..., 1] / z, np.nan)
         return np.stack([x_px, y_px], axis=-1)
 
@@ -140,7 +228,8 @@ class CameraModel:
         xc, yc, zc = self._camera_point_mm(point_mm)
         if not zc > 0.0:
             return math.nan, math.nan
-        return self.fx_px * xc / zc, -self.fy_px * yc / zc
+        sx = -self.fx_px if self.mirrored else self.fx_px
+        return sx * xc / zc, -self.fy_px * yc / zc
 
     def in_image(self, p_px: Sequence[float], margin_px: float = 0.0) -> bool:
         """Whether a centred image point (2,) lies inside the image, ``margin_px`` from its edge."""
@@ -150,7 +239,8 @@ class CameraModel:
     def ray_mm(self, p_px: npt.ArrayLike) -> FloatArray:
         """Direction (3,) in the work frame of the viewing ray through centred px (2,)."""
         p = np.asarray(p_px, dtype=np.float64)
-        d_cam = np.array([p[0] / self.fx_px, -p[1] / self.fy_px, 1.0])
+        sx = -self.fx_px if self.mirrored else self.fx_px
+        d_cam = np.array([p[0] / sx, -p[1] / self.fy_px, 1.0])
         return np.asarray(self.rotation.T @ d_cam, dtype=np.float64)
 
     def backproject_px(self, p_px: npt.ArrayLike, plane_z_mm: float) -> FloatArray:
@@ -174,7 +264,7 @@ class CameraModel:
         """The image Jacobian d(p_px)/d(W_mm) at a work-frame point (3,), as two rows of 3."""
         xc, yc, zc = self._camera_point_mm(point_mm)
         (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self._rows
-        gx = self.fx_px / (zc * zc)
+        gx = (-self.fx_px if self.mirrored else self.fx_px) / (zc * zc)
         gy = -self.fy_px / (zc * zc)
         return (
             (gx * (a0 * zc - xc * c0), gx * (a1 * zc - xc * c1), gx * (a2 * zc - xc * c2)),

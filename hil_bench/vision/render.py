@@ -51,4 +51,7 @@ class Renderer:
         )
         frame = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
         # OpenCV drops the alpha channel ~40x faster than numpy's strided copy (0.03 ms)
-        return np.asarray(cv2.cvtColor(frame, cv2.COLOR_RGBA2RGB), dtype=np.uint8)
+        rgb = cv2.cvtColor(frame, cv2.COLOR_RGBA2RGB)
+        if self.camera.mirrored:  # a mirror in the optical path: the image flipped left-right
+            rgb = cv2.flip(rgb, 1)
+        return np.asarray(rgb, dtype=np.uint8)

@@ -18,6 +18,7 @@ from hil_bench.scenarios import load_scenario
 from hil_bench.scenarios.plant import plant_config_from_scenario
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.types import RobotStatus
+from hil_bench.vision.camera import CameraModel
 from tests.helpers import FakeClock
 
 SCENARIO, _ = load_scenario("paper-static")
@@ -118,7 +119,7 @@ def test_a_missing_marker_gives_no_positions_instead_of_a_crash() -> None:
 
 def test_the_plant_config_follows_the_scenario() -> None:
     config = plant_config_from_scenario(SCENARIO)
-    assert config.camera_preset == "workcell"
+    assert config.camera == CameraModel.from_preset("workcell")
     assert config.noise_clip_px == 5.0
     assert config.seed == SCENARIO.run.seed
     assert config.dynamics == "kinematic"

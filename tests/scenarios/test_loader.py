@@ -97,3 +97,67 @@ def test_an_unknown_scenario_name_lists_the_shipped_ones() -> None:
 def test_an_unknown_plant_dynamics_is_refused_by_name() -> None:
     with pytest.raises(ScenarioError, match="dynamics"):
         load_scenario("paper-static", ["plant.dynamics=rigid"])
+
+
+# -- camera tables ----------------------------------------------------------------------------
+_CAMERA_FILE = """
+name = "tilted"
+[plant]
+target = { kind = "static", position_px = [60.0, -40.0] }
+[plant.camera]
+preset = "workcell"
+tilt_x_deg = 30.0
+roll_deg = 90.0
+"""
+
+
+def test_a_camera_table_loads_and_round_trips_through_dump_and_set(tmp_path: Path) -> None:
+    from hil_bench.scenarios.schema import Scenario
+
+    path = tmp_path / "tilted.toml"
+    path.write_text(_CAMERA_FILE, encoding="utf-8")
+    scenario, _ = load_scenario(str(path))
+    camera = scenario.plant.camera_model()
+    again = Scenario.model_validate(scenario.model_dump(mode="json"))
+    assert again.plant.camera_model() == camera
+    assert again.plant.camera_model().rotation.tolist() == camera.rotation.tolist()
+    # the same camera from the shipped preset, field by field on the command line
+    set_by_hand, _ = load_scenario(
+        "paper-static", ["plant.camera.tilt_x_deg=30", "plant.camera.roll_deg=90"]
+    )
+    assert set_by_hand.plant.camera_model() == camera
+    turned, _ = load_scenario(str(path), ["plant.camera.roll_deg=180"])
+    assert turned.plant.camera_model() != camera
+
+
+def test_the_look_at_form_and_the_euler_form_describe_the_same_camera() -> None:
+    look, _ = load_scenario(
+        "paper-static",
+        ["plant.camera={eye_mm=[0.0, -380.0, 1000.0], target_mm=[0.0, -380.0, 0.0]}"],
+    )
+    preset, _ = load_scenario("paper-static", ['plant.camera="workcell"'])
+    a, b = look.plant.camera_model(), preset.plant.camera_model()
+    for point in ((0.0, -380.0, 0.0), (120.0, -300.0, 20.0)):
+        assert a.project_point_mm(point) == pytest.approx(b.project_point_mm(point), abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [
+        ("plant.camera.tilt_x_deg=95", "tilt_x_deg/tilt_y_deg: the camera does not look at"),
+        ("plant.camera={eye_mm=[0, -380, 1000], target_mm=[0, -380, 2000]}", "the pose:"),
+        ('plant.camera={preset = "workcell", theta_deg = 180}', "not above it"),
+        ("plant.camera={eye_mm=[0, 0, 100]}", "eye_mm and target_mm go together"),
+        ("plant.camera={psi_deg=0}", "missing: theta_deg, phi_deg, t_mm"),
+        ('plant.camera.tilt_x_deg="a"', "tilt_x_deg: Input should be a valid number"),
+        ("plant.camera.zoom=2", "zoom: Extra inputs are not permitted"),
+        ('plant.camera="fisheye"', "unknown camera preset 'fisheye'"),
+    ],
+)
+def test_a_camera_that_cannot_see_the_work_plane_is_refused_at_load_naming_the_field(
+    override: str, named: str
+) -> None:
+    with pytest.raises(ScenarioError, match=r"plant\.camera") as info:
+        load_scenario("paper-static", [override])
+    assert named in str(info.value)
+    assert "\n" not in str(info.value).strip()  # one line

@@ -7,13 +7,16 @@ import pytest
 from hil_bench.errors import BusyError, ConfigError, LifecycleError
 from hil_bench.plant import PlantConfig
 from hil_bench.server import PlantServerCore, ServiceConfig, SessionOptions
+from hil_bench.vision.camera import CameraModel
 
 LOCKSTEP = SessionOptions(lockstep=True, period_s=0.02)
 
 
 def _core(**service: float) -> PlantServerCore:
     return PlantServerCore(
-        PlantConfig(camera_preset="workcell"), ServiceConfig(**service), hand_start_px=(10.0, -5.0)
+        PlantConfig(camera=CameraModel.from_preset("workcell")),
+        ServiceConfig(**service),
+        hand_start_px=(10.0, -5.0),
     )
 
 

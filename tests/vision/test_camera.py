@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from hil_bench.errors import ConfigError
 from hil_bench.vision import gl
-from hil_bench.vision.camera import CameraModel, rotation_zyx_deg
+from hil_bench.vision.camera import CameraModel, euler_zyx_deg, rotation_zyx_deg
 
 FX = 6.0 / (4.9 / 582)
 FY = 6.0 / (3.7 / 512)
@@ -101,3 +104,53 @@ def test_gl_matrices_map_a_point_to_its_ndc(preset: str) -> None:
     size = np.array([cam.width_px, cam.height_px], dtype=float)
     expected = 2.0 * p_px / size - 1.0 / size
     assert_allclose(ndc, expected, atol=1e-9)
+
+
+# -- other ways to give a pose -----------------------------------------------------------------
+@pytest.mark.parametrize("angles", [(10.0, 20.0, 30.0), (80.0, -70.0, -160.0), (-45.0, 89.9, 10.0)])
+def test_euler_angles_are_recovered_from_the_rotation(angles: tuple[float, float, float]) -> None:
+    rotation = rotation_zyx_deg(*angles)
+    np.testing.assert_allclose(rotation_zyx_deg(*euler_zyx_deg(rotation)), rotation, atol=1e-9)
+
+
+def test_looking_at_puts_the_target_at_the_image_centre_with_up_up_the_image() -> None:
+    cam = CameraModel().looking_at((300.0, -200.0, 900.0), (0.0, -380.0, 0.0), up=(0, 1, 0))
+    np.testing.assert_allclose(cam.project_point_mm((0.0, -380.0, 0.0)), (0.0, 0.0), atol=1e-9)
+    np.testing.assert_allclose(cam.position_mm, (300.0, -200.0, 900.0), atol=1e-9)
+    above = cam.project_point_mm((0.0, -330.0, 0.0))  # +y of the work frame
+    assert above[1] > 0.0  # ... is up the image
+
+
+def test_a_rolled_camera_turns_the_image_about_its_centre_and_stays_in_place() -> None:
+    cam = CameraModel.from_preset("workcell")
+    point = (100.0, -380.0, 0.0)
+    x_px, _ = cam.project_point_mm(point)
+    rolled = cam.rolled(90.0)
+    np.testing.assert_allclose(rolled.position_mm, cam.position_mm, atol=1e-9)
+    rx, ry = rolled.project_point_mm(point)
+    assert abs(rx) < 1e-9
+    assert ry == pytest.approx(x_px * cam.fy_px / cam.fx_px)  # a quarter turn, in px
+    np.testing.assert_allclose(cam.rolled(180.0).project_point_mm(point), (-x_px, 0.0), atol=1e-9)
+
+
+def test_an_orbited_camera_keeps_looking_at_the_same_work_plane_point() -> None:
+    cam = CameraModel.from_preset("workcell")
+    tilted = cam.orbited(30.0, 15.0, plane_z_mm=0.0)
+    np.testing.assert_allclose(tilted.project_point_mm((0.0, -380.0, 0.0)), (0.0, 0.0), atol=1e-9)
+    distance = np.linalg.norm(tilted.position_mm - np.array([0.0, -380.0, 0.0]))
+    assert distance == pytest.approx(1000.0)  # the same distance, from another angle
+    axis = tilted.rotation[2]  # the optical axis in the work frame
+    assert math.degrees(math.acos(-axis[2])) == pytest.approx(
+        math.degrees(math.acos(math.cos(math.radians(30)) * math.cos(math.radians(15))))
+    )
+
+
+def test_a_mirrored_camera_flips_image_x_in_projection_jacobian_and_ray() -> None:
+    cam = CameraModel.from_preset("workcell")
+    mirror = dataclasses.replace(cam, mirrored=True)
+    point = (40.0, -350.0, 10.0)
+    (x, y), (mx, my) = cam.project_point_mm(point), mirror.project_point_mm(point)
+    assert (mx, my) == pytest.approx((-x, y))
+    j, mj = cam.jacobian_px_per_mm(point), mirror.jacobian_px_per_mm(point)
+    np.testing.assert_allclose(mj, [-j[0], j[1]])
+    np.testing.assert_allclose(mirror.backproject_px((mx, my), 10.0), point, atol=1e-9)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Iterator
 
@@ -12,6 +13,7 @@ from numpy.testing import assert_allclose
 from hil_bench.errors import FeatureNotFoundError
 from hil_bench.plant import Plant, PlantConfig
 from hil_bench.plant.targets import StaticTarget
+from hil_bench.vision.camera import CameraModel
 
 
 @pytest.fixture(scope="module")
@@ -48,8 +50,31 @@ def test_the_detected_target_has_no_off_axis_bias(target_px: tuple[float, float]
     # a thick target shows a side face off-axis and its detected centre moves (0.49 px
     # at (200, -100) with a 2 mm tile); the plant's printed marker does not
     with Plant(
-        PlantConfig(camera_preset="workcell", noise_sigma_px=0.0, target=StaticTarget(target_px))
+        PlantConfig(
+            camera=CameraModel.from_preset("workcell"),
+            noise_sigma_px=0.0,
+            target=StaticTarget(target_px),
+        )
     ) as workcell:
         workcell.reset_hand_px((-150.0, 150.0) if target_px[0] > 0 else (150.0, -150.0))
         rendered = workcell.observe("rendered")
         assert_allclose(rendered.target_px, target_px, atol=0.05)
+
+
+@pytest.mark.parametrize(
+    "camera",
+    [
+        dataclasses.replace(CameraModel.from_preset("workcell"), mirrored=True),
+        CameraModel.from_preset("workcell").rolled(90.0),
+        CameraModel.from_preset("workcell").orbited(30.0, 0.0).rolled(200.0),
+    ],
+    ids=["mirrored", "rolled-90", "tilted-30-rolled-200"],
+)
+def test_a_mirrored_rolled_or_tilted_camera_renders_what_it_projects(camera: CameraModel) -> None:
+    with Plant(
+        PlantConfig(camera=camera, noise_sigma_px=0.0, target=StaticTarget((60.0, -40.0)))
+    ) as p:
+        p.reset_hand_px((-80.0, 50.0))
+        rendered, analytic = p.observe("rendered"), p.observe("analytic")
+        assert_allclose(rendered.hand_px, analytic.hand_px, atol=1.0)
+        assert_allclose(rendered.target_px, analytic.target_px, atol=1.0)
