@@ -23,8 +23,9 @@ from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
 from hil_bench.controllers.pairing import AxisPairing, default_pairing
+from hil_bench.controllers.probe import DirectionProbe, ProbePlan
 from hil_bench.errors import ConfigError, LinkError, ScenarioError
-from hil_bench.runner.controller import EyeHandController
+from hil_bench.runner.controller import EyeHandController, ProbeUse
 from hil_bench.runner.detection import FrameDetector
 from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.markers import marker_features
@@ -71,6 +72,8 @@ def controller_params(scenario: Scenario, base_dir: Path | None = None) -> Contr
 def scenario_pairing(scenario: Scenario) -> AxisPairing:
     """The scenario's pairing, or the camera preset's default."""
     pairing = scenario.controller.pairing
+    if pairing == "probe":
+        raise ScenarioError('controller.pairing = "probe": found by the run\'s probe, not here')
     if pairing == "default":
         camera = scenario.plant.camera
         if not isinstance(camera, str):
@@ -125,11 +128,26 @@ def run_scenario(
     """
     run = scenario.run
     params = controller_params(scenario, base_dir)
+    spec = scenario.controller
+    probe = None
+    if spec.probes:
+        plan = ProbePlan(
+            step_mm=spec.probe.step_mm,
+            speed_mm_s=spec.probe.speed_mm_s,
+            settle_ticks=spec.probe.settle_ticks,
+            average_ticks=spec.probe.average_ticks,
+        )
+        probe = ProbeUse(
+            DirectionProbe(spec.period_s, plan),
+            mode="decouple" if spec.decouple == "probe" else "pairing",
+            j_hat=spec.j_hat == "probe",
+        )
     controller = EyeHandController(
         params,
-        scenario.controller.period_s,
-        scenario_pairing(scenario),
-        scenario.controller.stale_policy,
+        spec.period_s,
+        None if probe is not None else scenario_pairing(scenario),
+        spec.stale_policy,
+        probe=probe,
     )
     driver = build_driver(scenario, base_dir, driver_options, registry=registry)
     try:
@@ -155,7 +173,7 @@ def run_scenario(
     meta: dict[str, Any] = {
         "scenario": scenario.model_dump(mode="json"),
         "controller_params": params.to_dict(),
-        "pairing": list(controller.pairing.names()),
+        "pairing": "probe" if controller.probing else list(controller.pairing.names()),
         "observation_mode": run.mode,
         "camera_mode": _camera_mode(driver, run.mode),
         "time_mode": mode.value,
@@ -219,6 +237,8 @@ def run_scenario(
             wall_s = time.perf_counter() - started
             writer.close()
             meta["counts"] = _counts(driver, controller, rows)
+            if probe is not None:
+                meta["probe"] = _probe_meta(controller)
             if stop is not None:
                 meta["supervisor"] = {"reason": stop.reason, "message": stop.message}
             result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures)
@@ -226,6 +246,29 @@ def run_scenario(
             result.stop = stop
             result.counts = meta["counts"]
     return result
+
+
+def _probe_meta(controller: EyeHandController) -> dict[str, Any]:
+    """What the probe measured and chose, for meta.json (its ticks are in run.csv)."""
+    result = controller.probe_result
+    if result is None:
+        return {"finished": False}
+    pairing = controller.pairing
+    chosen: dict[str, Any] = {"map": list(pairing.names())}
+    if isinstance(pairing, AxisPairing):
+        chosen["coupling"] = result.coupling(pairing)
+    else:
+        chosen["matrix"] = pairing.matrix.tolist()
+        chosen["gain_px_per_mm"] = pairing.gain
+    return {
+        "finished": True,
+        "ticks": result.ticks,
+        "axes": list(result.axes),
+        "response_px_per_mm": [list(row) for row in result.response_px_per_mm],
+        "noise_px": result.noise_px,
+        "j_hat": [controller.adrc.x.j_hat, controller.adrc.y.j_hat],
+        **chosen,
+    }
 
 
 def _camera_mode(driver: Driver, observation_mode: str) -> str:

@@ -20,11 +20,13 @@ reason                when
                       ``direction_px`` plus the target's own motion
 ``saturated``         the control at its saturation limit, or the plant reporting
                       ``LIMIT_ACTIVE``, for longer than ``saturated_s``
-``hand_stalled``      commanded faster than ``stall_mm_s`` on average over ``stall_s``,
-                      the hand moved less than ``stall_px`` in the image
+``hand_stalled``      commanded faster than ``stall_mm_s`` net (the mean control vector)
+                      over ``stall_s``, the hand moved less than ``stall_px`` in the image
 ``non_finite_control`` the controller computed a NaN or infinite velocity (never sent)
 ``plant_lag``         real time: the plant's clock behind the loop's by more than
                       ``plant_lag_s`` (a stalled plant)
+``probe_failed``      the controller's probe could not tell the control directions
+                      (raised by the controller; the reason is in the message)
 ====================  ================================================================
 
 It is the loop's ``stop`` stage (:meth:`Supervisor.stop`, which also applies the
@@ -161,6 +163,8 @@ class Supervisor:
                 f"the controller computed a non-finite velocity {velocity} mm/s at sample "
                 f"{tick.index}; it was not sent",
             )
+        if self.controller.probing:  # the probe's own moves: not the ADRC's to judge
+            return velocity
         self._check_control(velocity, obs, tick)
         return velocity
 
@@ -303,7 +307,10 @@ class Supervisor:
 
     def _check_stall(self, tick: Tick) -> None:
         window, spec = self._stall, self.spec
-        speed = window.sum_speed / len(window.items)
+        # the net command over the window: a command that only jitters about a hand
+        # already at its target (image noise) has none, a hand held at a limit has
+        n = len(window.items)
+        speed = math.hypot(window.sum_ux / n, window.sum_uy / n)
         if speed <= spec.stall_mm_s:
             return
         first, last = window.ends()
@@ -311,7 +318,7 @@ class Supervisor:
         if moved < spec.stall_px:
             raise RunStopped(
                 "hand_stalled",
-                f"commanded {speed:.0f} mm/s on average for {spec.stall_s} s, the hand "
+                f"commanded a net {speed:.0f} mm/s for {spec.stall_s} s, the hand "
                 f"moved {moved:.1f} px in the image (limits supervise.stall_mm_s = "
                 f"{spec.stall_mm_s}, stall_px = {spec.stall_px}) at sample {tick.index}",
             )

@@ -305,6 +305,16 @@ class PairingSpec(_Strict):
         return self
 
 
+class ProbeSpec(_Strict):
+    """``controller.probe``: the exploratory moves that find the control directions
+    (docs/calibration-free.md)."""
+
+    step_mm: PositiveFloat = 20.0
+    speed_mm_s: PositiveFloat = 200.0
+    settle_ticks: Annotated[int, Field(ge=0)] = 2
+    average_ticks: Annotated[int, Field(ge=2)] = 4
+
+
 class ControllerSpec(_Strict):
     """The controller half."""
 
@@ -315,9 +325,29 @@ class ControllerSpec(_Strict):
     y: dict[str, Any] | None = None
     """Inline overrides of the y axis's parameters."""
     period_s: PositiveFloat = 0.02
-    pairing: PairingSpec | Literal["default"] = "default"
+    pairing: PairingSpec | Literal["default", "probe"] = "default"
+    """``default``: the camera preset's (calibration); ``probe``: found by probing; or a table."""
+    decouple: Literal["none", "probe"] = "none"
+    """``probe``: a fixed 2 x 2 decoupling found by probing, instead of a pairing."""
+    j_hat: Literal["preset", "probe"] = "preset"
+    """``probe``: the probe's measured gains replace the preset's J_hat."""
+    probe: ProbeSpec = ProbeSpec()
     u_max_mm_s: PositiveFloat | None = None
     stale_policy: Literal["hold", "zero"] = "zero"
+
+    @model_validator(mode="after")
+    def _probe_options(self) -> ControllerSpec:
+        if self.decouple == "probe" and self.pairing not in ("default", "probe"):
+            raise ValueError('decouple = "probe" takes the place of a pairing: give one of them')
+        probing = self.decouple == "probe" or self.pairing == "probe"
+        if self.j_hat == "probe" and not probing:
+            raise ValueError('j_hat = "probe" needs the probe: pairing or decouple = "probe"')
+        return self
+
+    @property
+    def probes(self) -> bool:
+        """Whether the controller probes for its directions first."""
+        return self.decouple == "probe" or self.pairing == "probe"
 
 
 class RunSpec(_Strict):

@@ -36,3 +36,20 @@ def test_sim_and_socket_runs_give_identical_logs_in_every_non_timing_column(
             if not _same(a, b)
         ]
         assert not different, f"{column} differs at samples {different[:5]}"
+
+
+def test_the_probe_runs_the_same_over_sim_and_the_socket(tmp_path: Path) -> None:
+    # the camera turned half-way round, a calibration-free controller; the plant
+    # server's scenario has the same camera, the controller's is told nothing of it
+    camera = ("plant.camera.roll_deg=180", 'controller.pairing="probe"', "run.seed=1")
+    _, sim = run_shipped("paper-static", tmp_path / "sim", camera)
+    with running_server(overrides=camera[:1]) as server:
+        host, port = server.address
+        _, wire = run_shipped(
+            "paper-static",
+            tmp_path / "socket",
+            (*camera, f'run.driver="socket://{host}:{port}"'),
+        )
+    for column in ("cmd_vx_mm_s", "cmd_vy_mm_s", "true_hand_x_px", "true_error_px"):
+        assert all(_same(a, b) for a, b in zip(sim[column], wire[column], strict=True)), column
+    assert sim["true_error_px"][-1] < 2.0

@@ -1,0 +1,99 @@
+"""Calibration-free runs: the controller probes for its control directions, then converges.
+
+``paper-static`` with Table I and ``controller.pairing = "probe"`` (or ``decouple``),
+the camera turned, tilted or mirrored. Where the camera is turned by 90 or 270 deg,
+the scenario's target (200, -100) px lies outside the SCARA's reach or inside its
+core, so there the target is put at the image point of the same work-plane point
+(docs/calibration-free.md): the probe and the control are what is tested, not reach.
+The camera model sets the scenarios up; the controller never sees it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hil_bench.controllers.pairing import pairing_from_jacobian
+from hil_bench.runner import RunResult, run_scenario
+from hil_bench.scenarios import load_scenario
+from hil_bench.vision.camera import CameraModel
+
+WORKCELL = CameraModel.from_preset("workcell")
+TARGET_MM = WORKCELL.backproject_px((200.0, -100.0), 0.0)  # paper-static's target point
+
+
+def _probe_run(tmp_path: Path, overrides: list[str]) -> tuple[RunResult, dict[str, Any], Any]:
+    scenario, path = load_scenario("paper-static", overrides)
+    result = run_scenario(scenario, tmp_path / "r", base_dir=path.parent, figures=False)
+    meta = json.loads((tmp_path / "r" / "meta.json").read_text(encoding="utf-8"))
+    return result, meta, scenario
+
+
+def _same_target_point(camera: str) -> list[str]:
+    scenario, _ = load_scenario("paper-static", [camera])
+    px = scenario.plant.camera_model().project_point_mm(TARGET_MM)
+    return [camera, f"plant.target.position_px=[{px[0]:.3f}, {px[1]:.3f}]"]
+
+
+CASES = {
+    "roll-0": ['controller.pairing="probe"'],
+    "roll-90": [*_same_target_point("plant.camera.roll_deg=90"), 'controller.pairing="probe"'],
+    "roll-180": ["plant.camera.roll_deg=180", 'controller.pairing="probe"'],
+    "roll-270": [*_same_target_point("plant.camera.roll_deg=270"), 'controller.pairing="probe"'],
+    "tilt-30": ["plant.camera.tilt_x_deg=30", 'controller.pairing="probe"'],
+    "mirrored-decoupled": ["plant.camera.mirrored=true", 'controller.decouple="probe"'],
+    "kuka": ["plant.robot=kuka_iiwa", 'controller.pairing="probe"'],
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_paper_static_converges_with_the_probed_directions(tmp_path: Path, case: str) -> None:
+    result, meta, scenario = _probe_run(tmp_path, CASES[case])
+    assert result.stop is None, result.stop
+    assert result.summary.final_error_px < 2.0
+    assert result.summary.samples_to_settle is not None  # settled inside 10 px and stayed
+    assert result.summary.rms_error_tail_px < 1.5
+    probe = meta["probe"]
+    assert probe["finished"]
+    assert probe["ticks"] == 50  # one second at 20 ms, counted in the run's time
+    if case.endswith("decoupled"):
+        return
+    # the probe's pairing is the one the true Jacobian at the start would give
+    camera = scenario.plant.camera_model()
+    start_mm = camera.backproject_px(scenario.plant.hand_start_px, 0.0)
+    truth = pairing_from_jacobian(camera.jacobian_px_per_mm(start_mm))
+    assert tuple(probe["map"]) == truth.names()
+
+
+def test_the_probe_refuses_when_the_hand_starts_outside_the_image(tmp_path: Path) -> None:
+    result, meta, _ = _probe_run(
+        tmp_path, ['controller.pairing="probe"', "plant.hand_start_px=[320, 0]"]
+    )
+    assert result.stop is not None
+    assert result.stop.reason == "probe_failed"
+    assert "the hand is not in the image" in result.stop.message
+    assert result.exit_code != 0
+    assert meta["probe"] == {"finished": False}
+
+
+def test_the_probe_refuses_a_step_that_the_image_noise_swamps(tmp_path: Path) -> None:
+    result, _, _ = _probe_run(
+        tmp_path, ['controller.pairing="probe"', "controller.probe.step_mm=0.5"]
+    )
+    assert result.stop is not None
+    assert result.stop.reason == "probe_failed"
+    assert "below 6 x the noise" in result.stop.message
+
+
+def test_a_rendered_probe_agrees_with_the_analytic_one(tmp_path: Path) -> None:
+    common = ['controller.pairing="probe"', "plant.camera.roll_deg=180", "run.duration_s=1.2"]
+    _, analytic, _ = _probe_run(tmp_path / "a", common)
+    _, rendered, _ = _probe_run(tmp_path / "b", [*common, 'run.mode="rendered"'])
+    assert rendered["probe"]["map"] == analytic["probe"]["map"] == ["-x", "-y"]
+    np.testing.assert_allclose(
+        rendered["probe"]["response_px_per_mm"], analytic["probe"]["response_px_per_mm"], atol=0.15
+    )
