@@ -123,7 +123,9 @@ class EyeHandController:
             )
             params = self.params
             self.params = dataclasses.replace(
-                params, x=params.x.replace(j_hat=gains[0]), y=params.y.replace(j_hat=gains[1])
+                params,
+                x=params.x.replace(j_hat_px_per_mm=gains[0]),
+                y=params.y.replace(j_hat_px_per_mm=gains[1]),
             )
             self.adrc = ImageSpaceADRC(self.params, self.period_s)
         self.adrc.reset()  # the ADRC starts from the hand as it is after the probe

@@ -74,13 +74,13 @@ def scenario_pairing(scenario: Scenario) -> AxisPairing:
     pairing = scenario.controller.pairing
     if pairing == "probe":
         raise ScenarioError('controller.pairing = "probe": found by the run\'s probe, not here')
-    if pairing == "default":
+    if pairing == "preset":
         camera = scenario.plant.camera
         if not isinstance(camera, str):
             raise ScenarioError(
-                "controller.pairing: the default pairing is worked out for each camera "
-                "preset, and plant.camera is a table (its own pose): give controller.pairing "
-                '= { x = "+x", y = "+y" } or the like (docs/camera.md)'
+                'controller.pairing = "preset": the preset pairings are worked out for each '
+                "camera preset, and plant.camera is a table (its own pose): give "
+                'controller.pairing = "probe" or { x = "+x", y = "+y" } (docs/camera.md)'
             )
         if camera not in CAMERA_PRESETS:
             raise ScenarioError(

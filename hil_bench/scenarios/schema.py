@@ -325,8 +325,8 @@ class ControllerSpec(_Strict):
     y: dict[str, Any] | None = None
     """Inline overrides of the y axis's parameters."""
     period_s: PositiveFloat = 0.02
-    pairing: PairingSpec | Literal["default", "probe"] = "default"
-    """``default``: the camera preset's (calibration); ``probe``: found by probing; or a table."""
+    pairing: PairingSpec | Literal["preset", "probe"] = "preset"
+    """``preset``: the camera preset's (calibration); ``probe``: found by probing; or a table."""
     decouple: Literal["none", "probe"] = "none"
     """``probe``: a fixed 2 x 2 decoupling found by probing, instead of a pairing."""
     j_hat: Literal["preset", "probe"] = "preset"
@@ -337,7 +337,7 @@ class ControllerSpec(_Strict):
 
     @model_validator(mode="after")
     def _probe_options(self) -> ControllerSpec:
-        if self.decouple == "probe" and self.pairing not in ("default", "probe"):
+        if self.decouple == "probe" and self.pairing not in ("preset", "probe"):
             raise ValueError('decouple = "probe" takes the place of a pairing: give one of them')
         probing = self.decouple == "probe" or self.pairing == "probe"
         if self.j_hat == "probe" and not probing:

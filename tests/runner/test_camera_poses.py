@@ -29,6 +29,8 @@ def test_a_camera_turned_half_way_round_converges_with_the_matching_pairing(
 
 def test_a_camera_table_without_a_pairing_is_refused_before_the_run(tmp_path: Path) -> None:
     scenario, path = load_scenario("paper-static", ["plant.camera.roll_deg=90"])
-    with pytest.raises(ScenarioError, match=r"controller\.pairing: .*plant\.camera is a table"):
+    with pytest.raises(
+        ScenarioError, match=r"controller\.pairing = .preset.: .*plant\.camera is a table"
+    ):
         run_scenario(scenario, tmp_path / "r", base_dir=path.parent, figures=False)
     assert not (tmp_path / "r").exists()

@@ -97,3 +97,30 @@ def test_a_rendered_probe_agrees_with_the_analytic_one(tmp_path: Path) -> None:
     np.testing.assert_allclose(
         rendered["probe"]["response_px_per_mm"], analytic["probe"]["response_px_per_mm"], atol=0.15
     )
+
+
+def test_the_probes_gains_can_replace_j_hat(tmp_path: Path) -> None:
+    result, meta, scenario = _probe_run(
+        tmp_path, ['controller.pairing="probe"', 'controller.j_hat="probe"']
+    )
+    assert result.stop is None
+    assert result.summary.final_error_px < 2.0
+    camera = scenario.plant.camera_model()
+    start_mm = camera.backproject_px(scenario.plant.hand_start_px, 0.0)
+    true_gains = np.diag(camera.jacobian_px_per_mm(start_mm)[:, :2])  # workcell: diagonal
+    np.testing.assert_allclose(meta["probe"]["j_hat"], true_gains, atol=0.15)
+    table_1 = meta["controller_params"]["x"]["j_hat_px_per_mm"]  # the preset's, unchanged
+    assert table_1 != meta["probe"]["j_hat"][0]
+
+
+def test_the_probe_runs_over_can_too(tmp_path: Path) -> None:
+    from tests.drivers.can.conftest import virtual_node
+
+    camera = ["plant.camera.roll_deg=180", 'controller.pairing="probe"']
+    with virtual_node(tuple(camera[:1])) as node:
+        result, meta, _ = _probe_run(
+            tmp_path, [*camera, f'run.driver="can://virtual/{node.channel}?client_id=9"']
+        )
+    assert result.stop is None
+    assert meta["probe"]["map"] == ["-x", "-y"]
+    assert result.summary.final_error_px < 2.0
