@@ -81,6 +81,11 @@ def finish_run(
         from hil_bench.telemetry.figures import write_figures
 
         written = write_figures(columns, out, scenario.run.figures)
+        probe = meta.get("probe")
+        if probe and probe.get("finished"):
+            from hil_bench.telemetry.figures import write_probe_figure
+
+            written.append(write_probe_figure(columns, probe, out))
     return RunResult(
         summary, out, log_path, reason, wall_s, written, verdicts=verdicts, exit_code=code
     )

@@ -300,3 +300,40 @@ def write_figures(
         timing.savefig(path, format="png")
         written.append(path)
     return written
+
+
+def write_probe_figure(
+    log_columns: Mapping[str, ArrayLike],
+    probe: Mapping[str, Any],
+    out_dir: str | os.PathLike[str],
+    *,
+    dpi: int = 100,
+) -> Path:
+    """``probe.png``: the hand's measured image path over the probe's ticks (the first
+    ``probe["ticks"]`` rows of the log), the response it measured as one arrow per
+    probed robot axis (px for ``step_mm``), and what it chose (meta.json's ``probe``)."""
+    ticks = int(probe["ticks"])
+    x = np.asarray(log_columns["hand_x_px"], dtype=float)[:ticks]
+    y = np.asarray(log_columns["hand_y_px"], dtype=float)[:ticks]
+    fig = _new_figure(6, 5.5, dpi)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(x, y, ".", markersize=3, color="0.5", label="hand seen during the probe")
+    start = (float(np.nanmean(x[:4])), float(np.nanmean(y[:4])))
+    response = np.asarray(probe["response_px_per_mm"], dtype=float)
+    step_mm = float(probe.get("step_mm", 20.0))
+    for k, axis in enumerate(probe["axes"]):
+        dx, dy = response[0, k] * step_mm, response[1, k] * step_mm
+        end = (start[0] + dx, start[1] + dy)
+        ax.annotate("", xy=end, xytext=start, arrowprops={"arrowstyle": "->", "color": f"C{k}"})
+        ax.text(*end, f" robot {'xyz'[axis]} +{step_mm:g} mm", color=f"C{k}", fontsize=8)
+    chose = " / ".join(probe.get("map", []))
+    ax.set_title(
+        f"probe: {ticks} ticks, noise {probe['noise_px']:.2f} px; chose {chose}", fontsize=9
+    )
+    ax.set_xlabel("image x (px)")
+    ax.set_ylabel("image y (px)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best", fontsize=8)
+    path = Path(out_dir) / "probe.png"
+    fig.savefig(path, format="png")
+    return path

@@ -124,3 +124,12 @@ def test_the_probe_runs_over_can_too(tmp_path: Path) -> None:
     assert result.stop is None
     assert meta["probe"]["map"] == ["-x", "-y"]
     assert result.summary.final_error_px < 2.0
+
+
+def test_a_probe_run_draws_what_the_probe_saw_and_chose(tmp_path: Path) -> None:
+    scenario, path = load_scenario(
+        "paper-static", ['controller.pairing="probe"', "run.duration_s=1.2"]
+    )
+    result = run_scenario(scenario, tmp_path / "r", base_dir=path.parent, figures=True)
+    assert tmp_path / "r" / "probe.png" in result.figures
+    assert (tmp_path / "r" / "probe.png").stat().st_size > 10_000
