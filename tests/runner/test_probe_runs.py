@@ -133,3 +133,19 @@ def test_a_probe_run_draws_what_the_probe_saw_and_chose(tmp_path: Path) -> None:
     result = run_scenario(scenario, tmp_path / "r", base_dir=path.parent, figures=True)
     assert tmp_path / "r" / "probe.png" in result.figures
     assert (tmp_path / "r" / "probe.png").stat().st_size > 10_000
+
+
+def test_the_probe_finds_the_directions_in_real_time_too(tmp_path: Path) -> None:
+    # the in-process plant on the wall clock (its 16 ms servo cycle beside the 20 ms
+    # loop): the probe's rests skip repeated observations; only its choice is checked
+    _, meta, _ = _probe_run(
+        tmp_path,
+        [
+            "plant.camera.roll_deg=90",
+            'controller.pairing="probe"',
+            'run.time_mode="realtime"',
+            "run.duration_s=1.3",
+        ],
+    )
+    assert meta["probe"]["finished"]
+    assert meta["probe"]["map"] == ["-y", "+x"]
