@@ -27,7 +27,7 @@ previous read (None if none), :attr:`CanDriver.latencies_s` all of them.
 ERROR frames addressed to this client are kept in :attr:`CanDriver.node_errors`;
 counter errors of the STATE frames in :attr:`CanDriver.counter_errors`. An ERROR
 refusing one of this controller's own COMMAND or STEP frames (its seq among the
-last sent: ``BAD_CRC``, ``BAD_COUNTER``, ``SEQ_JUMP``, ``STALE_SEQ``,
+last sent: ``BAD_COUNTER``, ``SEQ_JUMP``, ``STALE_SEQ``,
 ``BAD_VALUE``, ``NO_SESSION``) ends the run at the next read or step with a
 :class:`ProtocolError` naming it; ``NOT_ENABLED`` is left to the robot's status
 (the supervisor's rules). Refusals of frames it did not send (another node's
@@ -77,9 +77,10 @@ __all__ = ["CanDriver"]
 
 _V_MAX_MM_S = 4000.0  # the DBC's Cmd_V* range
 _RECENT = 4  # sent seqs kept to tell this controller's refused frames from others'
+# (not BAD_CRC: this driver's frames carry the right CRC by construction, and CAN's own
+# CRC-15 catches the bus's errors; a BAD_CRC naming one of its seqs is another node's)
 _OWN_REFUSALS = frozenset(
     {
-        ErrorCode.BAD_CRC,
         ErrorCode.BAD_COUNTER,
         ErrorCode.SEQ_JUMP,
         ErrorCode.STALE_SEQ,
@@ -228,7 +229,9 @@ class CanDriver(Driver):
             )
             self._send(hello)
             inbox = self._inbox
-            inbox.pump_until(link, lambda: inbox.ack is not None, "HELLO_ACK", refuse=True)
+            inbox.pump_until(
+                link, lambda: inbox.ack is not None, "HELLO_ACK", refuse=frame_id(Hello)
+            )
             ack = inbox.ack
             if ack is None:  # pump_until returned, so it came; for the type checker
                 raise ProtocolError(f"{self.name}: no HELLO_ACK")
@@ -279,7 +282,8 @@ class CanDriver(Driver):
                 vz_mm_s=v[2] * scale,
                 counter=self._cmd_counter.next(),
                 seq=seq,
-            )
+            ),
+            epoch=cmd.seq // SEQ_MODULUS,
         )
         self._recent_cmds.append(seq)
         self._inbox.sent(cmd.seq, time.perf_counter())
@@ -294,7 +298,10 @@ class CanDriver(Driver):
             )
         self._steps += 1
         step = self._steps % 256
-        self._send(Step(client_id=self.client_id, seq=step, counter=self._step_counter.next()))
+        self._send(
+            Step(client_id=self.client_id, seq=step, counter=self._step_counter.next()),
+            epoch=self._steps // 256,
+        )
         self._recent_steps.append(step)
         inbox = self._inbox
 
@@ -359,10 +366,10 @@ class CanDriver(Driver):
         return False
 
     # -- bus -------------------------------------------------------------------------------
-    def _send(self, msg: Any) -> None:
+    def _send(self, msg: Any, epoch: int = 0) -> None:
         if self._link is None:
             raise ConfigError(f"{self.name}: not configured")
-        self._link.send(encode(msg, e2e=self._e2e))
+        self._link.send(encode(msg, e2e=self._e2e, epoch=epoch))
 
     def _heartbeat(self) -> None:
         self._send(Heartbeat(client_id=self.client_id, counter=self._hb_counter.next()))
@@ -380,7 +387,7 @@ class CanDriver(Driver):
                 and inbox.node.enabled == on
             ),
             f"NODE_STATUS after {word}",
-            refuse=True,
+            refuse=frame_id(Enable),
         )
         self._errors_checked = inbox.errors_total  # any refusal meanwhile was answered above
 

@@ -140,12 +140,17 @@ def _raw(value: object) -> int | float:
 
 
 def encode(
-    msg: CanMessage, db: Database | None = None, *, e2e: E2eSession | None = None
+    msg: CanMessage,
+    db: Database | None = None,
+    *,
+    e2e: E2eSession | None = None,
+    epoch: int = 0,
 ) -> can.Message:
     """A classic CAN frame for ``msg``; :class:`FrameError` if a value is out of its DBC range.
 
     A motion frame (``E2E_MESSAGES``) needs ``e2e``, its session's identity: its CRC
-    (byte 0) is computed over the rest and written in; ``msg.crc`` is ignored.
+    (byte 0) is computed over the rest and its sequence ``epoch`` and written in;
+    ``msg.crc`` is ignored.
     """
     db = db or database()
     spec = _spec(db, msg.DBC_NAME)
@@ -162,7 +167,7 @@ def encode(
     except (cantools.database.EncodeError, ValueError, TypeError, OverflowError, KeyError) as exc:
         raise FrameError(f"{msg.DBC_NAME}: {exc}", ErrorCode.OUT_OF_RANGE, spec.frame_id) from None
     frame = can.Message(arbitration_id=spec.frame_id, data=data, is_extended_id=False)
-    return e2e.protect(frame) if e2e is not None and protected else frame
+    return e2e.protect(frame, epoch) if e2e is not None and protected else frame
 
 
 def _check_range(spec: DbcMessage, values: dict[str, Any]) -> None:

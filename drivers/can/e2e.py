@@ -10,16 +10,22 @@ CRC-8/GSM-A, from ``crccheck``), over
   "both bytes" data-ID mode), so a frame cannot masquerade as another;
 * the session identity, our addition: the holder's client id and the session
   key the node drew at HELLO and sent in HELLO_ACK (never in a motion frame);
+* the frame's *epoch*, our addition for freshness: how many times its sequence
+  number has wrapped (COMMAND/ALTER: the full command number // 1024; STEP: the
+  full step number // 256; 0 for frames without one), never sent: both ends count
+  it, so a frame recorded a wrap ago fails the CRC where its seq and counter would
+  pass (16 divides both moduli);
 * the data bytes after the CRC byte.
 
 A frame from a node that does not follow the scheme, or from a previous
 session (a controller restarted under the same client id), fails the CRC.
 The receiver's :class:`CounterWindow` accepts a counter one or two ahead of
-the last accepted frame of that ID (one frame lost), and refuses a repeated,
-replayed or far-jumped one. This is integrity and freshness, not
-authentication: CAN carries no sender identity, the key crosses the bus in
-clear, and a node that reads HELLO_ACK can still forge frames (docs/can.md;
-AUTOSAR SecOC is the real answer).
+the last frame of that ID it took (one frame lost), and refuses a repeated or
+far-jumped one; a replay within a wrap passes CRC and counter only if its seq is
+fresh, and the node refuses a stale seq without moving the counter's reference.
+This is integrity and freshness, not authentication: CAN carries no sender
+identity, the key crosses the bus in clear, and a node that reads HELLO_ACK can
+still forge frames (docs/can.md; AUTOSAR SecOC is the real answer).
 """
 
 from __future__ import annotations
@@ -55,20 +61,23 @@ class E2eSession:
     client_id: int
     key: int
 
-    def crc(self, frame_id: int, data: bytes | bytearray) -> int:
-        """The CRC of a frame with CAN ID ``frame_id`` and data ``data`` (byte 0 not used)."""
-        header = bytes((frame_id & 0xFF, (frame_id >> 8) & 0xFF, self.client_id, self.key))
+    def crc(self, frame_id: int, data: bytes | bytearray, epoch: int = 0) -> int:
+        """The CRC of a frame with CAN ID ``frame_id``, data ``data`` (byte 0 not used) and
+        sequence epoch ``epoch`` (its low 8 bits)."""
+        header = bytes(
+            (frame_id & 0xFF, (frame_id >> 8) & 0xFF, self.client_id, self.key, epoch & 0xFF)
+        )
         return crc8_p01(header + bytes(data[1:]))
 
-    def protect(self, frame: can.Message) -> can.Message:
+    def protect(self, frame: can.Message, epoch: int = 0) -> can.Message:
         """``frame`` with its CRC written into data byte 0 (in place; returned)."""
-        frame.data[0] = self.crc(frame.arbitration_id, frame.data)
+        frame.data[0] = self.crc(frame.arbitration_id, frame.data, epoch)
         return frame
 
-    def verify(self, frame: can.Message) -> bool:
-        """True if the CRC in data byte 0 of ``frame`` is this session's."""
+    def verify(self, frame: can.Message, epoch: int = 0) -> bool:
+        """True if the CRC in data byte 0 of ``frame`` is this session's, at ``epoch``."""
         data = bytes(frame.data)
-        return len(data) >= 2 and data[0] == self.crc(frame.arbitration_id, data)
+        return len(data) >= 2 and data[0] == self.crc(frame.arbitration_id, data, epoch)
 
 
 class CounterWindow:

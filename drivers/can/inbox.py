@@ -85,21 +85,29 @@ class NodeInbox:
 
     # -- waiting ---------------------------------------------------------------------------
     def pump_until(
-        self, link: CanLink | None, done: Callable[[], bool], what: str, refuse: bool = False
+        self,
+        link: CanLink | None,
+        done: Callable[[], bool],
+        what: str,
+        refuse: int | None = None,
     ) -> None:
         """Handle frames until ``done()``, for at most ``timeout_s``.
 
         Raises:
             LinkTimeoutError: not done within ``timeout_s`` (names ``what``).
-            BusyError: ``refuse`` and an ERROR ``BUSY`` frame came meanwhile.
-            ProtocolError: ``refuse`` and another ERROR frame came meanwhile.
+            BusyError: an ERROR ``BUSY`` frame for this client refusing a frame with
+                CAN ID ``refuse`` came meanwhile.
+            ProtocolError: another ERROR frame refusing such a frame came meanwhile.
             LinkError: the receiver failed.
         """
-        errors_before = len(self.node_errors)
+        errors_before = self.errors_total
         deadline = time.perf_counter() + self.timeout_s
         while not done():
-            if refuse and len(self.node_errors) > errors_before:
-                error = self.node_errors[-1]
+            new = self.errors_total - errors_before
+            recent = self.node_errors[-new:] if new > 0 and refuse is not None else []
+            relevant = [e for e in recent if e.ref_id == refuse]
+            if relevant:
+                error = relevant[-1]
                 if error.code is ErrorCode.BUSY:
                     raise BusyError(
                         f"{self.name}: the plant node refused client {self.client_id}:"

@@ -80,6 +80,7 @@ from .report import SEQ_MODULUS, state_frames, stop_reason_code, unwrap
 __all__ = ["CanPlantNode", "client_name"]
 
 _NO_SEQ = 65535
+_STEP_MODULUS = 256  # Step_Seq is 8 bits
 SEQ_WINDOW = 16
 """Motion commands whose seq runs more than this ahead of the last accepted are refused."""
 
@@ -120,6 +121,7 @@ class CanPlantNode:
         self.heartbeat_lost = False
         self._cause: StopReason | None = None
         self._last_seq: int | None = None
+        self._last_step: int | None = None
         self._last_hb_s = 0.0
         self._last_hb_plant_s = 0.0
         self._state_counter = RollingCounter()
@@ -166,6 +168,15 @@ class CanPlantNode:
         else:  # a frame another plant node would send: not for us
             self.ignored += 1
 
+    def _new_key(self) -> int:
+        """A session key, 1..255, not the previous session's (so its frames fail)."""
+        previous = self.e2e.key if self.e2e is not None else 0
+        for _ in range(64):
+            key = self._draw_key() & 0xFF
+            if key not in (0, previous):
+                return key
+        return previous % 255 + 1  # a draw that keeps failing (an injected one in a test)
+
     def _session(self) -> ServoSession | None:
         if self.holder_id is None:
             return None
@@ -174,14 +185,17 @@ class CanPlantNode:
             return None
         return self.core.session(client_name(self.holder_id))
 
-    def _genuine(self, frame: can.Message, fid: int, counter: int, ref_seq: int) -> bool:
-        """The E2E check of a motion frame against the holder's session (refused: ERROR).
+    def _genuine(
+        self, frame: can.Message, fid: int, counter: int, ref_seq: int, epoch: int = 0
+    ) -> bool:
+        """The E2E check of a motion frame against the holder's session at the frame's
+        sequence ``epoch`` (refused: ERROR).
 
         The caller moves the counter's reference (``_e2e_counters.accept``) once it takes
         the frame, so a frame refused for its seq does not throw the holder's stream off.
         """
         e2e, holder = self.e2e, self.holder_id or 0
-        if e2e is None or not e2e.verify(frame):
+        if e2e is None or not e2e.verify(frame, epoch):
             self._refuse(holder, ErrorCode.BAD_CRC, fid, ref_seq)
             return False
         if not self._e2e_counters.accepts(fid, counter):
@@ -194,28 +208,36 @@ class CanPlantNode:
         if session is None:
             self._refuse(0, ErrorCode.NO_SESSION, fid, msg.seq)
             return
-        if not self._genuine(frame, fid, msg.counter, msg.seq):
-            return
+        # the command number, unwrapped next to the last one taken (a session's numbers
+        # start below 1024), gives the epoch the CRC was computed at
         full = msg.seq if self._last_seq is None else unwrap(msg.seq, self._last_seq, SEQ_MODULUS)
+        if not self._genuine(frame, fid, msg.counter, msg.seq, full // SEQ_MODULUS):
+            return
+        holder = self.holder_id or 0
         if self._last_seq is not None and full - self._last_seq > SEQ_WINDOW:
             # a motion frame whose seq runs far ahead of the holder's: not the holder's
             # next command (a second node's, or a lost stream); refused, never applied
-            self._refuse(self.holder_id or 0, ErrorCode.SEQ_JUMP, fid, msg.seq)
+            self._refuse(holder, ErrorCode.SEQ_JUMP, fid, msg.seq)
             return
-        self._e2e_counters.accept(fid, msg.counter)  # fresh and genuine: the new reference
+        if self._last_seq is not None and full <= self._last_seq:
+            # stale: a replay, or a frame out of order; the counter's reference stays
+            self._refuse(holder, ErrorCode.STALE_SEQ, fid, msg.seq)
+            return
+        # genuine and fresh: the counter's new reference, whatever the session says of it
+        # (a command refused because the robot is disabled still advanced the stream)
+        self._e2e_counters.accept(fid, msg.counter)
+        self._last_seq = full
         try:
             if isinstance(msg, VelocityCommand):
                 session.set_velocity(full, (msg.vx_mm_s, msg.vy_mm_s, msg.vz_mm_s))
             else:
                 session.set_alter(full, (msg.dx_mm, msg.dy_mm, msg.dz_mm))
         except LifecycleError:
-            self._refuse(self.holder_id or 0, ErrorCode.NOT_ENABLED, fid, msg.seq)
+            self._refuse(holder, ErrorCode.NOT_ENABLED, fid, msg.seq)
         except LimitError:
-            self._refuse(self.holder_id or 0, ErrorCode.BAD_VALUE, fid, msg.seq)
+            self._refuse(holder, ErrorCode.BAD_VALUE, fid, msg.seq)
         except ProtocolError:
-            self._refuse(self.holder_id or 0, ErrorCode.STALE_SEQ, fid, msg.seq)
-        else:
-            self._last_seq = full
+            self._refuse(holder, ErrorCode.STALE_SEQ, fid, msg.seq)
 
     def _step(self, msg: Step, fid: int, frame: can.Message) -> None:
         if msg.client_id != self.holder_id:
@@ -226,9 +248,15 @@ class CanPlantNode:
         if session is None or not self.core.options.lockstep or period_s is None:
             self._refuse(msg.client_id, ErrorCode.BAD_CONFIG, fid, msg.seq)
             return
-        if not self._genuine(frame, fid, msg.counter, msg.seq):
+        last = self._last_step
+        full = msg.seq if last is None else unwrap(msg.seq, last, _STEP_MODULUS)
+        if not self._genuine(frame, fid, msg.counter, msg.seq, full // _STEP_MODULUS):
+            return
+        if last is not None and not last < full <= last + SEQ_WINDOW:
+            self._refuse(msg.client_id, ErrorCode.STALE_SEQ, fid, msg.seq)  # a replayed STEP
             return
         self._e2e_counters.accept(fid, msg.counter)
+        self._last_step = full
         silent_s = session.plant.time_s - self._last_hb_plant_s
         if session.enabled and silent_s > self.consumer_timeout_s + 1e-9:
             self._heartbeat_stop(session, silent_s)
@@ -273,10 +301,11 @@ class CanPlantNode:
             self._refuse(cid, ErrorCode.BAD_CONFIG, fid)
             return
         self.holder_id = cid
-        self.e2e = E2eSession(cid, self._draw_key() & 0xFF)
+        self.e2e = E2eSession(cid, self._new_key())
         self._e2e_counters.reset()
         self._e2e_counters.accept(fid, msg.counter)  # the BYE must follow this HELLO
         self._last_seq = None
+        self._last_step = None
         self._cause = None
         self.heartbeat_lost = False
         self.counters.reset()

@@ -331,8 +331,9 @@ class Plant:
 
         U is clamped to the speed limit and to the workspace box; joints stop at their
         position limits (a branch joint short of its straight-arm singularity, see
-        ``branch_joints``) and are slowed to their rate limits; the hand's speed, the
-        path correction included, never exceeds the limit. Returns the realised mean
+        ``branch_joints``) and are slowed to their rate limits; with kinematic dynamics the
+        hand's speed, the path correction included, never exceeds the limit (physics:
+        within about 1 %, the motors follow the joints' arcs). Returns the realised mean
         hand velocity (x, y, z) mm/s over the period. Raises :class:`LimitError` if U or
         ``period_s`` is not finite.
         """

@@ -20,7 +20,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from hil_bench.errors import ScenarioError
-from hil_bench.scenarios.schema import Scenario
+from hil_bench.scenarios.schema import PlantSpec, Scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -69,6 +69,11 @@ def _parse_value(text: str) -> Any:
         return text
 
 
+_DEFAULT_CAMERA: str = PlantSpec.model_fields["camera"].default
+"""The camera preset a scenario without ``plant.camera`` has (what ``--set
+plant.camera.FIELD=...`` overrides there)."""
+
+
 def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
     """A copy of ``data`` with each ``dotted.path=value`` override set."""
     result = copy.deepcopy(dict(data))
@@ -79,8 +84,9 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[s
         parts = key.strip().split(".")
         node: dict[str, Any] = result
         for depth, part in enumerate(parts[:-1]):
-            child = node.setdefault(part, {})
-            if isinstance(child, str) and parts[: depth + 1] == ["plant", "camera"]:
+            is_camera = parts[: depth + 1] == ["plant", "camera"]
+            child = node.setdefault(part, _DEFAULT_CAMERA if is_camera else {})
+            if isinstance(child, str) and is_camera:
                 child = node[part] = {"preset": child}  # a preset, overridden field by field
             if not isinstance(child, dict):
                 raise ScenarioError(f"override {item!r}: {part} is not a table")

@@ -337,8 +337,11 @@ class ControllerSpec(_Strict):
 
     @model_validator(mode="after")
     def _probe_options(self) -> ControllerSpec:
-        if self.decouple == "probe" and self.pairing not in ("preset", "probe"):
-            raise ValueError('decouple = "probe" takes the place of a pairing: give one of them')
+        if self.decouple == "probe" and self.pairing != "preset":
+            raise ValueError(
+                'decouple = "probe" takes the place of a pairing: leave controller.pairing '
+                f"out (it is {self.pairing!r})"
+            )
         probing = self.decouple == "probe" or self.pairing == "probe"
         if self.j_hat == "probe" and not probing:
             raise ValueError('j_hat = "probe" needs the probe: pairing or decouple = "probe"')

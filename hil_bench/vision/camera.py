@@ -74,7 +74,7 @@ def euler_zyx_deg(rotation: npt.ArrayLike) -> tuple[float, float, float]:
         phi = math.atan2(float(r[2, 1]), float(r[2, 2]))
     else:  # gimbal lock: psi and phi turn about the same axis; put it all in phi
         psi = 0.0
-        phi = math.atan2(-float(r[0, 1]), float(r[1, 1]))
+        phi = math.atan2(-float(r[2, 0]) * float(r[0, 1]), float(r[1, 1]))
     return math.degrees(psi), math.degrees(theta), math.degrees(phi)
 
 

@@ -80,13 +80,15 @@ def test_near_45_degrees_a_pairing_is_refused_and_a_decoupling_separates_the_axe
 
 
 def test_the_probe_refuses_when_the_hand_is_not_seen() -> None:
-    probe = DirectionProbe(PERIOD_S)
     with pytest.raises(ProbeError, match="not in the image") as info:
         _run(_rotation_px_per_mm(0.0), visible=False)
     assert info.value.reason == "hand_not_seen"
-    assert probe.total_ticks == probe.plan.settle_ticks + probe.plan.average_ticks + 4 * (
-        probe.move_ticks + probe.plan.settle_ticks + probe.plan.average_ticks
-    )
+
+
+def test_the_probe_takes_the_ticks_it_says() -> None:
+    probe = _run(_rotation_px_per_mm(0.0))
+    assert probe.ticks == probe.total_ticks == 50  # 6 + 4 x (5 + 6) at the defaults
+    assert len(probe.trace) == probe.ticks
 
 
 def test_the_probe_refuses_a_step_the_noise_swamps() -> None:

@@ -161,3 +161,21 @@ def test_a_camera_that_cannot_see_the_work_plane_is_refused_at_load_naming_the_f
         load_scenario("paper-static", [override])
     assert named in str(info.value)
     assert "\n" not in str(info.value).strip()  # one line
+
+
+def test_a_camera_field_can_be_set_on_a_scenario_that_leaves_the_camera_out(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "bare.toml"
+    path.write_text(
+        'name = "bare"\n[plant]\ntarget = { kind = "static", position_px = [10.0, 0.0] }\n',
+        encoding="utf-8",
+    )
+    scenario, _ = load_scenario(str(path), ["plant.camera.roll_deg=90"])
+    preset, _ = load_scenario("paper-static", ["plant.camera.roll_deg=90"])
+    assert scenario.plant.camera_model() == preset.plant.camera_model()  # the default preset
+
+
+def test_a_probed_pairing_and_a_probed_decoupling_are_not_both_given() -> None:
+    with pytest.raises(ScenarioError, match="takes the place of a pairing"):
+        load_scenario("paper-static", ['controller.pairing="probe"', 'controller.decouple="probe"'])

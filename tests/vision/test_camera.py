@@ -107,7 +107,11 @@ def test_gl_matrices_map_a_point_to_its_ndc(preset: str) -> None:
 
 
 # -- other ways to give a pose -----------------------------------------------------------------
-@pytest.mark.parametrize("angles", [(10.0, 20.0, 30.0), (80.0, -70.0, -160.0), (-45.0, 89.9, 10.0)])
+@pytest.mark.parametrize(
+    "angles",
+    [(10.0, 20.0, 30.0), (80.0, -70.0, -160.0), (-45.0, 89.9, 10.0), (0.0, 90.0, 35.0),
+     (0.0, -90.0, -120.0), (30.0, 90.0, 0.0)],
+)  # fmt: skip
 def test_euler_angles_are_recovered_from_the_rotation(angles: tuple[float, float, float]) -> None:
     rotation = rotation_zyx_deg(*angles)
     np.testing.assert_allclose(rotation_zyx_deg(*euler_zyx_deg(rotation)), rotation, atol=1e-9)

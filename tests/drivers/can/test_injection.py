@@ -157,3 +157,27 @@ def test_a_replay_of_the_controllers_own_command_stops_its_run_naming_it() -> No
                     d.advance(PERIOD_S)
         finally:
             attacker.close()
+
+
+def test_a_forged_frame_naming_the_holders_own_seq_does_not_stop_its_run() -> None:
+    with virtual_node() as node:
+        attacker = Attacker(node.channel)
+        try:
+            with _driver(node.channel) as d:
+                d.read()
+                for tick in range(20):
+                    d.write(Command(tick, (5.0, 0.0, 0.0), tick * PERIOD_S))
+                    attacker.snoop()
+                    assert attacker.last_cmd is not None
+                    # no key: the CRC fails, and the node's ERROR names the holder's seq
+                    forged = VelocityCommand(
+                        900.0, 0.0, 0.0, counter=attacker.last_cmd.counter,
+                        seq=attacker.last_cmd.seq,
+                    )  # fmt: skip
+                    attacker.send(forged, E2eSession(CLIENT, 0))
+                    d.advance(PERIOD_S)
+                    d.read()
+                assert d.other_refusals == 20
+                assert {e.code.name for e in d.node_errors} == {"BAD_CRC"}
+        finally:
+            attacker.close()

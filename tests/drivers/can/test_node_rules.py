@@ -61,8 +61,8 @@ class Harness:
         self._seq = 0
         self._steps = 0
 
-    def send(self, msg: Any, e2e: E2eSession | None = None) -> None:
-        self.node.handle(encode(msg, e2e=e2e or self.e2e))
+    def send(self, msg: Any, e2e: E2eSession | None = None, epoch: int = 0) -> None:
+        self.node.handle(encode(msg, e2e=e2e or self.e2e, epoch=epoch))
 
     def counter(self, kind: type) -> int:
         return self._counters.setdefault(kind, RollingCounter()).next()
@@ -89,13 +89,17 @@ class Harness:
 
     def command(self, v_mm_s: tuple[float, float, float]) -> None:
         self._seq += 1
-        self.send(VelocityCommand(*v_mm_s, counter=self.counter(VelocityCommand), seq=self._seq))
+        command = VelocityCommand(
+            *v_mm_s, counter=self.counter(VelocityCommand), seq=self._seq % 1024
+        )
+        self.send(command, epoch=self._seq // 1024)
 
     def step(self, client_id: int = 1, heartbeat: bool = True) -> StatePose:
         if heartbeat:
             self.send(Heartbeat(client_id, self._steps % 16))
         self._steps += 1
-        self.send(Step(client_id, self._steps % 256, counter=self.counter(Step)))
+        step = Step(client_id, self._steps % 256, counter=self.counter(Step))
+        self.send(step, epoch=self._steps // 256)
         return self.out(StatePose)[-1]
 
     def hand_mm(self) -> np.ndarray:
@@ -400,3 +404,69 @@ def test_a_hello_of_another_protocol_version_is_refused() -> None:
     h.send(Hello(1, V - 1, HelloMode.LOCKSTEP, 20000), E2eSession(1, 0))
     assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_CONFIG
     assert h.core.holder is None
+
+
+def test_a_command_replayed_a_seq_wrap_later_fails_the_crc_and_is_never_applied() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    h.command((300.0, 0.0, 0.0))  # command 1: recorded by a node on the bus
+    recorded = encode(VelocityCommand(300.0, 0.0, 0.0, counter=0, seq=1), e2e=h.e2e, epoch=0)
+    for _ in range(1022):  # 1022 commands later its seq and counter fit again
+        h.command((0.0, 0.0, 0.0))
+    before = h.hand_mm()
+    h.node.handle(recorded)
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.BAD_CRC  # the epoch told them apart
+    h.step()
+    session = h.core.session("can-client-1")
+    assert session.sample().last_applied_seq == 1023  # the holder's last, not the replay
+    np.testing.assert_allclose(h.hand_mm(), before, atol=1e-6)
+    h.command((0.0, 0.0, 0.0))  # the holder's stream goes on
+    h.step()
+    assert session.sample().last_applied_seq == 1024
+
+
+def test_a_stale_replay_is_refused_without_throwing_the_holders_counter_off() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    frames = []
+    for _ in range(16):
+        h.command((0.0, 0.0, 0.0))
+        frames.append(
+            h.sent
+            and encode(
+                VelocityCommand(0.0, 0.0, 0.0, counter=(h._seq - 1) % 16, seq=h._seq), e2e=h.e2e
+            )
+        )
+    h.node.handle(frames[0])  # from 15 commands ago: its counter fits, its seq is stale
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.STALE_SEQ
+    errors = len(h.out(ErrorFrame))
+    h.command((10.0, 0.0, 0.0))  # the holder's next frame is still taken
+    h.step()
+    assert len(h.out(ErrorFrame)) == errors
+    assert h.core.session("can-client-1").sample().last_applied_seq == 17
+
+
+def test_a_replayed_step_does_not_step_the_plant() -> None:
+    h = Harness()
+    h.open(client_id=1)
+    for _ in range(17):
+        h.command((0.0, 0.0, 0.0))
+        h.step()
+    states = len(h.out(StatePose))
+    old_step = encode(Step(1, 2, counter=1), e2e=h.e2e)  # STEP 2, counter 1: 16 ago
+    h.node.handle(old_step)
+    assert h.out(ErrorFrame)[-1].code is ErrorCode.STALE_SEQ
+    assert len(h.out(StatePose)) == states
+
+
+def test_a_new_session_key_never_repeats_the_previous_one_or_is_zero() -> None:
+    h = Harness()
+    draws = iter([42, 42, 0, 42, 7])
+    h.node = CanPlantNode(
+        h.core, h.sent.append, clock=lambda: h.now_s, draw_key=lambda: next(draws)
+    )
+    h.open(client_id=1)
+    assert h.e2e.key == 42
+    h.bye(1)
+    h.open(client_id=1)
+    assert h.e2e.key == 7  # 42 again and 0 were drawn and refused
