@@ -292,8 +292,10 @@ class Plant:
             travelled_mm += step_mm
             q = [qi + d for qi, d in zip(q, dq, strict=True)]
             if travelled_mm >= lookahead_mm - 1e-9:
-                break
-        return math.inf, (0.0, 0.0, 0.0)
+                return math.inf, (0.0, 0.0, 0.0)
+        # out of steps short of the lookahead (joints too fast for straight motion, as
+        # near a singularity): as far as it got is as far as it is known to be free
+        return travelled_mm, direction
 
     @property
     def stall_distance_mm(self) -> float:
