@@ -121,9 +121,6 @@ def _clamp_axis(v: float, x: float, lo: float, hi: float, inv_dt: float) -> floa
     return v_max if v > v_max else (v_min if v < v_min else v)
 
 
-_AT_LIMIT = 1e-9  # rad (or m): a joint this close to a limit is at it
-
-
 def resolve_joint_rates(
     jacobian_rows: Sequence[Sequence[float]],
     velocity_m_s: Sequence[float],
@@ -136,61 +133,22 @@ def resolve_joint_rates(
 ) -> list[float]:
     """Joint rates (n,) within position and velocity limits for hand velocity (3,).
 
-    A joint at a position limit that the solution would push further is held; a joint
-    that would pass a limit within ``dt_s`` is given the rate that reaches it exactly
-    at ``dt_s``; each time, the other joints are solved again for the rest of the hand
-    velocity (so a motion the limit does not block goes on).
-    Plain floats in and out; ``jacobian_rows`` is 3 rows of n.
+    The damped least-squares rates with each joint's rate bounded so that it stays
+    within its position limits over ``dt_s`` (``(lower - q) / dt_s <= qdot <=
+    (upper - q) / dt_s``: 0 towards a limit it is at), by a small active-set
+    solve: the joint that passes its bound by the most is held at it and the others
+    are solved again for the rest of the hand velocity; a held joint the solution
+    would rather move away from its bound is let go. Then the vector is scaled to the
+    joints' rate limits. Plain floats in and out; ``jacobian_rows`` is 3 rows of n.
     """
-    n = len(q)
-    fixed: dict[int, float] = {}  # joint -> its rate, out of the solve
-    target = velocity_m_s
-    rows = jacobian_rows
-    qdot = [0.0] * n
-    for _ in range(n + 1):
-        qdot = dls_rates(rows, target, damping)
-        for i, rate in fixed.items():
-            qdot[i] = rate
-        # 1. a joint at a limit that the solution pushes further is held (all at once);
-        # 2. else the joint that would pass a limit by the most within dt_s is given the
-        #    rate that reaches it at dt_s (one a pass: the others' rates change with it)
-        held = [
-            i
-            for i, rate in enumerate(qdot)
-            if i not in fixed
-            and (
-                (rate > 0.0 and q[i] >= upper[i] - _AT_LIMIT)
-                or (rate < 0.0 and q[i] <= lower[i] + _AT_LIMIT)
-            )
-        ]
-        if held:
-            for i in held:
-                fixed[i] = 0.0
-        else:
-            worst, worst_over, worst_rate = -1, 0.0, 0.0
-            for i, rate in enumerate(qdot):
-                if i in fixed:
-                    continue
-                if rate > 0.0 and q[i] + rate * dt_s > upper[i]:
-                    over, reach = q[i] + rate * dt_s - upper[i], (upper[i] - q[i]) / dt_s
-                elif rate < 0.0 and q[i] + rate * dt_s < lower[i]:
-                    over, reach = lower[i] - q[i] - rate * dt_s, (lower[i] - q[i]) / dt_s
-                else:
-                    continue
-                if over > worst_over:
-                    worst, worst_over, worst_rate = i, over, reach
-            if worst < 0:
-                break
-            fixed[worst] = worst_rate
-        # the free joints make up the rest: the fixed columns out of the rows and their
-        # share out of the target (the caller's rows are never changed)
-        rows = [[0.0 if j in fixed else c for j, c in enumerate(row)] for row in jacobian_rows]
-        target = [
-            v - sum(row[j] * rate for j, rate in fixed.items())
-            for v, row in zip(velocity_m_s, jacobian_rows, strict=True)
-        ]
-    for i, rate in fixed.items():
-        qdot[i] = rate
+    qdot = dls_rates(jacobian_rows, velocity_m_s, damping)  # free space: this one solve
+    for i, rate in enumerate(qdot):
+        if (rate > 0.0 and q[i] + rate * dt_s > upper[i]) or (
+            rate < 0.0 and q[i] + rate * dt_s < lower[i]
+        ):
+            qdot = _bounded_rates(jacobian_rows, velocity_m_s, q, lower, upper, dt_s, damping, qdot)
+            break
+
     ratio = 0.0  # the largest |qdot| / max_rate; a joint without a rate may not move
     for v, r in zip(qdot, max_rate, strict=True):
         if v:
@@ -199,4 +157,58 @@ def resolve_joint_rates(
                 ratio = share
     if ratio > 1.0:
         qdot = [v / ratio for v in qdot]
+    return qdot
+
+
+def _bounded_rates(
+    jacobian_rows: Sequence[Sequence[float]],
+    velocity_m_s: Sequence[float],
+    q: Sequence[float],
+    lower: Sequence[float],
+    upper: Sequence[float],
+    dt_s: float,
+    damping: float,
+    qdot: list[float],
+) -> list[float]:
+    """The active-set solve of :func:`resolve_joint_rates`, from the unconstrained ``qdot``."""
+    n = len(q)
+    inv_dt = 1.0 / dt_s
+    low = [(lower[i] - q[i]) * inv_dt for i in range(n)]
+    high = [(upper[i] - q[i]) * inv_dt for i in range(n)]
+    fixed: dict[int, float] = {}  # joint -> the bound it is held at
+    for _ in range(3 * n):
+        worst, worst_over = -1, 0.0
+        for i, rate in enumerate(qdot):
+            if i in fixed:
+                continue
+            over = max(rate - high[i], low[i] - rate, 0.0)
+            if over > worst_over:
+                worst, worst_over = i, over
+        if worst >= 0:
+            rate = qdot[worst]
+            fixed[worst] = min(max(rate, min(low[worst], 0.0)), max(high[worst], 0.0))
+        else:  # feasible: let go of a held joint that would rather move off its bound
+            residual = [
+                sum(c * r for c, r in zip(row, qdot, strict=True)) - v
+                for row, v in zip(jacobian_rows, velocity_m_s, strict=True)
+            ]
+            release, release_pull = -1, 0.0
+            for i, bound in fixed.items():
+                gradient = sum(row[i] * e for row, e in zip(jacobian_rows, residual, strict=True))
+                gradient += damping * damping * qdot[i]
+                # held at its high bound, it wants to go down if the gradient is positive
+                pull = gradient if bound >= high[i] else -gradient
+                if pull > release_pull:
+                    release, release_pull = i, pull
+            if release < 0:
+                break
+            del fixed[release]
+        rows = [[0.0 if j in fixed else c for j, c in enumerate(row)] for row in jacobian_rows]
+        target = [
+            v - sum(row[j] * rate for j, rate in fixed.items())
+            for v, row in zip(velocity_m_s, jacobian_rows, strict=True)
+        ]
+        qdot = dls_rates(rows, target, damping)
+        for i, rate in fixed.items():
+            qdot[i] = rate
     return qdot

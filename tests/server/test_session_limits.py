@@ -5,20 +5,21 @@ speed = position change over one cycle / the cycle; acceleration = change of tha
 velocity between consecutive cycles / the cycle.
 
 * For any sequence of set-points (hypothesis: random directions and speeds up to
-  1e5 mm/s, held 1..40 cycles, turned at random), the speed stays within the limit
-  (+ 0.5 %: the position samples are float32 link states).
+  1e5 mm/s, held 1..40 cycles, turned at random, pushed into every edge), the speed
+  stays within the limit (+ 0.5 %: the position samples are float32 link states)
+  and the acceleration within the limit with one servo cycle of tolerance: the
+  velocity changes by at most ``a h`` more than the limit's ``a h`` in any cycle
+  (the braking is decided once a cycle on a prediction of where the limit is).
+  Measured over 1000 random sequences (``benchmarks/probe_plant_limits.py``): 1.39 x
+  the limit at worst, 13 of 1000 above 1.1 x.
 * Held into every face of the workspace box, the reach edge (the elbow's
   straight-arm margin), the inner reach and the joints' end stops, at any speed,
-  the hand brakes within the acceleration limit + 10 %: the tolerance of deciding
-  once a servo cycle, on a prediction of where the limit is.
-
-Not claimed (issue 12 stays open for it): the acceleration bound for every
-sequence. A set-point that turns while the hand slides along a joint limit can
-change the hand's velocity faster: 4 of 1000 random sequences went past twice the
-limit, 3.1 x at worst (``benchmarks/probe_plant_limits.py``, docs/plant.md).
+  the hand brakes within the acceleration limit + 10 %.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
@@ -35,6 +36,7 @@ SCENARIO, _ = load_scenario("paper-static", ["plant.noise.clip_px=0", "plant.noi
 SERVO_S = 0.016
 SPEED_TOLERANCE = 0.005
 ACCEL_TOLERANCE = 0.10
+ONE_CYCLE = 1.0  # a velocity change of up to a h more than the limit's a h, in one cycle
 
 _EDGES: list[Vector3] = [  # every face, the outer and inner reach, the shoulder's end stops
     (1, 0, 0),
@@ -94,9 +96,11 @@ def segment(draw: st.DrawFn) -> tuple[Vector3, int]:
     return (float(v[0]), float(v[1]), float(v[2])), draw(st.integers(1, 40))
 
 
-def test_the_speed_stays_within_the_limit_for_any_command_sequence(core: PlantServerCore) -> None:
+def test_speed_and_acceleration_stay_within_the_limits_for_any_command_sequence(
+    core: PlantServerCore,
+) -> None:
     @settings(
-        max_examples=60,
+        max_examples=int(os.environ.get("HIL_BENCH_LIMIT_EXAMPLES", "60")),
         deadline=None,
         derandomize=True,
         suppress_health_check=[HealthCheck.too_slow],
@@ -104,8 +108,12 @@ def test_the_speed_stays_within_the_limit_for_any_command_sequence(core: PlantSe
     @given(st.lists(segment(), min_size=1, max_size=8))
     def prop(segments: list[tuple[Vector3, int]]) -> None:
         session = _fresh(core)
-        speed = np.linalg.norm(_run(session, segments), axis=1)
+        v = _run(session, segments)
+        speed = np.linalg.norm(v, axis=1)
         assert speed.max() <= session.max_speed_mm_s * (1 + SPEED_TOLERANCE), speed.max()
+        if len(v) > 1:  # one servo cycle of tolerance: |dv| <= a (h + h) in any cycle
+            accel = np.linalg.norm(np.diff(v, axis=0), axis=1) / SERVO_S
+            assert accel.max() <= session.max_accel_mm_s2 * (1 + ONE_CYCLE), accel.max()
 
     prop()
 
@@ -123,4 +131,17 @@ def test_a_push_into_every_edge_brakes_within_the_acceleration_limit(
     free_mm = min(speed_mm_s, session.max_speed_mm_s) * len(v) * SERVO_S
     assert speed.sum() * SERVO_S < 0.9 * free_mm  # an edge stopped it, or turned it
     assert speed.max() <= session.max_speed_mm_s * (1 + SPEED_TOLERANCE)
+    assert accel.max() <= session.max_accel_mm_s2 * (1 + ACCEL_TOLERANCE), accel.max()
+
+
+def test_the_hand_turning_along_two_joint_limits_at_once_stays_within_one_cycle(
+    core: PlantServerCore,
+) -> None:
+    # into the shoulder's end stop and the elbow's straight-arm margin together, then
+    # up and sideways: the joint-rate solve used to hold the shoulder for good and the
+    # hand's in-plane motion stopped dead (2.5 x the limit in one cycle)
+    session = _fresh(core)
+    diagonal = (-707.1067811865474, -707.1067811865474, 0.0)
+    v = _run(session, [(diagonal, 32), ((541.5, -311.7, 780.8), 20)])
+    accel = np.linalg.norm(np.diff(v, axis=0), axis=1) / SERVO_S
     assert accel.max() <= session.max_accel_mm_s2 * (1 + ACCEL_TOLERANCE), accel.max()
