@@ -275,6 +275,11 @@ class CanDriver(Driver):
         peak = max(abs(c) for c in v)
         scale = _V_MAX_MM_S / peak if peak > _V_MAX_MM_S else 1.0  # keep the direction
         seq = cmd.seq % SEQ_MODULUS
+        if self._inbox.last_sent_seq < 0 and cmd.seq >= SEQ_MODULUS:
+            raise ConfigError(
+                f"{self.name}: a CAN session's first command number must be below "
+                f"{SEQ_MODULUS} (got {cmd.seq}): the node counts the seq's wraps from there"
+            )
         self._send(
             VelocityCommand(
                 vx_mm_s=v[0] * scale,

@@ -63,10 +63,10 @@ class E2eSession:
 
     def crc(self, frame_id: int, data: bytes | bytearray, epoch: int = 0) -> int:
         """The CRC of a frame with CAN ID ``frame_id``, data ``data`` (byte 0 not used) and
-        sequence epoch ``epoch`` (its low 8 bits)."""
-        header = bytes(
-            (frame_id & 0xFF, (frame_id >> 8) & 0xFF, self.client_id, self.key, epoch & 0xFF)
-        )
+        sequence epoch ``epoch`` (its low 32 bits: a COMMAND epoch repeats after 2^42
+        commands)."""
+        header = bytes((frame_id & 0xFF, (frame_id >> 8) & 0xFF, self.client_id, self.key))
+        header += (epoch & 0xFFFFFFFF).to_bytes(4, "little")
         return crc8_p01(header + bytes(data[1:]))
 
     def protect(self, frame: can.Message, epoch: int = 0) -> can.Message:

@@ -211,4 +211,6 @@ def _bounded_rates(
         qdot = dls_rates(rows, target, damping)
         for i, rate in fixed.items():
             qdot[i] = rate
-    return qdot
+    # the loop can cycle on rare Jacobians and stop at its cap outside the bounds (a
+    # re-solve after a release is not a step to the nearest bound): the bounds win
+    return [min(max(rate, min(low[i], 0.0)), max(high[i], 0.0)) for i, rate in enumerate(qdot)]

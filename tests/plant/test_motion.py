@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from hil_bench.plant.motion import clamp_speed, clamp_to_box, dls_rates, resolve_joint_rates
@@ -72,3 +76,35 @@ def test_a_joint_without_a_rate_limit_does_not_move() -> None:
         np.eye(3).tolist(), [1.0, 1.0, 0.0], [0.0] * 3, [-1.0] * 3, [1.0] * 3, [0.0, 2.0, 2.0], 0.01
     )
     assert_allclose(qdot, 0.0)
+
+
+def test_resolve_rates_keeps_every_joint_within_its_bounds_on_a_jacobian_that_cycles() -> None:
+    # a case whose active-set loop cycles to its cap (found by review): the result must
+    # still keep each joint within its position limits over dt
+    jac = [
+        [-0.044378248892358425, -0.6540881023643684, 0.8033440190635845, 0.5249195401690187],
+        [0.6057304950031149, 0.41986484629477777, -1.7921281278525063, 0.5715437498485301],
+        [-0.22471243527341458, 0.025777755886112922, 0.9768001731987592, -0.2840397326944795],
+    ]
+    v = [0.004689352303300476, -1.297822528972781, -2.0314018428424863]
+    q = [-1.0, -0.2615989683257747, -1.0, 1.0]
+    dt = 0.1
+    qdot = resolve_joint_rates(jac, v, q, [-1.0] * 4, [1.0] * 4, [math.inf] * 4, dt)
+    for qi, rate in zip(q, qdot, strict=True):
+        assert -1.0 - 1e-12 <= qi + rate * dt <= 1.0 + 1e-12
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.floats(-2.0, 2.0), min_size=12, max_size=12),
+    st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+    st.lists(st.sampled_from([-1.0, 1.0, 0.0, 0.5, -0.9]), min_size=4, max_size=4),
+)
+def test_resolve_rates_never_leaves_the_position_limits(
+    flat: list[float], v: list[float], q: list[float]
+) -> None:
+    jac = [flat[0:4], flat[4:8], flat[8:12]]
+    dt = 0.1
+    qdot = resolve_joint_rates(jac, v, q, [-1.0] * 4, [1.0] * 4, [math.inf] * 4, dt)
+    for qi, rate in zip(q, qdot, strict=True):
+        assert -1.0 - 1e-9 <= qi + rate * dt <= 1.0 + 1e-9

@@ -144,3 +144,11 @@ def test_the_bus_traffic_of_a_run_is_recorded_and_reads_back(tmp_path: Path, suf
     assert all(math.isfinite(f.timestamp) for f in frames)
     stamps = [f.timestamp for f in frames]
     assert stamps[-1] - stamps[0] < 30.0
+
+
+def test_a_first_command_number_past_the_seq_modulus_is_refused(node: VirtualNode) -> None:
+    with (
+        CanDriver("virtual", node.channel, client_id=8) as d,
+        pytest.raises(ConfigError, match="first command number must be below 1024"),
+    ):
+        d.write(Command(5000, (1.0, 0.0, 0.0), 0.0))

@@ -21,7 +21,7 @@ def test_the_crc_is_crc8_sae_j1850_with_zero_start_and_xor_as_profile_1() -> Non
 def test_an_encoded_motion_frame_carries_its_sessions_crc_in_byte_0() -> None:
     frame = encode(VelocityCommand(12.5, -3.0, 0.0, counter=3, seq=41), e2e=SESSION)
     assert SESSION.verify(frame)
-    header = bytes((frame.arbitration_id & 0xFF, frame.arbitration_id >> 8, 7, 0xA5, 0))
+    header = bytes((frame.arbitration_id & 0xFF, frame.arbitration_id >> 8, 7, 0xA5, 0, 0, 0, 0))
     assert frame.data[0] == crc8_p01(header + bytes(frame.data[1:]))  # epoch 0
     back = decode(frame)
     assert isinstance(back, VelocityCommand)
@@ -34,6 +34,8 @@ def test_a_frame_of_another_sequence_epoch_fails_the_check() -> None:
     later = encode(VelocityCommand(1.0, 0.0, 0.0, counter=9, seq=41), e2e=SESSION, epoch=1)
     assert SESSION.verify(later, epoch=1)
     assert not SESSION.verify(later, epoch=0)
+    far = encode(VelocityCommand(1.0, 0.0, 0.0, counter=9, seq=41), e2e=SESSION, epoch=256)
+    assert not SESSION.verify(far, epoch=0)  # 256 wraps (~87 min at 50 Hz) later too
 
 
 def test_another_client_id_key_or_frame_id_fails_the_check() -> None:
