@@ -8,7 +8,7 @@ again with ``controller.decouple = "probe"``) for each camera pose:
 * tilted by 15, 30 and 45 deg about its image x axis, and about its image y axis
   (around the work-plane point it looks at);
 * mirrored;
-* the paper's literal pose (the ``paper`` preset);
+* the paper's literal pose (the ``paper`` preset), also probing the quill (z) too;
 * the KUKA iiwa instead of the SCARA.
 
 The task is the same in every pose: the hand starts at the work-plane point the
@@ -52,6 +52,13 @@ def poses() -> list[tuple[str, list[str]]]:
             out.append((f"tilt {axis} {deg}", [f"plant.camera.tilt_{axis}_deg={deg}"]))
     out.append(("mirrored", ["plant.camera.mirrored=true"]))
     out.append(("paper pose", ['plant.camera="paper"']))
+    out.append(
+        (
+            "paper pose, probe x y z, 40 mm",
+            ['plant.camera="paper"', 'controller.probe.axes=["x", "y", "z"]',
+             "controller.probe.step_mm=40"],
+        )
+    )  # fmt: skip
     out.append(("kuka iiwa", ["plant.robot=kuka_iiwa"]))
     return out
 

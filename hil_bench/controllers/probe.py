@@ -168,23 +168,27 @@ class DirectionProbe:
         n = self.plan.average_ticks
         noise_px = max(float(np.sqrt(np.mean(residuals**2) * n / (n - 1))), _MIN_NOISE_PX)
         step = self.plan.step_mm
-        columns = []
+        floor_px = _SNR * noise_px * math.sqrt(2.0 / n)
+        columns, weak = [], []
         for k, axis in enumerate(self.plan.axes):
             before, out, back = means[2 * k], means[2 * k + 1], means[2 * k + 2]
             column = ((out - before) + (out - back)) / (2.0 * step)
             moved_px = float(np.linalg.norm(column)) * step
-            floor_px = _SNR * noise_px * math.sqrt(2.0 / n)
-            if moved_px < floor_px:
-                raise ProbeError(
-                    "below_noise",
-                    f"probe: a {step:g} mm move along robot {AXIS_NAMES[axis]} moved the hand "
-                    f"{moved_px:.2f} px in the image, below {_SNR:g} x the noise of a rest's "
-                    f"mean ({floor_px:.2f} px; image noise {noise_px:.2f} px per sample): "
-                    "a longer step (controller.probe.step_mm) or more averaging is needed",
-                )
+            if moved_px < floor_px:  # an axis the camera does not see: it drives nothing
+                weak.append(f"robot {AXIS_NAMES[axis]} {moved_px:.2f} px")
+                column = np.zeros(2)
             columns.append(column)
+        if len(self.plan.axes) - len(weak) < 2:
+            raise ProbeError(
+                "below_noise",
+                f"probe: a {step:g} mm move moved the hand, in the image, {', '.join(weak)}: "
+                f"below {_SNR:g} x the noise of a rest's mean ({floor_px:.2f} px; image "
+                f"noise {noise_px:.2f} px per sample), so fewer than two robot axes are seen; "
+                "a longer step (controller.probe.step_mm) or more averaging is needed",
+            )
         response = np.column_stack(columns)
-        singular = np.linalg.svd(response, compute_uv=False)
+        seen = response[:, np.linalg.norm(response, axis=0) > 0]
+        singular = np.linalg.svd(seen, compute_uv=False)
         if singular[-1] < _MIN_CONDITION * singular[0]:
             raise ProbeError(
                 "near_singular",
@@ -234,7 +238,11 @@ class ProbeResult:
                 if i != j and (best is None or min(abs(a[0, i]), abs(a[1, j])) > best[0]):
                     best = (min(abs(a[0, i]), abs(a[1, j])), i, j)
         assert best is not None  # a plan has two axes
-        _, i, j = best
+        score, i, j = best
+        if score <= 0.0:
+            raise ProbeError(
+                "near_singular", "probe: no two robot axes move the hand along both image axes"
+            )
         coupling = max(abs(a[0, j]) / abs(a[0, i]), abs(a[1, i]) / abs(a[1, j]))
         if coupling > _MAX_COUPLING:
             raise ProbeError(
@@ -257,13 +265,21 @@ class ProbeResult:
         return float(max(abs(a[0, j]) / abs(a[0, i]), abs(a[1, i]) / abs(a[1, j])))
 
     def decoupling(self) -> Decoupling:
-        """The fixed transform over the first two probed axes that gives both image axes
-        one positive gain ``sqrt(|det A|)``."""
-        a = np.array([[row[k] for k in range(2)] for row in self.response_px_per_mm])
+        """The fixed transform over the two probed axes with the best-conditioned
+        response (the largest ``|det|``) that gives both image axes one positive gain
+        ``sqrt(|det A|)``."""
+        full = self._full()
+        best: tuple[float, int, int] | None = None
+        for i in self.axes:
+            for j in self.axes:
+                det = abs(float(np.linalg.det(full[:, [i, j]])))
+                if i < j and (best is None or det > best[0]):
+                    best = (det, i, j)
+        assert best is not None  # a plan has two axes
+        _, i, j = best
+        a = full[:, [i, j]]
         gain = math.sqrt(abs(float(np.linalg.det(a))))
-        return Decoupling(
-            axes=(self.axes[0], self.axes[1]), matrix=gain * np.linalg.inv(a), gain=gain
-        )
+        return Decoupling(axes=(i, j), matrix=gain * np.linalg.inv(a), gain=gain)
 
 
 class Decoupling:

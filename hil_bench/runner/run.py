@@ -136,6 +136,7 @@ def run_scenario(
             speed_mm_s=spec.probe.speed_mm_s,
             settle_ticks=spec.probe.settle_ticks,
             average_ticks=spec.probe.average_ticks,
+            axes=tuple("xyz".index(a) for a in spec.probe.axes),
         )
         probe = ProbeUse(
             DirectionProbe(spec.period_s, plan),

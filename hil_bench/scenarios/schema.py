@@ -313,6 +313,16 @@ class ProbeSpec(_Strict):
     speed_mm_s: PositiveFloat = 200.0
     settle_ticks: Annotated[int, Field(ge=0)] = 2
     average_ticks: Annotated[int, Field(ge=2)] = 4
+    axes: list[Literal["x", "y", "z"]] = Field(default=["x", "y"], min_length=2, max_length=3)
+    """The robot axes the probe moves along, and a pairing may drive (add ``"z"`` for a
+    camera that sees the quill's motion better than one of the plane's)."""
+
+    @field_validator("axes")
+    @classmethod
+    def _distinct_axes(cls, value: list[str]) -> list[str]:
+        if len(set(value)) != len(value):
+            raise ValueError("each axis once")
+        return value
 
 
 class ControllerSpec(_Strict):

@@ -149,3 +149,27 @@ def test_the_probe_finds_the_directions_in_real_time_too(tmp_path: Path) -> None
     )
     assert meta["probe"]["finished"]
     assert meta["probe"]["map"] == ["-y", "+x"]
+
+
+def test_the_papers_own_camera_pose_converges_when_the_probe_may_drive_the_quill(
+    tmp_path: Path,
+) -> None:
+    # the paper pose sees robot x weakly (0.1-0.2 px/mm): probing x, y and z, the probe
+    # pairs image x with +y and image y with -z, as docs/camera.md finds from the model
+    camera = CameraModel.from_preset("paper")
+    start = camera.project_point_mm(WORKCELL.backproject_px((0.0, 0.0), 0.0))
+    target = camera.project_point_mm(TARGET_MM)
+    result, meta, _ = _probe_run(
+        tmp_path,
+        [
+            'plant.camera="paper"',
+            'controller.pairing="probe"',
+            'controller.probe.axes=["x", "y", "z"]',
+            "controller.probe.step_mm=40",
+            f"plant.hand_start_px=[{start[0]:.3f}, {start[1]:.3f}]",
+            f"plant.target.position_px=[{target[0]:.3f}, {target[1]:.3f}]",
+        ],
+    )
+    assert result.stop is None, result.stop
+    assert meta["probe"]["map"] == ["+y", "-z"]
+    assert result.summary.final_error_px < 2.0
