@@ -71,7 +71,7 @@ def controller_params(scenario: Scenario, base_dir: Path | None = None) -> Contr
 
 def scenario_pairing(scenario: Scenario) -> AxisPairing:
     """The scenario's pairing, or the camera preset's default."""
-    pairing = scenario.controller.pairing
+    pairing = scenario.pairing
     if pairing == "probe":
         raise ScenarioError('controller.pairing = "probe": found by the run\'s probe, not here')
     if pairing == "preset":
@@ -130,7 +130,7 @@ def run_scenario(
     params = controller_params(scenario, base_dir)
     spec = scenario.controller
     probe = None
-    if spec.probes:
+    if scenario.probes:
         plan = ProbePlan(
             step_mm=spec.probe.step_mm,
             speed_mm_s=spec.probe.speed_mm_s,

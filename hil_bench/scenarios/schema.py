@@ -335,8 +335,10 @@ class ControllerSpec(_Strict):
     y: dict[str, Any] | None = None
     """Inline overrides of the y axis's parameters."""
     period_s: PositiveFloat = 0.02
-    pairing: PairingSpec | Literal["preset", "probe"] = "preset"
-    """``preset``: the camera preset's (calibration); ``probe``: found by probing; or a table."""
+    pairing: PairingSpec | Literal["auto", "preset", "probe"] = "auto"
+    """``preset``: the camera preset's (calibration); ``probe``: found by probing; or a
+    table; ``auto`` (the default): ``preset`` for a camera preset, ``probe`` for a camera
+    table (a pose no preset pairing was worked out for)."""
     decouple: Literal["none", "probe"] = "none"
     """``probe``: a fixed 2 x 2 decoupling found by probing, instead of a pairing."""
     j_hat: Literal["preset", "probe"] = "preset"
@@ -347,20 +349,12 @@ class ControllerSpec(_Strict):
 
     @model_validator(mode="after")
     def _probe_options(self) -> ControllerSpec:
-        if self.decouple == "probe" and self.pairing != "preset":
+        if self.decouple == "probe" and self.pairing != "auto":
             raise ValueError(
                 'decouple = "probe" takes the place of a pairing: leave controller.pairing '
                 f"out (it is {self.pairing!r})"
             )
-        probing = self.decouple == "probe" or self.pairing == "probe"
-        if self.j_hat == "probe" and not probing:
-            raise ValueError('j_hat = "probe" needs the probe: pairing or decouple = "probe"')
         return self
-
-    @property
-    def probes(self) -> bool:
-        """Whether the controller probes for its directions first."""
-        return self.decouple == "probe" or self.pairing == "probe"
 
 
 class RunSpec(_Strict):
@@ -503,3 +497,26 @@ class Scenario(_Strict):
     supervise: SuperviseSpec = SuperviseSpec()
     expect: ExpectSpec = ExpectSpec()
     suite: SuiteSpec = SuiteSpec()
+
+    @model_validator(mode="after")
+    def _j_hat_needs_the_probe(self) -> Scenario:
+        if self.controller.j_hat == "probe" and not self.probes:
+            raise ValueError(
+                'controller.j_hat = "probe" needs the probe: controller.pairing or '
+                'decouple = "probe" (or a camera table with pairing left out)'
+            )
+        return self
+
+    @property
+    def pairing(self) -> PairingSpec | Literal["preset", "probe"]:
+        """``controller.pairing`` with ``auto`` resolved: ``preset`` for a camera preset,
+        ``probe`` for a camera table."""
+        pairing = self.controller.pairing
+        if pairing == "auto":
+            return "preset" if isinstance(self.plant.camera, str) else "probe"
+        return pairing
+
+    @property
+    def probes(self) -> bool:
+        """Whether the controller probes for its directions first."""
+        return self.controller.decouple == "probe" or self.pairing == "probe"

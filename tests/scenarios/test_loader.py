@@ -179,3 +179,12 @@ def test_a_camera_field_can_be_set_on_a_scenario_that_leaves_the_camera_out(
 def test_a_probed_pairing_and_a_probed_decoupling_are_not_both_given() -> None:
     with pytest.raises(ScenarioError, match="takes the place of a pairing"):
         load_scenario("paper-static", ['controller.pairing="probe"', 'controller.decouple="probe"'])
+
+
+def test_j_hat_from_the_probe_needs_the_probe() -> None:
+    with pytest.raises(ScenarioError, match=r"j_hat = .probe. needs the probe"):
+        load_scenario("paper-static", ['controller.j_hat="probe"'])
+    table, _ = load_scenario(
+        "paper-static", ["plant.camera.roll_deg=180", 'controller.j_hat="probe"']
+    )
+    assert table.probes  # a camera table probes by default, so it may
