@@ -37,7 +37,7 @@ def main() -> None:
     sys.path.insert(0, str(args.tree))
     from hil_bench.scenarios import load_scenario
     from hil_bench.server import SessionOptions
-    from tests.helpers import core_for
+    from tests.helpers import core_for, hand_velocities_mm_s
 
     scenario, _ = load_scenario("paper-static", ["plant.noise.clip_px=0", "plant.noise.sigma_px=0"])
     servo_s = 0.016
@@ -48,16 +48,7 @@ def main() -> None:
             core.close_session(core.holder)
         session = core.open_session("probe", SessionOptions(lockstep=True, period_s=servo_s))
         session.enable()
-        plant = session.plant
-        positions = [plant.hand_position_mm()]
-        seq = 0
-        for velocity, cycles in segments:
-            for _ in range(cycles):
-                seq += 1
-                session.set_velocity(seq, [float(c) for c in velocity])
-                session.advance(servo_s)
-                positions.append(plant.hand_position_mm())
-        v = np.diff(np.asarray(positions), axis=0) / servo_s
+        v = hand_velocities_mm_s(session, segments, servo_s)
         speed = float(np.linalg.norm(v, axis=1).max())
         accel = 0.0
         if len(v) > 1:

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from hil_bench.controllers.pairing import AXIS_NAMES, AxisPairing
+from hil_bench.controllers.pairing import AXIS_NAMES, AxisPairing, pairing_from_jacobian
 from hil_bench.errors import HilBenchError
 from hil_bench.types import PixelXY, Vector3
 
@@ -113,7 +113,7 @@ class DirectionProbe:
         self._step = 0
         self._tick_in_step = 0
         self.ticks = 0
-        #: every tick's (velocity sent, hand px seen), for the log and the figures
+        #: every tick's (velocity sent, hand px seen or None)
         self.trace: list[tuple[Vector3, PixelXY | None]] = []
 
     @property
@@ -201,6 +201,7 @@ class DirectionProbe:
             response_px_per_mm=tuple(tuple(float(v) for v in row) for row in response),
             noise_px=noise_px,
             ticks=self.ticks,
+            step_mm=step,
         )
 
 
@@ -213,37 +214,30 @@ class ProbeResult:
     response_px_per_mm: tuple[tuple[float, ...], ...]
     noise_px: float
     ticks: int
+    step_mm: float
 
     def jacobian_px_per_mm(self) -> npt.NDArray[np.float64]:
         """The response as a (2, 3) image Jacobian over x, y, z (zero for unprobed axes)."""
-        return self._full()
-
-    def _full(self) -> npt.NDArray[np.float64]:
-        """The response as a (2, 3) matrix over x, y, z (zero for unprobed axes)."""
         full = np.zeros((2, 3))
         for k, axis in enumerate(self.axes):
             full[:, axis] = [row[k] for row in self.response_px_per_mm]
         return full
 
     def pairing(self) -> AxisPairing:
-        """The signed robot axis for each image axis (both paired gains positive).
+        """The signed robot axis for each image axis (both paired gains positive), by
+        the rule ``pairing_from_jacobian`` applies to a true Jacobian.
 
         Raises:
-            ProbeError: an image axis responds at least as much to the other robot axis.
+            ProbeError: no pairing has two gains, or an image axis responds to the other
+                robot axis with more than ``_MAX_COUPLING`` of its paired gain.
         """
-        a = self._full()
-        best: tuple[float, int, int] | None = None
-        for i in self.axes:
-            for j in self.axes:
-                if i != j and (best is None or min(abs(a[0, i]), abs(a[1, j])) > best[0]):
-                    best = (min(abs(a[0, i]), abs(a[1, j])), i, j)
-        assert best is not None  # a plan has two axes
-        score, i, j = best
-        if score <= 0.0:
+        a = self.jacobian_px_per_mm()
+        pairing = pairing_from_jacobian(a, self.axes)
+        if min(pairing.effective_gains_px_per_mm(a)) <= 0.0:
             raise ProbeError(
                 "near_singular", "probe: no two robot axes move the hand along both image axes"
             )
-        coupling = max(abs(a[0, j]) / abs(a[0, i]), abs(a[1, i]) / abs(a[1, j]))
+        coupling = self.coupling(pairing)
         if coupling > _MAX_COUPLING:
             raise ProbeError(
                 "coupled",
@@ -251,16 +245,11 @@ class ProbeResult:
                 f"(coupling {coupling:.2f}; response {np.round(a[:, list(self.axes)], 3).tolist()} "
                 'px/mm): a pairing cannot separate them; use controller.decouple = "probe"',
             )
-        return AxisPairing(
-            x_axis=i,
-            x_sign=1 if a[0, i] > 0 else -1,
-            y_axis=j,
-            y_sign=1 if a[1, j] > 0 else -1,
-        )
+        return pairing
 
     def coupling(self, pairing: AxisPairing) -> float:
         """The largest cross gain over its paired gain, for ``pairing``."""
-        a = self._full()
+        a = self.jacobian_px_per_mm()
         i, j = pairing.x_axis, pairing.y_axis
         return float(max(abs(a[0, j]) / abs(a[0, i]), abs(a[1, i]) / abs(a[1, j])))
 
@@ -268,7 +257,7 @@ class ProbeResult:
         """The fixed transform over the two probed axes with the best-conditioned
         response (the largest ``|det|``) that gives both image axes one positive gain
         ``sqrt(|det A|)``."""
-        full = self._full()
+        full = self.jacobian_px_per_mm()
         best: tuple[float, int, int] | None = None
         for i in self.axes:
             for j in self.axes:

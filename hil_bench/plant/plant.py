@@ -243,13 +243,10 @@ class Plant:
                 soonest_s = left_s
         return soonest_s
 
-    def march_to_limit(
-        self, direction: Vector3, lookahead_mm: float, steps: int = 6
-    ) -> tuple[float, Vector3]:
+    def march_to_limit(self, direction: Vector3, lookahead_mm: float, steps: int = 6) -> float:
         """Where the joints' motion limits first stop or turn the hand moving along the
         unit vector ``direction`` (3,) from here, looking ``lookahead_mm`` ahead: the
-        distance travelled along it, mm (inf if it gets that far), and the unit vector of
-        the motion the limit takes away there ((0, 0, 0) if none).
+        distance travelled along it, mm (inf if it gets that far).
 
         The plant's own rate resolution, marched in straight steps of
         ``lookahead_mm / steps`` or shorter (no joint moves more than ``_MAX_JOINT_STEP``
@@ -281,21 +278,18 @@ class Plant:
                 )
             moved = [1e3 * sum(c * r for c, r in zip(row, dq, strict=True)) for row in rows]
             straight = (direction[0] * step_mm, direction[1] * step_mm, direction[2] * step_mm)
-            lost = (straight[0] - moved[0], straight[1] - moved[1], straight[2] - moved[2])
-            lost_mm = math.hypot(*lost)
-            if lost_mm > 0.1 * step_mm:
+            if math.dist(moved, straight) > 0.1 * step_mm:
                 along_mm = (
                     moved[0] * direction[0] + moved[1] * direction[1] + moved[2] * direction[2]
                 )
-                blocked = (lost[0] / lost_mm, lost[1] / lost_mm, lost[2] / lost_mm)
-                return travelled_mm + max(along_mm, 0.0), blocked
+                return travelled_mm + max(along_mm, 0.0)
             travelled_mm += step_mm
             q = [qi + d for qi, d in zip(q, dq, strict=True)]
             if travelled_mm >= lookahead_mm - 1e-9:
-                return math.inf, (0.0, 0.0, 0.0)
+                return math.inf
         # out of steps short of the lookahead (joints too fast for straight motion, as
         # near a singularity): as far as it got is as far as it is known to be free
-        return travelled_mm, direction
+        return travelled_mm
 
     @property
     def stall_distance_mm(self) -> float:
@@ -397,19 +391,23 @@ class Plant:
                     )
                 )
                 world.set_joint_positions(q)
-                # and never faster than the speed limit
-                moved_mm = math.dist(self.hand_position_mm(), hand_mm)
+                reached = self.hand_position_mm()
+                # the joints' arcs over a chunk can carry the hand a little further than
+                # its resolved rate says: never faster than the speed limit
+                moved_mm = math.dist(reached, hand_mm)
                 allowed_mm = self.max_speed_mm_s * chunk_s
                 if moved_mm > allowed_mm:
                     k = allowed_mm / moved_mm
                     q = tuple(qi + (new - qi) * k for qi, new in zip(before, q, strict=True))
                     world.set_joint_positions(q)
+                    reached = self.hand_position_mm()
+                hand_mm = reached
             else:
                 world.command_joint_rates(qdot)
                 for _ in range(steps):
                     world.step()
+                hand_mm = self.hand_position_mm()
             done += steps
-            hand_mm = self.hand_position_mm()
         if not self._kinematic:
             world.command_joint_rates([0.0] * len(qdot))
             q = world.joint_position_tuple()

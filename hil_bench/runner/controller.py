@@ -77,8 +77,6 @@ class EyeHandController:
         #: the map from the two controls to robot axes (placeholder until the probe ends)
         self.pairing: AxisMap = pairing if pairing is not None else AxisPairing()
         self._probe = probe
-        #: the probe's step along each axis, mm (None without a probe)
-        self.probe_step_mm = probe.probe.plan.step_mm if probe is not None else None
         #: what the probe measured, once it has
         self.probe_result: ProbeResult | None = None
         self.stale_policy: StalePolicy = stale_policy

@@ -264,7 +264,7 @@ def _probe_meta(controller: EyeHandController) -> dict[str, Any]:
     return {
         "finished": True,
         "ticks": result.ticks,
-        "step_mm": controller.probe_step_mm,
+        "step_mm": result.step_mm,
         "axes": list(result.axes),
         "response_px_per_mm": [list(row) for row in result.response_px_per_mm],
         "noise_px": result.noise_px,

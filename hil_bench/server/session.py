@@ -270,7 +270,7 @@ class ServoSession:
         if not stall_mm <= _MARCH_GATE * needed_mm:  # far from every limit (or unknown)
             return math.inf, None
         u = (v[0] / speed, v[1] / speed, v[2] / speed)
-        distance_mm, _ = self.plant.march_to_limit(u, needed_mm + 1.0)  # a millimetre further
+        distance_mm = self.plant.march_to_limit(u, needed_mm + 1.0)  # a millimetre further
         if distance_mm == math.inf:
             return math.inf, None
         gap_mm = max(distance_mm - 0.5 * speed * period_s, 0.0)  # half a period short of it

@@ -80,11 +80,7 @@ def euler_zyx_deg(rotation: npt.ArrayLike) -> tuple[float, float, float]:
 
 def rotation_zyx_deg(psi_deg: float, theta_deg: float, phi_deg: float) -> FloatArray:
     """``Rz(psi) @ Ry(theta) @ Rx(phi)``, a (3, 3) rotation matrix."""
-    a, b, c = (math.radians(v) for v in (psi_deg, theta_deg, phi_deg))
-    rz = np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0, 0, 1]])
-    ry = np.array([[math.cos(b), 0.0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0.0, math.cos(b)]])
-    rx = np.array([[1, 0, 0], [0.0, math.cos(c), -math.sin(c)], [0.0, math.sin(c), math.cos(c)]])
-    return np.asarray(rz @ ry @ rx, dtype=np.float64)
+    return np.asarray(_rz(psi_deg) @ _ry(theta_deg) @ _rx(phi_deg), dtype=np.float64)
 
 
 @dataclass(frozen=True)

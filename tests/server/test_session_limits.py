@@ -30,7 +30,7 @@ from hil_bench.scenarios import load_scenario
 from hil_bench.server import PlantServerCore, SessionOptions
 from hil_bench.server.session import ServoSession
 from hil_bench.types import Vector3
-from tests.helpers import core_for
+from tests.helpers import core_for, hand_velocities_mm_s
 
 SCENARIO, _ = load_scenario("paper-static", ["plant.noise.clip_px=0", "plant.noise.sigma_px=0"])
 SERVO_S = 0.016
@@ -71,16 +71,7 @@ def _fresh(core: PlantServerCore) -> ServoSession:
 
 def _run(session: ServoSession, segments: list[tuple[Vector3, int]]) -> np.ndarray:
     """The hand's velocity (n, 3) mm/s, one row per servo cycle."""
-    plant = session.plant
-    positions = [plant.hand_position_mm()]
-    seq = 0
-    for velocity, cycles in segments:
-        for _ in range(cycles):
-            seq += 1
-            session.set_velocity(seq, velocity)
-            session.advance(SERVO_S)
-            positions.append(plant.hand_position_mm())
-    return np.diff(np.asarray(positions), axis=0) / SERVO_S
+    return hand_velocities_mm_s(session, segments, SERVO_S)
 
 
 @st.composite
