@@ -6,6 +6,7 @@ import re
 import socket
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hil_bench import __version__
@@ -115,7 +116,8 @@ def test_run_writes_the_log_and_meta_and_exits_0(
     )
     assert f"log: {out_dir / RUN_LOG_FILENAME}" in out
     assert "figures:" not in out
-    assert read_run_log(out_dir / RUN_LOG_FILENAME)["sample"].size == 20
+    samples = read_run_log(out_dir / RUN_LOG_FILENAME)["sample"]
+    assert np.count_nonzero(samples >= 0) == 20  # the approach's, after the probe's
     meta = read_run_meta(out_dir)
     assert meta["seed"] == 1
     assert meta["time_mode"] == "lockstep"
@@ -213,7 +215,7 @@ def test_a_run_that_misses_an_expectation_exits_1_naming_it(
     )
     out = capsys.readouterr().out
     assert code == 1
-    assert "expect final_error_px: 0.2406 <= 0.1 px  FAIL" in out
+    assert "expect final_error_px: 1.149 <= 0.1 px  FAIL" in out
     assert "verdict: FAIL (final_error_px)" in out
 
 

@@ -9,6 +9,7 @@ from concurrent.futures import Executor, Future
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 import pytest
 
 from hil_bench.errors import ConfigError
@@ -198,7 +199,8 @@ def test_each_point_is_its_own_lockstep_run_with_the_point_s_latency(
     for row in rows:
         meta = read_run_meta(row["out_dir"])
         assert meta["time_mode"] == "lockstep"  # whatever the overrides said
-        assert read_run_log(Path(row["out_dir"]) / "run.csv")["sample"].size == 20
+        samples = read_run_log(Path(row["out_dir"]) / "run.csv")["sample"]
+        assert np.count_nonzero(samples >= 0) == 20  # the approach's, after the probe's
     # the delayed camera makes the hand react later: the two runs differ
     assert rows[0]["rms_error_px"] != rows[1]["rms_error_px"]
 

@@ -16,7 +16,10 @@ is how the hand's image moves per mm along robot axis ``k``) and picks:
   positive gain ``g = sqrt(|det A|)`` (px/mm) on both.
 
 It refuses (:class:`ProbeError`, with the reason) when the hand is not seen, when a
-displacement is below ``_SNR`` times the noise measured at rest, when the response
+displacement is below ``_SNR`` times the noise measured at rest, when the hand's image
+still moves during the rests after the moves (frames that lag the commands by more
+than ``settle_ticks``: the rests' fitted drifts fail a chi-square test at 0.1 %), when
+the response
 is near-singular (the robot axes move the hand along nearly the same image line),
 or, for a pairing, when an image axis responds to the other robot axis with more than
 ``_MAX_COUPLING`` (0.75) of its paired gain (a camera turned within about 8 deg of 45
@@ -50,7 +53,8 @@ _ZERO: Vector3 = (0.0, 0.0, 0.0)
 
 class ProbeError(HilBenchError):
     """The probe could not tell the control directions; ``reason`` is a short code
-    (``hand_not_seen``, ``below_noise``, ``near_singular``, ``coupled``)."""
+    (``hand_not_seen``, ``below_noise``, ``not_at_rest``, ``near_singular``,
+    ``coupled``)."""
 
     def __init__(self, reason: str, message: str) -> None:
         super().__init__(message)
@@ -65,7 +69,7 @@ class ProbePlan:
 
     step_mm: float = 20.0
     speed_mm_s: float = 200.0
-    settle_ticks: int = 2
+    settle_ticks: int = 5
     average_ticks: int = 4
     axes: tuple[int, ...] = (0, 1)
 
@@ -81,9 +85,20 @@ class ProbePlan:
 @dataclass
 class _Rest:
     samples: list[PixelXY] = field(default_factory=list)
+    ticks: list[int] = field(default_factory=list)
 
     def mean(self) -> npt.NDArray[np.float64]:
         return np.asarray(np.mean(np.asarray(self.samples, dtype=np.float64), axis=0))
+
+    def trend(self) -> tuple[npt.NDArray[np.float64], float, npt.NDArray[np.float64]]:
+        """The least-squares drift (2,) px/tick over the rest, its sum of squared tick
+        offsets (ticks^2), and the residuals (m, 2) px about the mean and the drift."""
+        p = np.asarray(self.samples, dtype=np.float64)
+        t = np.asarray(self.ticks, dtype=np.float64)
+        t -= t.mean()
+        stt = float(t @ t)
+        slope = (t @ (p - p.mean(axis=0))) / stt if stt > 0 else np.zeros(2)
+        return slope, stt, p - p.mean(axis=0) - np.outer(t, slope)
 
 
 class DirectionProbe:
@@ -117,6 +132,11 @@ class DirectionProbe:
         self.trace: list[tuple[Vector3, PixelXY | None]] = []
 
     @property
+    def done(self) -> bool:
+        """Whether every move has been made (the next :meth:`command` returns None)."""
+        return self._step >= len(self._steps)
+
+    @property
     def total_ticks(self) -> int:
         """How many ticks the probe takes."""
         return sum(ticks for _, ticks, _ in self._steps)
@@ -135,10 +155,12 @@ class DirectionProbe:
             if hand_px is None:
                 raise ProbeError(
                     "hand_not_seen",
-                    f"probe: the hand is not in the image (tick {self.ticks} of the probe, "
-                    "at rest): nothing to measure the control directions from",
+                    "probe: the hand is not seen, outside the image or not detected (tick "
+                    f"{self.ticks} of the probe, at rest): nothing to measure the control "
+                    "directions from",
                 )
             self._rests[rest].samples.append(hand_px)
+            self._rests[rest].ticks.append(self.ticks)
         self.trace.append((velocity, hand_px))
         self.ticks += 1
         self._tick_in_step += 1
@@ -146,18 +168,48 @@ class DirectionProbe:
             self._step, self._tick_in_step = self._step + 1, 0
         return velocity
 
+    def _check_at_rest(self) -> None:
+        """Refuse when the hand's image drifted during the rests after the moves: an F
+        test (0.1 %) of the rests' fitted drifts against the noise left about them, as a
+        camera whose frames lag the commands by more than ``settle_ticks`` shows."""
+        trends = [rest.trend() for rest in self._rests]
+        residuals = np.concatenate([r for _, _, r in trends])
+        dof = sum(len(rest.samples) - 2 for rest in self._rests)
+        if dof <= 0:
+            return
+        variance = max(float(np.sum(residuals**2)) / (2 * dof), _MIN_NOISE_PX**2)
+        moved = trends[1:]  # the rests after a move (the first is before anything moved)
+        drift_dof = 2 * len(moved)
+        chi2 = sum(float(slope @ slope) * stt for slope, stt, _ in moved) / variance
+        limit = drift_dof * _f_quantile_0999(drift_dof, 2 * dof)
+        if chi2 > limit:
+            drift = max(float(np.linalg.norm(slope)) for slope, _, _ in moved)
+            raise ProbeError(
+                "not_at_rest",
+                f"probe: the hand's image still moved during the rests after the moves (up "
+                f"to {drift:.2f} px per tick, noise {math.sqrt(variance):.2f} px; F "
+                f"{chi2 / drift_dof:.1f} > {limit / drift_dof:.1f}): the frames lag the "
+                f"commands by more than settle_ticks = {self.plan.settle_ticks}; raise "
+                "controller.probe.settle_ticks",
+            )
+
     def result(self) -> ProbeResult:
         """The response measured (call once :meth:`command` has returned None).
 
         Raises:
-            ProbeError: a displacement is below the noise, or the response is near-singular.
+            ProbeError: a displacement is below the noise, the hand was still moving in a
+                rest, or the response is near-singular.
         """
-        if any(len(r.samples) < 2 for r in self._rests):
-            raise ProbeError(
-                "hand_not_seen",
-                "probe: fewer than two fresh observations in a rest: the camera is too slow "
-                "or stale for the probe's average_ticks",
-            )
+        for index, rest in enumerate(self._rests):
+            if len(rest.samples) < 2:
+                plan = self.plan
+                raise ProbeError(
+                    "hand_not_seen",
+                    f"probe: rest {index} had {len(rest.samples)} fresh observation(s) after "
+                    f"its settle_ticks = {plan.settle_ticks} (2 needed of average_ticks = "
+                    f"{plan.average_ticks}): the camera's frames come too late or too seldom; "
+                    "raise controller.probe.settle_ticks or average_ticks",
+                )
         means = [r.mean() for r in self._rests]
         residuals = np.concatenate(
             [
@@ -167,6 +219,7 @@ class DirectionProbe:
         )
         n = self.plan.average_ticks
         noise_px = max(float(np.sqrt(np.mean(residuals**2) * n / (n - 1))), _MIN_NOISE_PX)
+        self._check_at_rest()
         step = self.plan.step_mm
         floor_px = _SNR * noise_px * math.sqrt(2.0 / n)
         columns, weak = [], []
@@ -203,6 +256,19 @@ class DirectionProbe:
             ticks=self.ticks,
             step_mm=step,
         )
+
+
+def _f_quantile_0999(d1: int, d2: int) -> float:
+    """The 99.9 % quantile of the F distribution with ``d1``, ``d2`` degrees of freedom
+    (Paulson's cube-root normal approximation: 5.48 for F(8, 20), exactly 5.44)."""
+    z = 3.0902  # the standard normal's 99.9 % quantile
+    c1, c2 = 2.0 / (9.0 * d1), 2.0 / (9.0 * d2)
+    a, b = 1.0 - c2, 1.0 - c1
+    quad = a * a - z * z * c2
+    if quad <= 0.0:  # too few degrees of freedom for the approximation: never refuse
+        return math.inf
+    root = (a * b + math.sqrt(a * a * b * b - quad * (b * b - z * z * c1))) / quad
+    return root**3
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from hil_bench.plant.noise import ImageNoise
 from hil_bench.plant.targets import TargetPath
 from hil_bench.plant.world import RobotWorld
 from hil_bench.types import FloatArray, JacobianRows, PixelXY, Vector3
-from hil_bench.vision.detect import detect_hand_and_target
+from hil_bench.vision.detect import HAND_MARKER, TARGET, ColourFeature, Frame, detect_feature_px
 from hil_bench.vision.render import Renderer
 from robots import robot_description
 
@@ -43,12 +43,25 @@ _IK_ITERATIONS = 200
 class Measurement:
     """One sample: measured hand and target px (x, y), the truth, the noise, the clock."""
 
-    hand_px: PixelXY
-    target_px: PixelXY
+    hand_px: PixelXY | None
+    target_px: PixelXY | None
     hand_true_px: PixelXY
     noise_px: PixelXY
     sample_index: int
     time_s: float
+
+
+def _detected(
+    frame: Frame,
+    feature: ColourFeature,
+    occluder: ColourFeature | None = None,
+) -> PixelXY | None:
+    """``feature``'s centred px in ``frame``, or None where it is not found."""
+    try:
+        p = detect_feature_px(frame, feature, occluder)
+    except FeatureNotFoundError:
+        return None
+    return float(p[0]), float(p[1])
 
 
 def _vector3(values: Sequence[float] | FloatArray) -> Vector3:
@@ -448,26 +461,27 @@ class Plant:
         """Measure hand and target px, adding the seeded noise to the hand.
 
         ``mode`` "analytic" projects the known positions; "rendered" renders a frame and
-        detects both features in it. Raises :class:`FeatureNotFoundError` naming the
-        feature that is outside the image or not detected.
+        detects both features in it. Each feature is measured on its own: one outside
+        the image or not detected is None (a target out of view does not hide the hand).
         """
         mode = mode or self.config.render_mode
         hand_true = self.camera.project_point_mm(self.hand_position_mm())
+        hand_measured: PixelXY | None
+        target: PixelXY | None
         if mode == "analytic":
-            target = self._target_px
-            for name, point in (("hand", hand_true), ("target", target)):
-                if not self.camera.in_image(point):
-                    raise FeatureNotFoundError(f"{name} is outside the image at {point} px")
-            hand_measured = hand_true
+            hand_measured = hand_true if self.camera.in_image(hand_true) else None
+            target = self._target_px if self.camera.in_image(self._target_px) else None
         elif mode == "rendered":
-            detection = detect_hand_and_target(self.render_frame())
-            hand_measured = (float(detection.hand_px[0]), float(detection.hand_px[1]))
-            target = (float(detection.target_px[0]), float(detection.target_px[1]))
+            frame = self.render_frame()
+            hand_measured = _detected(frame, HAND_MARKER)
+            target = _detected(frame, TARGET, occluder=HAND_MARKER)
         else:
             raise ConfigError(f"unknown observation mode {mode!r}")
         self._noise_px = noise = self._noise.sample_pair_px()
         return Measurement(
-            hand_px=(hand_measured[0] + noise[0], hand_measured[1] + noise[1]),
+            hand_px=None
+            if hand_measured is None
+            else (hand_measured[0] + noise[0], hand_measured[1] + noise[1]),
             target_px=target,
             hand_true_px=hand_true,
             noise_px=noise,

@@ -81,6 +81,24 @@ class JumpTarget:
 
 
 @dataclass(frozen=True)
+class StartingAt:
+    """``path`` started late: held at its start until ``start_s`` (sample
+    ``start_sample``), then followed on its own time and sample count from there.
+
+    A scenario's scripted target starts with the approach, after the probe's moves.
+    """
+
+    path: TargetPath
+    start_s: float
+    start_sample: int
+
+    def image_px(self, t_s: float, sample_index: int) -> FloatArray:
+        return self.path.image_px(
+            max(0.0, t_s - self.start_s), max(0, sample_index - self.start_sample)
+        )
+
+
+@dataclass(frozen=True)
 class TablePath:
     """A path from a table: by time (linear interpolation, held at the ends) or by sample."""
 

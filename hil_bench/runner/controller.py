@@ -98,6 +98,12 @@ class EyeHandController:
         """Whether the probe's exploratory moves are still going on."""
         return self._probe is not None
 
+    @property
+    def moving_to_probe(self) -> bool:
+        """Whether this tick is one of the probe's moves (the approach's first tick, which
+        takes the probe's result, is not)."""
+        return self._probe is not None and not self._probe.probe.done
+
     def _probe_tick(self, obs: Observation) -> Vector3 | None:
         """The probe's velocity this tick, or None once it is done (its result applied)."""
         use = self._probe

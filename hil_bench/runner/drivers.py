@@ -59,4 +59,5 @@ def build_driver(
         scenario.faults,
         period_s=scenario.controller.period_s,
         seed=scenario.run.seed + 7919,
+        start_s=scenario.approach_start_s,
     )

@@ -41,6 +41,7 @@ def wrap_faults(
     *,
     period_s: float,
     seed: int,
+    start_s: float = 0.0,
     clock: Callable[[], float] = time.monotonic,
 ) -> Driver:
     """``driver`` inside the wrappers that ``faults`` asks for; ``driver`` itself if none.
@@ -50,6 +51,8 @@ def wrap_faults(
         faults: the scenario's ``[faults]`` table.
         period_s: the loop's sampling period, s (converts samples and seconds).
         seed: seed of the random draws (``faults.seed`` wins when set).
+        start_s: run time at which the windows' clock starts, s (the approach's start,
+            after the probe).
         clock: monotonic seconds, for real-time drivers (injectable).
 
     Raises:
@@ -62,7 +65,7 @@ def wrap_faults(
         return duration.seconds(period_s)
 
     def windows(specs: list[WindowSpec]) -> list[tuple[float, float]]:
-        return [(seconds(w.start), seconds(w.length)) for w in specs]
+        return [(start_s + seconds(w.start), seconds(w.length)) for w in specs]
 
     try:
         if faults.frame_drop_rate or faults.command_drop_rate:

@@ -45,11 +45,23 @@ class RowBuilder:
     Args:
         controller: the eye-hand controller (its ADRC states are logged).
         driver: the run's driver (its ``last_latency_s`` is logged), or None.
+        approach_start: the tick at which the approach begins, after the probe: the log's
+            ``sample`` and ``t_s`` count from there, so the probe's rows are negative.
+        period_s: the sampling period, s (for ``t_s``).
     """
 
-    def __init__(self, controller: EyeHandController, driver: Driver | None = None) -> None:
+    def __init__(
+        self,
+        controller: EyeHandController,
+        driver: Driver | None = None,
+        *,
+        approach_start: int = 0,
+        period_s: float = 0.0,
+    ) -> None:
         self.controller = controller
         self.driver = driver
+        self._approach_start = approach_start
+        self._approach_start_s = approach_start * period_s
         #: command seq -> capture time (s) of the fresh frame it was computed from
         self._capture_by_command: dict[int, float | None] = {}
         self._first_command: int | None = None
@@ -92,8 +104,8 @@ class RowBuilder:
         hand, target = obs.hand_px, obs.target_px
         error = math.dist(hand, target) if hand is not None and target is not None else None
         row: dict[str, Cell] = {
-            "sample": tick.index,
-            "t_s": tick.time_s,
+            "sample": tick.index - self._approach_start,
+            "t_s": tick.time_s - self._approach_start_s,
             "ref_x_px": None if target is None else target[0],
             "ref_y_px": None if target is None else target[1],
             "hand_x_px": None if hand is None else hand[0],

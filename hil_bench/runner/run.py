@@ -23,7 +23,7 @@ from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
 from hil_bench.controllers.pairing import AxisPairing, default_pairing
-from hil_bench.controllers.probe import DirectionProbe, ProbePlan
+from hil_bench.controllers.probe import DirectionProbe
 from hil_bench.errors import ConfigError, LinkError, ScenarioError
 from hil_bench.runner.controller import EyeHandController, ProbeUse
 from hil_bench.runner.detection import FrameDetector
@@ -71,7 +71,7 @@ def controller_params(scenario: Scenario, base_dir: Path | None = None) -> Contr
 
 def scenario_pairing(scenario: Scenario) -> AxisPairing:
     """The scenario's pairing, or the camera preset's default."""
-    pairing = scenario.pairing
+    pairing = scenario.controller.pairing
     if pairing == "probe":
         raise ScenarioError('controller.pairing = "probe": found by the run\'s probe, not here')
     if pairing == "preset":
@@ -130,16 +130,9 @@ def run_scenario(
     params = controller_params(scenario, base_dir)
     spec = scenario.controller
     probe = None
-    if scenario.probes:
-        plan = ProbePlan(
-            step_mm=spec.probe.step_mm,
-            speed_mm_s=spec.probe.speed_mm_s,
-            settle_ticks=spec.probe.settle_ticks,
-            average_ticks=spec.probe.average_ticks,
-            axes=tuple("xyz".index(a) for a in spec.probe.axes),
-        )
+    if spec.probes:
         probe = ProbeUse(
-            DirectionProbe(spec.period_s, plan),
+            DirectionProbe(spec.period_s, spec.probe_plan),
             mode="decouple" if spec.decouple == "probe" else "pairing",
             j_hat=spec.j_hat == "probe",
         )
@@ -185,9 +178,11 @@ def run_scenario(
     }
     write_run_meta(out, meta)
     log_path = out / RUN_LOG_FILENAME
-    total_ticks = round(run.duration_s / scenario.controller.period_s)
+    approach_start = spec.probe_ticks
+    duration_s = run.duration_s + scenario.approach_start_s  # the probe counts in the run
+    total_ticks = round(duration_s / spec.period_s)
     bar = _progress_bar(total_ticks, scenario.name) if progress else None
-    rows = RowBuilder(controller, driver)
+    rows = RowBuilder(controller, driver, approach_start=approach_start, period_s=spec.period_s)
     loop_result: LoopResult | None = None
     stop: RunStopped | None = None
     reason = "error"
@@ -216,7 +211,7 @@ def run_scenario(
                     detect=FrameDetector(*marker_features(scenario)),
                     stop=supervisor.stop,
                     on_tick=on_tick,
-                    duration_s=run.duration_s,
+                    duration_s=duration_s,
                 )
                 try:
                     loop_result = loop.run()

@@ -191,7 +191,9 @@ class Supervisor:
             if status is not self._status or self._disabled:  # (IntFlag ops are slow)
                 self._check_status(status, fresh, tick)
         self._hand, self._target = obs.hand_px, obs.target_px
-        if self._hand is None or self._target is None:
+        # the probe moves the hand alone: the target only has to be seen for the approach
+        target_needed = not self.controller.moving_to_probe
+        if self._hand is None or (self._target is None and target_needed):
             self._missing += 1
             if self._missing * h > spec.feature_lost_s + 1e-9:
                 which = "hand" if self._hand is None else "target"

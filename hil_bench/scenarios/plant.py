@@ -8,6 +8,7 @@ from hil_bench.plant import PlantConfig
 from hil_bench.plant.targets import (
     CircleTarget,
     JumpTarget,
+    StartingAt,
     StaticTarget,
     TargetPath,
     read_csv_path,
@@ -43,9 +44,13 @@ def plant_config_from_scenario(scenario: Scenario, base_dir: Path | None = None)
 
     ``physics_step_s`` is the scenario's longest physics step; a plant session
     shortens it to divide its period into whole sub-steps (20 ms -> 5 x 4 ms for the
-    default 1/240 s), so that plant time and loop time never drift apart.
+    default 1/240 s), so that plant time and loop time never drift apart. A target
+    path starts with the approach, once the controller's probe is done.
     """
     plant = scenario.plant
+    target = target_path_from_spec(plant, base_dir)
+    if scenario.controller.probes:  # the target's script starts with the approach
+        target = StartingAt(target, scenario.approach_start_s, scenario.controller.probe_ticks)
     return PlantConfig(
         robot=plant.robot,
         camera=plant.camera_model(),
@@ -56,7 +61,7 @@ def plant_config_from_scenario(scenario: Scenario, base_dir: Path | None = None)
         render_mode=scenario.run.mode,
         render_robot=plant.render_robot,
         dynamics=plant.dynamics,
-        target=target_path_from_spec(plant, base_dir),
+        target=target,
     )
 
 

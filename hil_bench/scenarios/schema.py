@@ -32,6 +32,7 @@ from pydantic import (
     model_validator,
 )
 
+from hil_bench.controllers.probe import DirectionProbe, ProbePlan
 from hil_bench.errors import ConfigError
 from hil_bench.scenarios.judging import ExpectSpec, SuiteSpec, SuperviseSpec
 from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
@@ -311,7 +312,7 @@ class ProbeSpec(_Strict):
 
     step_mm: PositiveFloat = 20.0
     speed_mm_s: PositiveFloat = 200.0
-    settle_ticks: Annotated[int, Field(ge=0)] = 2
+    settle_ticks: Annotated[int, Field(ge=0)] = 5
     average_ticks: Annotated[int, Field(ge=2)] = 4
     axes: list[Literal["x", "y", "z"]] = Field(default=["x", "y"], min_length=2, max_length=3)
     """The robot axes the probe moves along, and a pairing may drive (add ``"z"`` for a
@@ -335,10 +336,10 @@ class ControllerSpec(_Strict):
     y: dict[str, Any] | None = None
     """Inline overrides of the y axis's parameters."""
     period_s: PositiveFloat = 0.02
-    pairing: PairingSpec | Literal["auto", "preset", "probe"] = "auto"
-    """``preset``: the camera preset's (calibration); ``probe``: found by probing; or a
-    table; ``auto`` (the default): ``preset`` for a camera preset, ``probe`` for a camera
-    table (a pose no preset pairing was worked out for)."""
+    pairing: PairingSpec | Literal["preset", "probe"] = "probe"
+    """``probe`` (the default): found by probing, calibration-free; ``preset``: the camera
+    preset's, worked out offline from the camera model (calibration, a fallback); or a
+    table (``{ x = "+x", y = "-y" }``)."""
     decouple: Literal["none", "probe"] = "none"
     """``probe``: a fixed 2 x 2 decoupling found by probing, instead of a pairing."""
     j_hat: Literal["preset", "probe"] = "preset"
@@ -349,12 +350,34 @@ class ControllerSpec(_Strict):
 
     @model_validator(mode="after")
     def _probe_options(self) -> ControllerSpec:
-        if self.decouple == "probe" and self.pairing != "auto":
+        if self.decouple == "probe" and self.pairing != "probe":
             raise ValueError(
                 'decouple = "probe" takes the place of a pairing: leave controller.pairing '
                 f"out (it is {self.pairing!r})"
             )
         return self
+
+    @property
+    def probes(self) -> bool:
+        """Whether the controller probes for its directions first."""
+        return self.pairing == "probe" or self.decouple == "probe"
+
+    @property
+    def probe_plan(self) -> ProbePlan:
+        """The probe's moves, as :class:`~hil_bench.controllers.probe.ProbePlan`."""
+        spec = self.probe
+        return ProbePlan(
+            step_mm=spec.step_mm,
+            speed_mm_s=spec.speed_mm_s,
+            settle_ticks=spec.settle_ticks,
+            average_ticks=spec.average_ticks,
+            axes=tuple("xyz".index(a) for a in spec.axes),
+        )
+
+    @property
+    def probe_ticks(self) -> int:
+        """How many samples the probe takes before the approach (0 without one)."""
+        return DirectionProbe(self.period_s, self.probe_plan).total_ticks if self.probes else 0
 
 
 class RunSpec(_Strict):
@@ -500,23 +523,20 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _j_hat_needs_the_probe(self) -> Scenario:
-        if self.controller.j_hat == "probe" and not self.probes:
+        if self.controller.j_hat == "probe" and not self.controller.probes:
             raise ValueError(
-                'controller.j_hat = "probe" needs the probe: controller.pairing or '
-                'decouple = "probe" (or a camera table with pairing left out)'
+                'controller.j_hat = "probe" needs the probe: leave controller.pairing out '
+                '(or "probe"), or set decouple = "probe"'
             )
         return self
 
     @property
-    def pairing(self) -> PairingSpec | Literal["preset", "probe"]:
-        """``controller.pairing`` with ``auto`` resolved: ``preset`` for a camera preset,
-        ``probe`` for a camera table."""
-        pairing = self.controller.pairing
-        if pairing == "auto":
-            return "preset" if isinstance(self.plant.camera, str) else "probe"
-        return pairing
-
-    @property
     def probes(self) -> bool:
         """Whether the controller probes for its directions first."""
-        return self.controller.decouple == "probe" or self.pairing == "probe"
+        return self.controller.probes
+
+    @property
+    def approach_start_s(self) -> float:
+        """Run time at which the approach begins, after the probe, s. The scenario's
+        timelines (target path, fault windows, expectations) count from here."""
+        return self.controller.probe_ticks * self.controller.period_s

@@ -31,12 +31,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from hil_bench.errors import FeatureNotFoundError, LifecycleError, LimitError, ProtocolError
+from hil_bench.errors import LifecycleError, LimitError, ProtocolError
 from hil_bench.plant import Plant
 from hil_bench.plant.config import RenderMode
 from hil_bench.plant.motion import finite_vector3
 from hil_bench.server.sample import PlantSample
-from hil_bench.types import PixelXY, RobotStatus, Vector3
+from hil_bench.types import RobotStatus, Vector3
 
 _ZERO: Vector3 = (0.0, 0.0, 0.0)
 
@@ -289,15 +289,8 @@ class ServoSession:
         ``with_frame`` also renders the camera frame into the record.
         """
         plant = self.plant
-        hand_true: PixelXY
-        try:
-            seen = plant.observe(self.features)
-            hand_px: PixelXY | None = seen.hand_px
-            target_px: PixelXY | None = seen.target_px
-            hand_true = seen.hand_true_px
-        except FeatureNotFoundError:
-            hand_px = target_px = None
-            hand_true = plant.hand_image_px()
+        seen = plant.observe(self.features)
+        hand_px, target_px, hand_true = seen.hand_px, seen.target_px, seen.hand_true_px
         self._report_seq += 1
         time_s = plant.time_s
         return PlantSample(  # positional: this runs every tick (fields in declaration order)

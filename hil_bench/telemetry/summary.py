@@ -11,11 +11,14 @@ Definitions (also in ``docs/telemetry.md``):
   simulation), else ``error_px`` (the measured error); ``error_source`` says which.
 * *inside the threshold* -- ``error < threshold_px`` (strictly, as the paper's
   "smaller than the prescribed threshold").
+* *the approach* -- the rows with ``sample >= 0``: a run that probes for its control
+  directions first logs the probe's ticks as negative samples (and times), and the
+  threshold, settle, final-error, RMS and IAE figures are of the approach alone.
 * ``samples_to_threshold`` -- the ``sample`` number of the first sample inside
   the threshold (first entry; the paper's stop rule).
   ``samples_to_settle`` -- the first sample from which the error stays inside
   the threshold to the end of the run.
-* *tail window* -- samples with ``t_s >= t_last - tail_s``.
+* *tail window* -- samples of the approach with ``t_s >= t_last - tail_s``.
 * *steady window* -- samples with ``t_s >= steady_from_s`` (default: the tail
   window); the per-axis RMS there is of ``ref - hand`` from the true positions
   where both are logged, else the measured ones.
@@ -49,6 +52,7 @@ class RunSummary:
     """Summary numbers of one run; units in the names; ``None`` = not logged."""
 
     samples: int
+    probe_samples: int
     duration_s: float | None
     error_source: Literal["true", "measured", "none"]
     threshold_px: float
@@ -170,28 +174,32 @@ def summarize_run(
     measured = _column(columns, "error_px", n)
     to_threshold = time_to_threshold = to_settle = final = None
     iae = None
-    tail_mask: NDArray[np.bool_] = np.ones(n, dtype=bool)
+    approach = sample_numbers >= 0  # the probe's rows, before the approach, are negative
+    tail_mask: NDArray[np.bool_] = approach.copy()
     if t_s is not None:
-        tail_mask = t_s >= np.nanmax(t_s) - tail_s
-    if error is not None:
-        inside = error < threshold_px  # NaN compares False: not inside
+        tail_mask &= t_s >= np.nanmax(t_s) - tail_s
+    approach_error = None if error is None else error[approach]
+    if approach_error is not None and approach_error.size:
+        approach_samples = sample_numbers[approach]
+        approach_t_s = None if t_s is None else t_s[approach]
+        inside = approach_error < threshold_px  # NaN compares False: not inside
         if inside.any():
             first = int(np.argmax(inside))
-            to_threshold = int(sample_numbers[first])
-            time_to_threshold = float(t_s[first]) if t_s is not None else None
+            to_threshold = int(approach_samples[first])
+            time_to_threshold = float(approach_t_s[first]) if approach_t_s is not None else None
         if inside[-1]:
             outside = np.flatnonzero(~inside)
             settle = int(outside[-1]) + 1 if outside.size else 0
-            to_settle = int(sample_numbers[settle])
-        final = float(error[-1]) if math.isfinite(error[-1]) else None
-        if t_s is not None and n >= 2:
-            abs_e = np.abs(error)
-            terms = 0.5 * (abs_e[1:] + abs_e[:-1]) * np.diff(t_s)
+            to_settle = int(approach_samples[settle])
+        final = float(approach_error[-1]) if math.isfinite(approach_error[-1]) else None
+        if approach_t_s is not None and approach_error.size >= 2:
+            abs_e = np.abs(approach_error)
+            terms = 0.5 * (abs_e[1:] + abs_e[:-1]) * np.diff(approach_t_s)
             iae = float(np.sum(terms[np.isfinite(terms)]))
 
     steady_mask = tail_mask
     if steady_from_s is not None and t_s is not None:
-        steady_mask = t_s >= steady_from_s
+        steady_mask = approach & (t_s >= steady_from_s)
     steady = {}
     for axis in ("x", "y"):
         axis_error = _pair_error(columns, n, axis, True)
@@ -218,6 +226,7 @@ def summarize_run(
         duration = float(np.nanmax(t_s) - np.nanmin(t_s))
     return RunSummary(
         samples=n,
+        probe_samples=int(np.count_nonzero(~approach)),
         duration_s=duration,
         error_source=source,
         threshold_px=float(threshold_px),
@@ -225,7 +234,7 @@ def summarize_run(
         time_to_threshold_s=time_to_threshold,
         samples_to_settle=to_settle,
         final_error_px=final,
-        rms_error_px=_rms(error),
+        rms_error_px=_rms(approach_error),
         tail_s=float(tail_s),
         rms_error_tail_px=None if error is None else _rms(error[tail_mask]),
         mean_error_tail_px=_stat_mean(None if error is None else error[tail_mask]),
@@ -280,7 +289,9 @@ def format_summary(summary: RunSummary) -> str:
     s = summary
     src = s.error_source  # every error line says where its numbers come from
     lines = [
-        f"samples {s.samples}, duration {_fmt(s.duration_s, 's', 3)}, error from {src} positions",
+        f"samples {s.samples}"
+        + (f" ({s.probe_samples} of them the probe's, before sample 0)" if s.probe_samples else "")
+        + f", duration {_fmt(s.duration_s, 's', 3)}, error from {src} positions",
         f"samples to threshold ({s.threshold_px:g} px, first entry, {src}) "
         f"{_fmt(s.samples_to_threshold)}; settled from sample {_fmt(s.samples_to_settle)}",
         f"error ({src}): final {_fmt(s.final_error_px, 'px')}, RMS {_fmt(s.rms_error_px, 'px')}, "

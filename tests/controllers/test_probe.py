@@ -80,14 +80,39 @@ def test_near_45_degrees_a_pairing_is_refused_and_a_decoupling_separates_the_axe
 
 
 def test_the_probe_refuses_when_the_hand_is_not_seen() -> None:
-    with pytest.raises(ProbeError, match="not in the image") as info:
+    with pytest.raises(ProbeError, match="hand is not seen") as info:
         _run(_rotation_px_per_mm(0.0), visible=False)
     assert info.value.reason == "hand_not_seen"
 
 
+def test_frames_that_lag_the_moves_beyond_the_settle_ticks_are_refused_as_not_at_rest() -> None:
+    jacobian = _rotation_px_per_mm(0.0)
+    rng = np.random.default_rng(5)
+    probe = DirectionProbe(PERIOD_S, ProbePlan(settle_ticks=2))
+    w, seen = np.zeros(3), [np.zeros(3)] * 6  # the camera shows the hand 6 ticks late
+    while (command := probe.command(_noisy(jacobian @ seen[0], rng))) is not None:
+        w = w + np.asarray(command) * PERIOD_S
+        seen = [*seen[1:], w]
+    with pytest.raises(ProbeError, match="settle_ticks = 2") as info:
+        probe.result()
+    assert info.value.reason == "not_at_rest"
+    # with the rests settling longer than the lag, the same camera is measured
+    probe = DirectionProbe(PERIOD_S, ProbePlan(settle_ticks=6))
+    w, seen = np.zeros(3), [np.zeros(3)] * 6
+    while (command := probe.command(_noisy(jacobian @ seen[0], rng))) is not None:
+        w = w + np.asarray(command) * PERIOD_S
+        seen = [*seen[1:], w]
+    np.testing.assert_allclose(probe.result().response_px_per_mm, jacobian[:, :2], atol=0.15)
+
+
+def _noisy(p_px: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
+    noisy = p_px + np.clip(rng.normal(0.0, 5.0 / 3.0, 2), -5.0, 5.0)
+    return float(noisy[0]), float(noisy[1])
+
+
 def test_the_probe_takes_the_ticks_it_says() -> None:
     probe = _run(_rotation_px_per_mm(0.0))
-    assert probe.ticks == probe.total_ticks == 50  # 6 + 4 x (5 + 6) at the defaults
+    assert probe.ticks == probe.total_ticks == 65  # 9 + 4 x (5 + 9) at the defaults
     assert len(probe.trace) == probe.ticks
 
 

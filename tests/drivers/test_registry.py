@@ -203,4 +203,4 @@ def test_a_driver_registered_through_the_api_passes_the_contract_and_runs_a_scen
     scenario, _ = load_scenario("paper-static", ['run.driver="thirdparty"', "run.duration_s=0.4"])
     result = run_scenario(scenario, tmp_path, figures=False, registry=registry)
     assert result.reason == "duration"
-    assert result.summary.samples == 20
+    assert result.summary.samples - result.summary.probe_samples == 20

@@ -107,11 +107,11 @@ def test_in_real_time_a_command_moves_the_hand_from_the_next_servo_cycle_on() ->
     assert state.last_applied_stamp_s == pytest.approx(0.016)  # not 0.010: causal
 
 
-def test_a_missing_marker_gives_no_positions_instead_of_a_crash() -> None:
+def test_a_missing_marker_gives_no_position_for_it_instead_of_a_crash() -> None:
     scenario, _ = load_scenario("paper-static", ["plant.target.position_px=[900, 0]"])
     with _sim(scenario) as driver:
         obs = driver.read()
-    assert obs.hand_px is None
+    assert obs.hand_px is not None  # the hand is still seen: each feature on its own
     assert obs.target_px is None
     assert obs.truth is not None
     assert math.isfinite(obs.truth.hand_px_true[0])

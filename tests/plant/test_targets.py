@@ -8,9 +8,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hil_bench.errors import ConfigError, FeatureNotFoundError
+from hil_bench.errors import ConfigError
 from hil_bench.plant import Plant
-from hil_bench.plant.targets import CircleTarget, JumpTarget, StaticTarget, read_csv_path
+from hil_bench.plant.targets import (
+    CircleTarget,
+    JumpTarget,
+    StartingAt,
+    StaticTarget,
+    read_csv_path,
+)
 
 PERIOD_S = 4.0 / 240.0
 
@@ -21,6 +27,17 @@ def test_circle_follows_eq_42() -> None:
         assert_allclose(
             circle.image_px(t_s, 0), [150 * np.sin(t_s / 5), 150 * np.cos(t_s / 5)], atol=1e-12
         )
+
+
+def test_a_path_started_late_holds_its_start_then_runs_on_its_own_clock() -> None:
+    # a scenario's target starts with the approach, after the probe's 65 ticks
+    late = StartingAt(JumpTarget(), start_s=1.3, start_sample=65)
+    assert_allclose(late.image_px(0.0, 0), [113.0, 108.0])
+    assert_allclose(late.image_px(1.3 + 9 * 0.02, 65 + 9), [113.0, 108.0])
+    assert_allclose(late.image_px(1.3 + 10 * 0.02, 65 + 10), [184.0, 212.0])
+    circle = StartingAt(CircleTarget(), start_s=1.3, start_sample=65)
+    assert_allclose(circle.image_px(0.5, 25), [0.0, 150.0], atol=1e-12)  # held at (0, 150)
+    assert_allclose(circle.image_px(1.3 + 2.0, 165), CircleTarget().image_px(2.0, 100))
 
 
 def test_jumps_follow_fig_8() -> None:
@@ -69,9 +86,10 @@ def test_plant_jumps_target_at_sample_10(plant: Plant) -> None:
     assert_allclose(seen[10], [184.0, 212.0], atol=1e-9)
 
 
-def test_target_outside_image_is_not_found(plant: Plant) -> None:
+def test_a_target_outside_the_image_is_not_found_and_the_hand_still_is(plant: Plant) -> None:
     plant.reset_hand_mm([100.0, -250.0, 0.0])
     plant.set_target_path(StaticTarget((350.0, 0.0)))
-    with pytest.raises(FeatureNotFoundError, match="target"):
-        plant.observe("analytic")
+    seen = plant.observe("analytic")
+    assert seen.target_px is None
+    assert seen.hand_px is not None
     plant.set_target_path(StaticTarget((0.0, 0.0)))

@@ -53,9 +53,12 @@ def test_paper_experiment_ends_inside_the_threshold(tmp_path: Path) -> None:
     assert columns["error_px"][-1] < 10.0
     assert result.summary.samples_to_threshold is not None
     assert result.summary.samples_to_threshold < 80
-    # the target jumped at sample 10, as in Fig. 8
-    np.testing.assert_allclose(columns["ref_x_px"][:10], 113.0, atol=1e-6)
-    np.testing.assert_allclose(columns["ref_x_px"][10:], 184.0, atol=1e-6)
+    # the target jumped at sample 10 of the approach, as in Fig. 8 (the probe's samples,
+    # before sample 0, see it where it starts)
+    before = columns["sample"] < 10
+    assert columns["sample"][0] < 0
+    np.testing.assert_allclose(columns["ref_x_px"][before], 113.0, atol=1e-6)
+    np.testing.assert_allclose(columns["ref_x_px"][~before], 184.0, atol=1e-6)
 
 
 def test_the_same_scenario_and_seed_give_identical_logs(

@@ -43,9 +43,11 @@ def test_a_camera_table_with_the_preset_pairing_is_refused_before_the_run(
 def test_a_camera_table_without_a_pairing_probes_for_its_directions(tmp_path: Path) -> None:
     # Table I, no pairing given, the camera turned half-way round: calibration-free
     scenario, path = load_scenario("paper-static", ["plant.camera.roll_deg=180"])
-    assert scenario.pairing == "probe"
+    assert scenario.probes
     result = run_scenario(scenario, tmp_path / "r", base_dir=path.parent, figures=False)
     assert result.stop is None
     assert result.summary.final_error_px < 2.0
     preset, _ = load_scenario("paper-static")
-    assert preset.pairing == "preset"  # a camera preset keeps its worked-out pairing
+    assert preset.probes  # a camera preset probes too: its worked-out pairing is calibration
+    fallback, _ = load_scenario("paper-static", ['controller.pairing="preset"'])
+    assert not fallback.probes

@@ -67,4 +67,5 @@ def test_two_runs_launched_at_once_with_the_default_out_both_complete_apart(
     assert len(folders) == 2
     for folder in folders:
         lines = (folder / "run.csv").read_text().splitlines()
-        assert len(lines) == 1 + 10  # the header and ten samples, nothing mixed in
+        # the header, the probe's 65 samples and the approach's ten, nothing mixed in
+        assert len(lines) == 1 + 65 + 10

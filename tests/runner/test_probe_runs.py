@@ -1,6 +1,7 @@
 """Calibration-free runs: the controller probes for its control directions, then converges.
 
-``paper-static`` with Table I and ``controller.pairing = "probe"`` (or ``decouple``),
+``paper-static`` with Table I and no pairing given (the probe is the default; or
+``decouple = "probe"``),
 the camera turned, tilted or mirrored. Where the camera is turned by 90 or 270 deg,
 the scenario's target (200, -100) px lies outside the SCARA's reach or inside its
 core, so there the target is put at the image point of the same work-plane point
@@ -40,13 +41,13 @@ def _same_target_point(camera: str) -> list[str]:
 
 
 CASES = {
-    "roll-0": ['controller.pairing="probe"'],
-    "roll-90": [*_same_target_point("plant.camera.roll_deg=90"), 'controller.pairing="probe"'],
-    "roll-180": ["plant.camera.roll_deg=180", 'controller.pairing="probe"'],
-    "roll-270": [*_same_target_point("plant.camera.roll_deg=270"), 'controller.pairing="probe"'],
-    "tilt-30": ["plant.camera.tilt_x_deg=30", 'controller.pairing="probe"'],
+    "roll-0": [],
+    "roll-90": [*_same_target_point("plant.camera.roll_deg=90")],
+    "roll-180": ["plant.camera.roll_deg=180"],
+    "roll-270": [*_same_target_point("plant.camera.roll_deg=270")],
+    "tilt-30": ["plant.camera.tilt_x_deg=30"],
     "mirrored-decoupled": ["plant.camera.mirrored=true", 'controller.decouple="probe"'],
-    "kuka": ["plant.robot=kuka_iiwa", 'controller.pairing="probe"'],
+    "kuka": ["plant.robot=kuka_iiwa"],
 }
 
 
@@ -59,7 +60,7 @@ def test_paper_static_converges_with_the_probed_directions(tmp_path: Path, case:
     assert result.summary.rms_error_tail_px < 1.5
     probe = meta["probe"]
     assert probe["finished"]
-    assert probe["ticks"] == 50  # one second at 20 ms, counted in the run's time
+    assert probe["ticks"] == 65  # 1.3 s at 20 ms, counted in the run's time
     if case.endswith("decoupled"):
         return
     # the probe's pairing is the one the true Jacobian at the start would give
@@ -70,27 +71,23 @@ def test_paper_static_converges_with_the_probed_directions(tmp_path: Path, case:
 
 
 def test_the_probe_refuses_when_the_hand_starts_outside_the_image(tmp_path: Path) -> None:
-    result, meta, _ = _probe_run(
-        tmp_path, ['controller.pairing="probe"', "plant.hand_start_px=[320, 0]"]
-    )
+    result, meta, _ = _probe_run(tmp_path, ["plant.hand_start_px=[320, 0]"])
     assert result.stop is not None
     assert result.stop.reason == "probe_failed"
-    assert "the hand is not in the image" in result.stop.message
+    assert "the hand is not seen" in result.stop.message
     assert result.exit_code != 0
     assert meta["probe"] == {"finished": False}
 
 
 def test_the_probe_refuses_a_step_that_the_image_noise_swamps(tmp_path: Path) -> None:
-    result, _, _ = _probe_run(
-        tmp_path, ['controller.pairing="probe"', "controller.probe.step_mm=0.5"]
-    )
+    result, _, _ = _probe_run(tmp_path, ["controller.probe.step_mm=0.5"])
     assert result.stop is not None
     assert result.stop.reason == "probe_failed"
     assert "below 6 x the noise" in result.stop.message
 
 
 def test_a_rendered_probe_agrees_with_the_analytic_one(tmp_path: Path) -> None:
-    common = ['controller.pairing="probe"', "plant.camera.roll_deg=180", "run.duration_s=1.2"]
+    common = ["plant.camera.roll_deg=180", "run.duration_s=1.2"]
     _, analytic, _ = _probe_run(tmp_path / "a", common)
     _, rendered, _ = _probe_run(tmp_path / "b", [*common, 'run.mode="rendered"'])
     assert rendered["probe"]["map"] == analytic["probe"]["map"] == ["-x", "-y"]
@@ -100,9 +97,7 @@ def test_a_rendered_probe_agrees_with_the_analytic_one(tmp_path: Path) -> None:
 
 
 def test_the_probes_gains_can_replace_j_hat(tmp_path: Path) -> None:
-    result, meta, scenario = _probe_run(
-        tmp_path, ['controller.pairing="probe"', 'controller.j_hat="probe"']
-    )
+    result, meta, scenario = _probe_run(tmp_path, ['controller.j_hat="probe"'])
     assert result.stop is None
     assert result.summary.final_error_px < 2.0
     camera = scenario.plant.camera_model()
@@ -116,7 +111,7 @@ def test_the_probes_gains_can_replace_j_hat(tmp_path: Path) -> None:
 def test_the_probe_runs_over_can_too(tmp_path: Path) -> None:
     from tests.drivers.can.conftest import virtual_node
 
-    camera = ["plant.camera.roll_deg=180", 'controller.pairing="probe"']
+    camera = ["plant.camera.roll_deg=180"]
     with virtual_node(tuple(camera[:1])) as node:
         result, meta, _ = _probe_run(
             tmp_path, [*camera, f'run.driver="can://virtual/{node.channel}?client_id=9"']
@@ -127,9 +122,7 @@ def test_the_probe_runs_over_can_too(tmp_path: Path) -> None:
 
 
 def test_a_probe_run_draws_what_the_probe_saw_and_chose(tmp_path: Path) -> None:
-    scenario, path = load_scenario(
-        "paper-static", ['controller.pairing="probe"', "run.duration_s=1.2"]
-    )
+    scenario, path = load_scenario("paper-static", ["run.duration_s=1.2"])
     result = run_scenario(scenario, tmp_path / "r", base_dir=path.parent, figures=True)
     assert tmp_path / "r" / "probe.png" in result.figures
     assert (tmp_path / "r" / "probe.png").stat().st_size > 10_000
@@ -142,7 +135,6 @@ def test_the_probe_finds_the_directions_in_real_time_too(tmp_path: Path) -> None
         tmp_path,
         [
             "plant.camera.roll_deg=90",
-            'controller.pairing="probe"',
             'run.time_mode="realtime"',
             "run.duration_s=1.3",
         ],
@@ -163,7 +155,6 @@ def test_the_papers_own_camera_pose_converges_when_the_probe_may_drive_the_quill
         tmp_path,
         [
             'plant.camera="paper"',
-            'controller.pairing="probe"',
             'controller.probe.axes=["x", "y", "z"]',
             "controller.probe.step_mm=40",
             f"plant.hand_start_px=[{start[0]:.3f}, {start[1]:.3f}]",

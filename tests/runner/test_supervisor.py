@@ -30,8 +30,11 @@ def _stopped(tmp_path: Path, *overrides: str, scenario: str = "paper-static") ->
     assert result.reason == "supervisor"
     assert result.exit_code == EXIT_SUPERVISOR
     assert result.stop is not None
-    # a complete log up to the stop: one row per tick, numbered 0..n-1
-    np.testing.assert_array_equal(columns["sample"], np.arange(len(columns["sample"])))
+    # a complete log up to the stop: one row per tick, numbered on from the probe's first
+    # (negative: the approach starts at sample 0)
+    samples = columns["sample"]
+    np.testing.assert_array_equal(samples, samples[0] + np.arange(len(samples)))
+    assert samples[0] in (0, -65)  # paper-static probes for 65 ticks unless given a pairing
     return result, columns
 
 
@@ -39,7 +42,7 @@ def test_a_frozen_camera_stops_the_run_after_stale_periods(tmp_path: Path) -> No
     result, columns = _stopped(tmp_path, "faults.freeze=[{start=20, length=100}]")
     assert result.stop.reason == "no_fresh_obs"
     assert "limit supervise.stale_periods = 10" in result.stop.message
-    assert len(columns["sample"]) == 30  # ticks 20..29 stale: the 10th stops it
+    assert columns["sample"][-1] == 29  # approach samples 20..29 stale: the 10th stops it
     assert np.isnan(columns["cmd_vx_mm_s"][-1])  # no command in the stopping tick
 
 
@@ -47,7 +50,9 @@ def test_a_target_outside_the_image_stops_the_run_as_feature_lost(tmp_path: Path
     result, columns = _stopped(tmp_path, "plant.target.position_px=[900, 0]")
     assert result.stop.reason == "feature_lost"
     assert "supervise.feature_lost_s = 0.5 s" in result.stop.message
-    assert len(columns["sample"]) == 26  # missing for 26 periods > 0.5 s
+    # the probe needs the hand alone; the approach then misses the target for 26 periods
+    assert columns["sample"][0] == -65
+    assert columns["sample"][-1] == 25  # missing for 26 periods > 0.5 s
 
 
 def test_a_flipped_axis_sign_stops_the_run_as_a_wrong_control_direction(tmp_path: Path) -> None:
@@ -84,7 +89,7 @@ def test_the_plant_watchdog_stopping_the_robot_stops_the_run(tmp_path: Path) -> 
     assert result.stop.reason == "watchdog_stop"
     # the last command reached the robot at tick 19 (t = 0.38 s); 60 ms later, at the
     # advance of tick 22, the watchdog stops it; the read of tick 23 shows it
-    assert len(columns["sample"]) == 24
+    assert columns["sample"][-1] == 23
     assert "watchdog" in result.stop.message
 
 
@@ -117,8 +122,9 @@ def test_a_plant_that_goes_silent_stops_the_run_as_a_link_timeout(tmp_path: Path
     assert result.stop is not None
     assert result.stop.reason == "link_timeout"
     assert "0.2 s" in result.stop.message  # what timed out, after how long
-    assert 0 < len(columns["sample"]) < 3000
-    np.testing.assert_array_equal(columns["sample"], np.arange(len(columns["sample"])))
+    samples = columns["sample"]
+    assert 0 < len(samples) < 3000
+    np.testing.assert_array_equal(samples, samples[0] + np.arange(len(samples)))
 
 
 # -- rules that need a fault no wrapper injects: the supervisor on its own ------------------

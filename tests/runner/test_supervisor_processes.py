@@ -43,7 +43,8 @@ def _run_with_fault(uri: str, fault: Callable[[], None], tmp_path: Path) -> RunR
     assert result.stop is not None
     columns = read_run_log(result.log_path)
     samples = columns["sample"]
-    np.testing.assert_array_equal(samples, np.arange(len(samples)))  # complete to the stop
+    # complete to the stop, numbered on from the probe's first (the approach's is 0)
+    np.testing.assert_array_equal(samples, samples[0] + np.arange(len(samples)))
     # stopped within about a second of the fault (50 periods), long before the 20 s end
     assert FAULT_AFTER_S / 0.02 * 0.5 < len(samples) < (FAULT_AFTER_S + 1.5) / 0.02
     return result

@@ -26,7 +26,8 @@ def test_an_injected_latency_of_k_samples_is_measured_as_exactly_k(
 ) -> None:
     result, columns = run_shipped("paper-static", tmp_path, (*faults, "run.duration_s=4"))
     e2e = columns["e2e_latency_s"]
-    measured = e2e[np.isfinite(e2e)]
+    # the approach's commands (the probe's first moves go out before k frames exist)
+    measured = e2e[np.isfinite(e2e) & (columns["sample"] >= 0)]
     assert measured.size > 150
     np.testing.assert_allclose(measured / PERIOD_S, samples, atol=1e-9)
     report = timing_report(columns, PERIOD_S, result.counts)
@@ -45,10 +46,11 @@ def test_with_10_percent_command_drops_the_run_converges_and_every_drop_is_count
     assert 40 < injected < 90  # about 10 % of 600
     # a dropped command is measured as lost once a later one is seen applied; command k is
     # seen at read k + 1, so the run's end hides the drops after the last one seen applied:
-    # all of last+1 .. 598 were dropped, and command 599 cannot be seen either way
+    # all of last+1 .. n-2 were dropped, and command n-1 cannot be seen either way
     last = int(np.nanmax(columns["applied_seq"]))
     lost = result.counts["lost_commands"]
-    assert injected - lost in (598 - last, 599 - last)
+    n = result.counts["commands_sent"]
+    assert injected - lost in (n - 2 - last, n - 1 - last)
     report = timing_report(columns, PERIOD_S, result.counts)
     assert report.counts["lost_commands_logged"] == lost
     written = write_timing_report(report, tmp_path, plot=True)
@@ -64,12 +66,14 @@ def test_a_frozen_camera_is_seen_as_stale_the_controller_holds_and_recovers(
     assert result.counts["stale_observations"] == 5
     assert result.counts["injected"]["frozen_reads"] == 5
     stale = columns["stale"] == 1
-    np.testing.assert_array_equal(np.flatnonzero(stale), np.arange(100, 105))
+    sample = columns["sample"]
+    np.testing.assert_array_equal(sample[stale], np.arange(100, 105))  # of the approach
     # the documented policy ("zero"): zero velocity while the camera is frozen
     np.testing.assert_array_equal(columns["cmd_vx_mm_s"][stale], 0.0)
     np.testing.assert_array_equal(columns["cmd_vy_mm_s"][stale], 0.0)
-    assert np.all(np.abs(columns["cmd_vx_mm_s"][95:100]) > 1.0)  # moving before
-    assert np.all(np.abs(columns["cmd_vx_mm_s"][105:110]) > 1.0)  # and moving again after
+    vx = columns["cmd_vx_mm_s"]
+    assert np.all(np.abs(vx[(sample >= 95) & (sample < 100)]) > 1.0)  # moving before
+    assert np.all(np.abs(vx[(sample >= 105) & (sample < 110)]) > 1.0)  # and moving again
     assert result.summary.samples_to_settle is not None  # and it still converges
 
 
@@ -90,7 +94,8 @@ def test_a_latency_sweep_writes_the_table_and_plot_and_worsens_with_latency(
     assert tail == sorted(tail)
     assert peak == sorted(peak)
     assert [r["e2e_latency_p50_ms"] for r in rows] == pytest.approx([0.0, 40.0, 80.0])
-    assert read_run_log(Path(rows[2]["out_dir"]) / "run.csv")["sample"].size == 600
+    samples = read_run_log(Path(rows[2]["out_dir"]) / "run.csv")["sample"]
+    assert np.count_nonzero(samples >= 0) == 600  # the approach's 12 s, after the probe
 
 
 def test_with_the_default_watchdog_lost_commands_stop_the_sim_robot(tmp_path: Path) -> None:

@@ -176,15 +176,18 @@ def test_a_camera_field_can_be_set_on_a_scenario_that_leaves_the_camera_out(
     assert scenario.plant.camera_model() == preset.plant.camera_model()  # the default preset
 
 
-def test_a_probed_pairing_and_a_probed_decoupling_are_not_both_given() -> None:
-    with pytest.raises(ScenarioError, match="takes the place of a pairing"):
-        load_scenario("paper-static", ['controller.pairing="probe"', 'controller.decouple="probe"'])
+def test_a_decoupling_takes_the_place_of_a_given_pairing() -> None:
+    for pairing in ('"preset"', '{x="+x", y="+y"}'):
+        with pytest.raises(ScenarioError, match="takes the place of a pairing"):
+            load_scenario(
+                "paper-static", [f"controller.pairing={pairing}", 'controller.decouple="probe"']
+            )
+    decoupled, _ = load_scenario("paper-static", ['controller.decouple="probe"'])
+    assert decoupled.probes
 
 
 def test_j_hat_from_the_probe_needs_the_probe() -> None:
     with pytest.raises(ScenarioError, match=r"j_hat = .probe. needs the probe"):
-        load_scenario("paper-static", ['controller.j_hat="probe"'])
-    table, _ = load_scenario(
-        "paper-static", ["plant.camera.roll_deg=180", 'controller.j_hat="probe"']
-    )
-    assert table.probes  # a camera table probes by default, so it may
+        load_scenario("paper-static", ['controller.pairing="preset"', 'controller.j_hat="probe"'])
+    probed, _ = load_scenario("paper-static", ['controller.j_hat="probe"'])
+    assert probed.probes  # every scenario probes by default, so it may

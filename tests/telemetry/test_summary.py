@@ -85,6 +85,23 @@ def test_first_entry_and_settling_differ_when_the_error_leaves_again() -> None:
     assert_allclose(summary.iae_px_s, 0.5 * (14 + 10 + 10.5 + 7 + 4))
 
 
+def test_the_probe_s_negative_samples_are_left_out_of_the_approach_s_figures() -> None:
+    # the probe's rows (samples -3..-1) pass inside the threshold and end far away: none
+    # of that is the approach's first entry, settling, final or RMS error
+    error = np.array([5.0, 4.0, 300.0, 20.0, 8.0, 12.0, 9.0, 5.0, 3.0])
+    sample = np.arange(9) - 3
+    run = {"sample": sample, "t_s": sample * 0.5, "error_px": error}
+    summary = summarize_run(run, threshold_px=10.0, tail_s=1.0)
+    assert summary.samples == 9
+    assert summary.probe_samples == 3
+    assert summary.samples_to_threshold == 1
+    assert summary.samples_to_settle == 3
+    assert_allclose(summary.rms_error_px, np.sqrt(np.mean(error[3:] ** 2)))
+    assert_allclose(summary.rms_error_tail_px, np.sqrt(np.mean(error[-3:] ** 2)))
+    assert_allclose(summary.iae_px_s, 0.5 * (14 + 10 + 10.5 + 7 + 4))
+    assert "(3 of them the probe's, before sample 0)" in format_summary(summary)
+
+
 def test_never_inside_gives_none_and_leaving_at_the_end_gives_no_settle() -> None:
     run = {"t_s": np.arange(4) * 0.1, "error_px": np.array([30.0, 5.0, 20.0, 15.0])}
     summary = summarize_run(run, threshold_px=10.0)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hil_bench.errors import FeatureNotFoundError
 from hil_bench.plant import Plant, PlantConfig
 from hil_bench.plant.targets import StaticTarget
 from hil_bench.vision.camera import CameraModel
@@ -38,11 +37,14 @@ def test_rendered_positions_agree_with_analytic_within_one_px_over_a_grid(plant:
         assert_allclose(rendered.target_px, analytic.target_px, atol=1.0)
 
 
-def test_rendered_target_outside_image_is_not_found(plant: Plant) -> None:
+def test_a_rendered_target_outside_the_image_is_not_found_and_the_hand_still_is(
+    plant: Plant,
+) -> None:
     plant.reset_hand_mm([0.0, -225.0, 0.0])
     plant.set_target_path(StaticTarget((400.0, 0.0)))
-    with pytest.raises(FeatureNotFoundError, match="target"):
-        plant.observe("rendered")
+    seen = plant.observe("rendered")
+    assert seen.target_px is None
+    assert seen.hand_px is not None
 
 
 @pytest.mark.parametrize("target_px", [(200.0, -100.0), (-150.0, 120.0), (100.0, 100.0)])

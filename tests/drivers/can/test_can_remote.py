@@ -65,7 +65,7 @@ def test_a_real_time_run_across_processes_reaches_the_threshold_with_latency(
         "run.duration_s=10",
     )
     result = run_scenario(scenario, tmp_path / "rt", figures=False)
-    assert result.reason == "stop_condition", result.summary
+    assert result.reason == "stop_condition", (result.stop, result.summary)
     latency_s = np.asarray(read_run_log(result.log_path)["latency_s"], dtype=float)
     measured = latency_s[np.isfinite(latency_s)]
     assert measured.size > len(latency_s) // 2  # most samples show a newly applied command

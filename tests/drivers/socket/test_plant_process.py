@@ -87,7 +87,7 @@ def test_the_plant_process_announces_its_port_serves_a_run_and_stops_on_sigterm(
     )
     result = run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
     assert result.reason == "duration"
-    assert result.summary.samples == 50
+    assert result.summary.samples - result.summary.probe_samples == 50
     plant.wait_for("said goodbye; robot stopped")
     assert plant.stop() == 0
     plant.wait_for("hil-bench plant: stopped")

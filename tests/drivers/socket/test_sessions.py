@@ -74,7 +74,7 @@ def test_a_storm_of_500_connections_does_not_keep_a_controller_out(tmp_path: Pat
             started = time.monotonic()
             result = run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
             assert result.reason == "duration"
-            assert result.summary.samples == 600
+            assert result.summary.samples - result.summary.probe_samples == 600
             assert time.monotonic() - started < 30.0
         finally:
             for sock in storm:
