@@ -1,8 +1,8 @@
 """The paper's calibration-free claim, measured: paper-static over camera poses.
 
 Runs ``paper-static`` (Table I unchanged, lockstep, analytic, seed 1) with the
-controller finding its directions by probing (``controller.pairing = "probe"``, and
-again with ``controller.decouple = "probe"``) for each camera pose:
+controller finding its directions by probing (``controller.pairing = "probe"``, the
+default, and again with ``controller.decouple = "probe"``) for each camera pose:
 
 * the ``workcell`` camera turned about its optical axis, 0 to 345 deg in 15 deg steps;
 * tilted by 15, 30 and 45 deg about its image x axis, and about its image y axis
@@ -15,9 +15,10 @@ The task is the same in every pose: the hand starts at the work-plane point the
 ``workcell`` camera sees at (0, 0) px and goes to the one it sees at (200, -100) px;
 each pose's scenario gives their image positions in that camera (the camera model
 sets the scenario up; the controller never sees it). Prints a markdown table (settle
-sample, final error, the outcome: ``converged`` = settled inside 10 px with a final
-error under 2 px and a last-2-s RMS under 1.5 px, or the supervisor's stop; what the
-probe chose) and writes a polar plot of the settle time against the rotation.
+sample, counted from the approach's start after the probe; final error; the outcome:
+``converged`` = settled inside 10 px with a final error under 2 px and a last-2-s RMS
+under 1.5 px, or the supervisor's stop; what the probe chose) and writes a polar plot
+of the settle time against the rotation.
 
     .venv/bin/python benchmarks/calibration_free.py [--out docs/figures]
 """
@@ -136,7 +137,7 @@ def main() -> None:
         ]
         if points:
             ax.plot(*zip(*points, strict=True), marker, label=f"probe {mode}")
-    ax.set_title("paper-static: settle time (s) against the camera's roll")
+    ax.set_title("paper-static: settle time (s, after the probe) against the camera's roll")
     ax.legend(loc="lower left", fontsize=8)
     args.out.mkdir(parents=True, exist_ok=True)
     target = args.out / "calibration_free_roll.png"

@@ -13,7 +13,8 @@ experiment ``fig6_input_output.png``, ``fig7_control.png``, ``fig8_trajectory.pn
 
 Every kind also gets ``timing.png`` (loop period and stage durations) when the
 log has them. The horizontal axis is the sample number for ``experiment``
-(Figs. 6-8 are in samples) and run time ``t_s`` otherwise. A column that is
+(Figs. 6-8 are in samples) and run time ``t_s`` otherwise; a run that probed for
+its control directions first has the probe before 0, shaded. A column that is
 missing or blank (ground truth on a real robot) only removes its trace.
 """
 
@@ -85,6 +86,12 @@ def _line(ax: Axes, x: FloatArray, y: FloatArray | None, label: str, **style: An
     return True
 
 
+def _shade_probe(ax: Axes, run: _Run) -> None:
+    """Grey the probe's part of a time or sample axis (before 0: the approach's start)."""
+    if run.n and float(np.nanmin(run.x)) < 0.0:
+        ax.axvspan(float(np.nanmin(run.x)), 0.0, color="0.9", zorder=0, label="probe")
+
+
 def _finish(ax: Axes, drawn: bool, title: str, x_label: str, y_label: str) -> None:
     ax.set_title(title, fontsize=9)
     ax.set_xlabel(x_label, fontsize=8)
@@ -112,24 +119,28 @@ def _io(ax: Axes, run: _Run, axis: str, title: str) -> None:
         linewidth=0.8,
     )
     drawn |= _line(ax, run.x, run.noise(axis), "disturbance w", color="C2", linewidth=0.6)
+    _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
 
 
 def _control(ax: Axes, run: _Run, axis: str, title: str) -> None:
     style = {"marker": "o", "markersize": 3} if run.x_label == "sample" else {}
     drawn = _line(ax, run.x, run.get(f"u_{axis}_mm_s"), f"u{axis}", color="C3", **style)
+    _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"u{axis} (mm/s)")
 
 
 def _td(ax: Axes, run: _Run, axis: str, title: str) -> None:
     drawn = _line(ax, run.x, run.get(f"ref_{axis}_px"), "input p*", color="C0")
     drawn |= _line(ax, run.x, run.get(f"td_x1_{axis}_px"), "TD x1", color="C4", linestyle="--")
+    _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
 
 
 def _eso_state(ax: Axes, run: _Run, axis: str, title: str) -> None:
     drawn = _line(ax, run.x, run.get(f"hand_{axis}_px"), "p", color="C1")
     drawn |= _line(ax, run.x, run.get(f"eso_z1_{axis}_px"), "ESO z1", color="C5", linestyle="--")
+    _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
 
 
@@ -143,6 +154,7 @@ def _eso_dist(ax: Axes, run: _Run, axis: str, title: str) -> None:
         linewidth=0.8,
     )
     drawn |= _line(ax, run.x, run.get(f"eso_z2_{axis}_px_s"), "ESO z2", color="C5")
+    _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"a{axis} (px/s)")
 
 
@@ -200,6 +212,7 @@ def _timing(ax: Axes, run: _Run) -> bool:
     ):
         values = run.get(name)
         drawn |= _line(ax, run.x, None if values is None else values * 1e3, label, linewidth=0.6)
+    _shade_probe(ax, run)
     _finish(ax, drawn, "Loop period and stage durations", run.x_label, "ms")
     return drawn
 
