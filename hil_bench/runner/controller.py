@@ -1,32 +1,34 @@
-"""The controller half of a run: the two-axis ADRC behind the loop's ``control`` stage.
+"""The controller half of a run: a control law behind the loop's ``control`` stage.
 
-Per tick it takes the observation's hand and target image positions (px), steps
-the :class:`~hil_bench.adrc.ImageSpaceADRC`, and maps its two axis controls to a
-Cartesian hand velocity (mm/s) through the scenario's :class:`AxisPairing`, or
-through the pairing or :class:`~hil_bench.controllers.probe.Decoupling` that its
+Per tick it takes the observation's hand and target image positions (px) and steps
+the scenario's :class:`~hil_bench.controllers.law.ControlLaw` (the paper's ADRC, or a
+baseline), which returns a Cartesian hand velocity (mm/s). The law is started with
+the scenario's :class:`AxisPairing`, or with the pairing or
+:class:`~hil_bench.controllers.probe.Decoupling` that the
 :class:`~hil_bench.controllers.probe.DirectionProbe` finds first: then the first
 ticks are the probe's exploratory moves (``probing`` is True), and a probe that
 cannot tell the directions stops the run (``probe_failed``, with its reason).
 
 A command is never computed from bad or stale data: when the hand or the target
 is missing (not detected) or the observation repeats the previous sequence
-number, the ADRC is not stepped and the *stale policy* decides what is sent:
+number, the law is not stepped and the *stale policy* decides what is sent:
 
-* ``"zero"`` (default) -- zero velocity; the ESO is told the applied control
-  was zero, so it does not integrate a control that never happened;
+* ``"zero"`` (default) -- zero velocity; the law is told the applied command was
+  zero, so an ESO does not integrate a control that never happened;
 * ``"hold"`` -- the last velocity again.
 
-The controller never reads ``Observation.truth``; only the log does.
+The controller never reads ``Observation.truth``; only the log does, and the
+calibrated reference law (``true_jacobian``), which exists to show what a full
+calibration buys.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
 from drivers.types import Observation
-from hil_bench.adrc import ControllerParams, ImageSpaceADRC
+from hil_bench.controllers.law import AxisMap, ControlLaw, LawStart
 from hil_bench.controllers.pairing import AxisPairing
 from hil_bench.controllers.probe import Decoupling, DirectionProbe, ProbeError, ProbeResult
 from hil_bench.errors import ConfigError
@@ -34,25 +36,22 @@ from hil_bench.runtime.loop import RunStopped, Tick
 from hil_bench.types import Vector3
 
 StalePolicy = Literal["zero", "hold"]
-AxisMap = AxisPairing | Decoupling
 _ZERO: Vector3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class ProbeUse:
-    """What to take from a probe: ``"pairing"`` or ``"decouple"``, and whether its
-    measured gains replace the ADRC's J_hat (``j_hat``)."""
+    """What to take from a probe: ``"pairing"`` or ``"decouple"``."""
 
     probe: DirectionProbe
     mode: Literal["pairing", "decouple"] = "pairing"
-    j_hat: bool = False
 
 
 class EyeHandController:
-    """Two-axis ADRC + pairing + stale policy, as the loop's ``control(obs, tick)``.
+    """A control law + the probe + the stale policy, as the loop's ``control(obs, tick)``.
 
     Args:
-        params: the two axes' ADRC parameters.
+        law: the control law (ADRC or a baseline).
         period_s: sampling period ``h``, s.
         pairing: which signed robot axis each image axis's control drives; None when
             ``probe`` finds it.
@@ -62,7 +61,7 @@ class EyeHandController:
 
     def __init__(
         self,
-        params: ControllerParams,
+        law: ControlLaw,
         period_s: float,
         pairing: AxisMap | None,
         stale_policy: StalePolicy = "zero",
@@ -72,8 +71,8 @@ class EyeHandController:
             raise ConfigError(f"stale_policy = {stale_policy!r}: must be 'zero' or 'hold'")
         if (pairing is None) == (probe is None):
             raise ConfigError("give the controller a pairing or a probe, one of them")
-        self.params, self.period_s = params, period_s
-        self.adrc = ImageSpaceADRC(params, period_s)
+        self.law = law
+        self.period_s = period_s
         #: the map from the two controls to robot axes (placeholder until the probe ends)
         self.pairing: AxisMap = pairing if pairing is not None else AxisPairing()
         self._probe = probe
@@ -81,17 +80,25 @@ class EyeHandController:
         self.probe_result: ProbeResult | None = None
         self.stale_policy: StalePolicy = stale_policy
         self.last_velocity_mm_s: Vector3 = _ZERO
-        #: the two axis controls (mm/s) of the last tick, after the stale policy
-        self.u_mm_s: tuple[float, float] = (0.0, 0.0)
-        #: ticks on which the ADRC was not stepped (missing or stale observation)
+        #: ticks on which the law was not stepped (missing or stale observation)
         self.held_ticks = 0
         #: ticks whose observation was stale (seq not above the newest seen)
         self.stale_ticks = 0
-        #: whether the last tick held (True) or stepped the ADRC (False)
+        #: whether the last tick held (True) or stepped the law (False)
         self.held = False
         #: whether the last tick's observation was stale
         self.stale = False
         self._newest_seq = -1
+        if pairing is not None:
+            law.start(LawStart(period_s, pairing, _axes_of(pairing)))
+
+    @property
+    def u_mm_s(self) -> tuple[float, float] | None:
+        """The two image-axis controls (mm/s) of the last tick, for a law that has them
+        (zero during the probe); None for a law that commands the hand directly."""
+        if self._probe is not None:
+            return (0.0, 0.0)
+        return self.law.controls_mm_s
 
     @property
     def probing(self) -> bool:
@@ -121,20 +128,20 @@ class EyeHandController:
             raise RunStopped("probe_failed", str(exc)) from None
         self.pairing = pairing
         self.probe_result = result
-        if use.j_hat:
-            gains = (
-                (pairing.gain, pairing.gain)
-                if isinstance(pairing, Decoupling)
-                else pairing.effective_gains_px_per_mm(result.jacobian_px_per_mm())
+        gains = (
+            (pairing.gain, pairing.gain)
+            if isinstance(pairing, Decoupling)
+            else pairing.effective_gains_px_per_mm(result.jacobian_px_per_mm())
+        )
+        self.law.start(
+            LawStart(
+                self.period_s,
+                pairing,
+                result.axes,
+                response_px_per_mm=result.jacobian_px_per_mm(),
+                gains_px_per_mm=gains,
             )
-            params = self.params
-            self.params = dataclasses.replace(
-                params,
-                x=params.x.replace(j_hat_px_per_mm=gains[0]),
-                y=params.y.replace(j_hat_px_per_mm=gains[1]),
-            )
-            self.adrc = ImageSpaceADRC(self.params, self.period_s)
-        self.adrc.reset()  # the ADRC starts from the hand as it is after the probe
+        )
         self._probe = None
         return None
 
@@ -144,7 +151,6 @@ class EyeHandController:
             velocity = self._probe_tick(obs)
             if velocity is not None:
                 self.held, self.stale = False, False
-                self.u_mm_s = (0.0, 0.0)
                 self.last_velocity_mm_s = velocity
                 return velocity
         hand, target = obs.hand_px, obs.target_px
@@ -157,12 +163,23 @@ class EyeHandController:
             self.held = True
             self.held_ticks += 1
             if self.stale_policy == "zero":
-                self.u_mm_s = (0.0, 0.0)
-                self.adrc.set_applied(self.u_mm_s)
                 self.last_velocity_mm_s = _ZERO
+            self.law.hold(self.last_velocity_mm_s)
             return self.last_velocity_mm_s
         self.held = False
-        u_x, u_y = self.adrc.step(target, hand)
-        self.u_mm_s = (u_x, u_y)
-        self.last_velocity_mm_s = self.pairing.to_robot_velocity_mm_s(u_x, u_y)
+        law = self.law
+        state, truth = obs.robot_state, obs.truth
+        self.last_velocity_mm_s = law.step(
+            target,
+            hand,
+            None if state is None else state.hand_mm,
+            truth.jacobian_px_per_mm if law.needs_truth and truth is not None else None,
+        )
         return self.last_velocity_mm_s
+
+
+def _axes_of(axis_map: AxisMap) -> tuple[int, ...]:
+    """The robot axes an axis map drives."""
+    if isinstance(axis_map, Decoupling):
+        return axis_map.axes
+    return (axis_map.x_axis, axis_map.y_axis)

@@ -1,10 +1,12 @@
 """One run-log row per tick (the columns of :data:`hil_bench.telemetry.RUN_LOG_COLUMNS`).
 
-The true total disturbance of eq. (24) is logged from the simulation's ground
-truth by :func:`hil_bench.adrc.disturbance.total_disturbance_px_s`: over the period
-that just ended the plant applied ``U`` with true image Jacobian ``J(W)``, and ``u``
-are the paired controls of ``U``. Image noise is measurement noise, not part of
-``a``.
+For a law with an extended state observer the true total disturbance of eq. (24) is
+logged from the simulation's ground truth (the law's ``true_disturbance_px_s``, by
+:func:`hil_bench.adrc.disturbance.total_disturbance_px_s`): over the period that
+just ended the plant applied ``U`` with true image Jacobian ``J(W)``, and ``u`` are
+the paired controls of ``U``. Image noise is measurement noise, not part of ``a``.
+For a law that estimates the image Jacobian the true one is logged beside its
+estimate.
 
 Timing (``docs/timing.md``): every command's seq is remembered with the capture
 time of the frame it was computed from. When the robot first reports a command
@@ -19,24 +21,10 @@ import math
 
 from drivers.base import Driver
 from drivers.types import Observation
-from hil_bench.adrc.disturbance import total_disturbance_px_s
+from hil_bench.controllers.law import TRUE_JACOBIAN_COLUMNS
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runtime.loop import TickOutcome
 from hil_bench.telemetry import Cell
-
-
-def _true_disturbance_px_s(obs: Observation, controller: EyeHandController) -> tuple[Cell, Cell]:
-    truth = obs.truth
-    if truth is None:
-        return None, None
-    velocity = truth.applied_velocity_mm_s
-    adrc = controller.adrc
-    return total_disturbance_px_s(
-        truth.jacobian_px_per_mm,
-        velocity,
-        controller.pairing.to_controller_mm_s(velocity),
-        (adrc.x.j_hat, adrc.y.j_hat),
-    )
 
 
 class RowBuilder:
@@ -128,17 +116,25 @@ class RowBuilder:
             if true_target is not None:
                 row["true_ref_x_px"], row["true_ref_y_px"] = true_target
                 row["true_error_px"] = math.dist(truth.hand_px_true, true_target)
-            row["dist_true_x_px_s"], row["dist_true_y_px_s"] = _true_disturbance_px_s(
-                obs, controller
+            disturbance = controller.law.true_disturbance_px_s(
+                truth.jacobian_px_per_mm, truth.applied_velocity_mm_s
             )
+            if disturbance is not None:
+                row["dist_true_x_px_s"], row["dist_true_y_px_s"] = disturbance
+            if controller.law.logs_jacobian:
+                row.update(
+                    zip(
+                        TRUE_JACOBIAN_COLUMNS,
+                        (v for r in truth.jacobian_px_per_mm for v in r),
+                        strict=True,
+                    )
+                )
         self._applied(obs, row)
         if not outcome.final:
-            ax, ay = controller.adrc.x, controller.adrc.y
-            row["td_x1_x_px"], row["td_x1_y_px"] = ax.x1, ay.x1
-            row["td_x2_x_px_s"], row["td_x2_y_px_s"] = ax.x2, ay.x2
-            row["eso_z1_x_px"], row["eso_z1_y_px"] = ax.z1, ay.z1
-            row["eso_z2_x_px_s"], row["eso_z2_y_px_s"] = ax.z2, ay.z2
-            row["u_x_mm_s"], row["u_y_mm_s"] = controller.u_mm_s
+            row.update(controller.law.estimates())
+            controls = controller.u_mm_s
+            if controls is not None:
+                row["u_x_mm_s"], row["u_y_mm_s"] = controls
             row["stale"] = 1 if controller.stale else 0
         command = outcome.command
         if command is not None:

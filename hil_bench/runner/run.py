@@ -22,6 +22,7 @@ from drivers.base import Driver
 from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
+from hil_bench.controllers.adrc_law import AdrcLaw
 from hil_bench.controllers.pairing import AxisPairing, default_pairing
 from hil_bench.controllers.probe import DirectionProbe
 from hil_bench.errors import ConfigError, LinkError, ScenarioError
@@ -134,10 +135,9 @@ def run_scenario(
         probe = ProbeUse(
             DirectionProbe(spec.period_s, spec.probe_plan),
             mode="decouple" if spec.decouple == "probe" else "pairing",
-            j_hat=spec.j_hat == "probe",
         )
     controller = EyeHandController(
-        params,
+        AdrcLaw(params, spec.period_s, j_hat_from_probe=spec.j_hat == "probe"),
         spec.period_s,
         None if probe is not None else scenario_pairing(scenario),
         spec.stale_policy,
@@ -247,6 +247,7 @@ def run_scenario(
 def _probe_meta(controller: EyeHandController) -> dict[str, Any]:
     """What the probe measured and chose, for meta.json (its ticks are in run.csv)."""
     result = controller.probe_result
+    law = controller.law
     if result is None:
         return {"finished": False}
     pairing = controller.pairing
@@ -263,7 +264,7 @@ def _probe_meta(controller: EyeHandController) -> dict[str, Any]:
         "axes": list(result.axes),
         "response_px_per_mm": [list(row) for row in result.response_px_per_mm],
         "noise_px": result.noise_px,
-        "j_hat": [controller.adrc.x.j_hat, controller.adrc.y.j_hat],
+        **({"j_hat": list(law.j_hat)} if isinstance(law, AdrcLaw) else {}),
         **chosen,
     }
 

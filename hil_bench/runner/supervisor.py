@@ -52,39 +52,45 @@ from hil_bench.types import PixelXY, RobotStatus, Vector3
 __all__ = ["Supervisor", "link_stop", "stop_robot"]
 
 _EDGE = 3  # samples averaged at each end of a window (the image noise is per sample)
-_AT_LIMIT = 1.0 - 1e-9  # |u| at least this fraction of u_max is saturated
 _CHECK_EVERY = 5  # the window rules look every this many fresh samples
 _isfinite = math.isfinite
 _LIMIT = int(RobotStatus.LIMIT_ACTIVE)
 _BAD_STATUS = RobotStatus.WATCHDOG_STOP | RobotStatus.FAULT
 
 
-# one fresh sample: (hand x, hand y, target x, target y, error, u_x, u_y, |U|)
-_Sample = tuple[float, float, float, float, float, float, float, float]
+# one fresh sample: (hand x, hand y, target x, target y, error, the image velocity the
+# controller expects from its command x, y (px/s), the command U x, y, z (mm/s))
+_Sample = tuple[float, float, float, float, float, float, float, float, float, float]
+_FIELDS = 10
 
 
 class _Window:
-    """The last ``n + 1`` fresh samples, with running sums of the controls (O(1) a tick)."""
+    """The last ``n + 1`` fresh samples, with running sums of the expected image velocity
+    and of the command (O(1) a tick)."""
 
-    __slots__ = ("items", "size", "sum_speed", "sum_ux", "sum_uy")
+    __slots__ = ("items", "size", "sum_px_x", "sum_px_y", "sum_vx", "sum_vy", "sum_vz")
 
     def __init__(self, n: int) -> None:
         self.items: deque[_Sample] = deque()
         self.size = n + 1
-        self.sum_ux = self.sum_uy = self.sum_speed = 0.0
+        self.sum_px_x = self.sum_px_y = self.sum_vx = self.sum_vy = self.sum_vz = 0.0
 
     def push(self, sample: _Sample) -> bool:
         """Add ``sample``; True once the window is full."""
         items = self.items
         items.append(sample)
-        self.sum_ux += sample[5]
-        self.sum_uy += sample[6]
-        self.sum_speed += sample[7]
+        self.sum_px_x += sample[5]
+        self.sum_px_y += sample[6]
+        self.sum_vx += sample[7]
+        self.sum_vy += sample[8]
+        self.sum_vz += sample[9]
         if len(items) > self.size:
             old = items.popleft()
-            self.sum_ux -= old[5]
-            self.sum_uy -= old[6]
-            self.sum_speed -= old[7]
+            self.sum_px_x -= old[5]
+            self.sum_px_y -= old[6]
+            self.sum_vx -= old[7]
+            self.sum_vy -= old[8]
+            self.sum_vz -= old[9]
         return len(items) == self.size
 
     def ends(self) -> tuple[_Sample, _Sample]:
@@ -92,8 +98,8 @@ class _Window:
         items = self.items
         a, b, c, x, y, z = items[0], items[1], items[2], items[-3], items[-2], items[-1]
         k = 1.0 / _EDGE
-        first = tuple((a[i] + b[i] + c[i]) * k for i in range(8))
-        last = tuple((x[i] + y[i] + z[i]) * k for i in range(8))
+        first = tuple((a[i] + b[i] + c[i]) * k for i in range(_FIELDS))
+        last = tuple((x[i] + y[i] + z[i]) * k for i in range(_FIELDS))
         return first, last  # type: ignore[return-value]
 
 
@@ -102,7 +108,7 @@ class Supervisor:
 
     Args:
         spec: the ``[supervise]`` limits.
-        controller: the run's controller (its ADRC's gains and saturation, its last u).
+        controller: the run's controller (its law's expected image motion and limit).
         period_s: the sampling period ``h``, s.
         realtime: whether the loop runs in real time (the plant-lag rule).
         threshold_stop: the run's own stop condition (checked after the rules), or None.
@@ -122,9 +128,6 @@ class Supervisor:
         self.period_s = period_s
         self.realtime = realtime
         self.threshold_stop = threshold_stop
-        adrc = controller.adrc
-        self._j_sign = (math.copysign(1.0, adrc.x.j_hat), math.copysign(1.0, adrc.y.j_hat))
-        self._u_max = (adrc.x.u_max, adrc.y.u_max)
         direction_n = max(2 * _EDGE, round(spec.direction_window_s / period_s))
         stall_n = max(2 * _EDGE, round(spec.stall_s / period_s))
         self._direction = _Window(direction_n)
@@ -248,11 +251,8 @@ class Supervisor:
     def _check_control(self, velocity: Vector3, obs: Observation, tick: Tick) -> None:
         spec, h = self.spec, self.period_s
         controller = self.controller
-        u_x, u_y = controller.u_mm_s
-        max_x, max_y = self._u_max
-        at_limit = (max_x is not None and abs(u_x) >= max_x * _AT_LIMIT) or (
-            max_y is not None and abs(u_y) >= max_y * _AT_LIMIT
-        )
+        law = controller.law
+        at_limit = law.at_limit
         limited = obs.robot_state is not None and self._limited
         if at_limit or limited:
             self._saturated += 1
@@ -260,10 +260,11 @@ class Supervisor:
                 what = (
                     "the control at its saturation limit" if at_limit else "the plant limiting it"
                 )
+                vx, vy, vz = velocity
                 raise RunStopped(
                     "saturated",
-                    f"{what} for {self._saturated * h:.2f} s (u = ({u_x:.1f}, {u_y:.1f}) mm/s; "
-                    f"limit supervise.saturated_s = {spec.saturated_s} s)",
+                    f"{what} for {self._saturated * h:.2f} s (command ({vx:.1f}, {vy:.1f}, "
+                    f"{vz:.1f}) mm/s; limit supervise.saturated_s = {spec.saturated_s} s)",
                 )
         else:
             self._saturated = 0
@@ -272,7 +273,9 @@ class Supervisor:
             return
         hx, hy = hand
         tx, ty = target
-        sample = (hx, hy, tx, ty, math.hypot(tx - hx, ty - hy), u_x, u_y, math.hypot(*velocity))
+        px_x, px_y = law.predicted_px_s(velocity)
+        vx, vy, vz = velocity
+        sample = (hx, hy, tx, ty, math.hypot(tx - hx, ty - hy), px_x, px_y, vx, vy, vz)
         self._pushed += 1
         check = self._pushed % _CHECK_EVERY == 0  # the window rules look every 5th sample
         direction_full = self._direction.push(sample)
@@ -286,15 +289,15 @@ class Supervisor:
         window, limit_px = self._direction, self.spec.direction_px
         n = len(window.items)
         first, last = window.ends()
-        for axis, name, u_sum in ((0, "x", window.sum_ux), (1, "y", window.sum_uy)):
-            expected = self._j_sign[axis] * u_sum
+        for axis, name, expected in ((0, "x", window.sum_px_x), (1, "y", window.sum_px_y)):
             moved = last[axis] - first[axis]
             if expected != 0.0 and math.copysign(1.0, expected) * moved < -limit_px:
                 raise RunStopped(
                     "wrong_direction",
                     f"image {name}: the hand moved {moved:+.1f} px over "
-                    f"{self.spec.direction_window_s} s against the command (mean u_{name} "
-                    f"{u_sum / n:+.1f} mm/s) at sample {tick.index}: a wrong control direction "
+                    f"{self.spec.direction_window_s} s against the command (the controller "
+                    f"expected {expected / n:+.1f} px/s on image {name}) at sample "
+                    f"{tick.index}: a wrong control direction "
                     f"(limit supervise.direction_px = {limit_px} px)",
                 )
         error0, error1 = first[4], last[4]
@@ -312,7 +315,7 @@ class Supervisor:
         # the net command over the window: a command that only jitters about a hand
         # already at its target (image noise) has none, a hand held at a limit has
         n = len(window.items)
-        speed = math.hypot(window.sum_ux / n, window.sum_uy / n)
+        speed = math.hypot(window.sum_vx / n, window.sum_vy / n, window.sum_vz / n)
         if speed <= spec.stall_mm_s:
             return
         first, last = window.ends()

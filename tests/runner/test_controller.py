@@ -9,6 +9,7 @@ from drivers.types import Observation, PixelXY, Truth
 from hil_bench.adrc import ControllerParams, ImageSpaceADRC
 from hil_bench.adrc.presets import controller_preset
 from hil_bench.controllers import AxisPairing
+from hil_bench.controllers.adrc_law import AdrcLaw
 from hil_bench.errors import ConfigError
 from hil_bench.runner.controller import EyeHandController, StalePolicy
 from hil_bench.runtime.loop import Tick
@@ -35,12 +36,12 @@ def _obs(seq: int, hand: PixelXY | None = HAND, target: PixelXY | None = TARGET)
 def _controller(
     policy: StalePolicy = "zero", pairing: AxisPairing | None = None
 ) -> EyeHandController:
-    return EyeHandController(_params(), H, pairing or AxisPairing(), policy)
+    return EyeHandController(AdrcLaw(_params(), H), H, pairing or AxisPairing(), policy)
 
 
 def test_a_bad_stale_policy_is_refused() -> None:
     with pytest.raises(ConfigError, match=r"stale_policy = 'freeze'.*'zero' or 'hold'"):
-        EyeHandController(_params(), H, AxisPairing(), "freeze")  # type: ignore[arg-type]
+        EyeHandController(AdrcLaw(_params(), H), H, AxisPairing(), "freeze")  # type: ignore[arg-type]
 
 
 def test_a_good_observation_steps_the_adrc_and_the_pairing_maps_u_to_the_velocity() -> None:
@@ -69,7 +70,7 @@ def test_a_missing_feature_under_zero_sends_zero_and_tells_the_eso_zero_was_appl
     controller = _controller("zero")
     moving = controller.control(_obs(0), _tick(0))
     assert any(abs(v) > 1.0 for v in moving)
-    x1_before, z1_before = controller.adrc.x.x1, controller.adrc.x.z1
+    x1_before, z1_before = controller.law.adrc.x.x1, controller.law.adrc.x.z1
 
     velocity = controller.control(_obs(1, hand=hand, target=target), _tick(1))
 
@@ -80,9 +81,9 @@ def test_a_missing_feature_under_zero_sends_zero_and_tells_the_eso_zero_was_appl
     assert controller.stale is False
     assert controller.stale_ticks == 0
     # the ADRC was not stepped ...
-    assert (controller.adrc.x.x1, controller.adrc.x.z1) == (x1_before, z1_before)
+    assert (controller.law.adrc.x.x1, controller.law.adrc.x.z1) == (x1_before, z1_before)
     # ... and its ESO will integrate the zero that was applied, not the last output
-    assert (controller.adrc.x.u, controller.adrc.y.u) == (0.0, 0.0)
+    assert (controller.law.adrc.x.u, controller.law.adrc.y.u) == (0.0, 0.0)
 
 
 def test_after_a_zeroed_tick_the_next_step_is_the_one_of_an_adrc_fed_zero() -> None:
@@ -102,13 +103,16 @@ def test_a_missing_target_under_hold_sends_the_last_velocity_again() -> None:
     controller = _controller("hold", pairing=PAPER)
     moving = controller.control(_obs(0), _tick(0))
     u_before = controller.u_mm_s
-    applied_before = (controller.adrc.x.u, controller.adrc.y.u)
+    applied_before = (controller.law.adrc.x.u, controller.law.adrc.y.u)
 
     held = [controller.control(_obs(k, target=None), _tick(k)) for k in (1, 2, 3)]
 
     assert held == [moving] * 3
     assert controller.u_mm_s == u_before
-    assert (controller.adrc.x.u, controller.adrc.y.u) == applied_before  # still being applied
+    assert (
+        controller.law.adrc.x.u,
+        controller.law.adrc.y.u,
+    ) == applied_before  # still being applied
     assert controller.held is True
     assert controller.held_ticks == 3
 
@@ -123,7 +127,7 @@ def test_hold_before_any_good_observation_sends_zero() -> None:
 def test_a_repeated_seq_counts_as_stale_and_holds(policy: StalePolicy) -> None:
     controller = _controller(policy)
     first = controller.control(_obs(5), _tick(0))
-    x1_before = controller.adrc.x.x1
+    x1_before = controller.law.adrc.x.x1
 
     again = controller.control(_obs(5, hand=(50.0, -20.0)), _tick(1))  # same seq, new data
 
@@ -131,7 +135,7 @@ def test_a_repeated_seq_counts_as_stale_and_holds(policy: StalePolicy) -> None:
     assert controller.held is True
     assert controller.stale_ticks == 1
     assert controller.held_ticks == 1
-    assert controller.adrc.x.x1 == x1_before  # the new-looking data was not used
+    assert controller.law.adrc.x.x1 == x1_before  # the new-looking data was not used
     assert again == ((0.0, 0.0, 0.0) if policy == "zero" else first)
 
 

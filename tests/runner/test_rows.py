@@ -9,6 +9,7 @@ import pytest
 from drivers.types import Observation, Truth
 from hil_bench.adrc.presets import controller_preset
 from hil_bench.controllers import AxisPairing
+from hil_bench.controllers.adrc_law import AdrcLaw
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.rows import RowBuilder
 from hil_bench.runtime.loop import Tick, TickOutcome
@@ -19,7 +20,7 @@ _TICK = Tick(0, 0, 0.0, 0.02, 0.02)
 
 
 def _row(truth: Truth) -> dict[str, object]:
-    controller = EyeHandController(controller_preset("table1"), 0.02, AxisPairing())
+    controller = EyeHandController(AdrcLaw(controller_preset("table1"), 0.02), 0.02, AxisPairing())
     obs = Observation(seq=0, stamp_s=0.0, hand_px=(10.0, 0.0), target_px=(100.4, -0.3), truth=truth)
     return RowBuilder(controller).row(TickOutcome(_TICK, obs, None, _TIMING, final=True))
 

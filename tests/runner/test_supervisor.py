@@ -14,6 +14,7 @@ from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation, RobotState
 from hil_bench.adrc.presets import controller_preset
 from hil_bench.controllers import AxisPairing
+from hil_bench.controllers.adrc_law import AdrcLaw
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.supervisor import Supervisor
 from hil_bench.runtime.loop import FixedPeriodLoop, RunStopped, StopReason, Tick
@@ -134,12 +135,12 @@ class _ScriptedController(EyeHandController):
     """An EyeHandController whose velocity is scripted (u = the first two components)."""
 
     def __init__(self, velocities: list[tuple[float, float, float]]) -> None:
-        super().__init__(controller_preset("table1"), H_S, AxisPairing())
+        super().__init__(AdrcLaw(controller_preset("table1"), H_S), H_S, AxisPairing())
         self._velocities = iter(velocities)
 
     def control(self, obs: Observation, tick: Tick) -> tuple[float, float, float]:
         velocity = next(self._velocities)
-        self.u_mm_s, self.held = (velocity[0], velocity[1]), False
+        self.held = False
         return velocity
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from drivers.types import Observation
+from hil_bench.controllers.adrc_law import AdrcLaw
 from hil_bench.controllers.pairing import AxisPairing
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runner.run import controller_params
@@ -23,13 +24,12 @@ class Scripted(EyeHandController):
     """A controller whose controls follow a script, tick by tick."""
 
     def __init__(self, controls: list[tuple[float, float]]) -> None:
-        super().__init__(controller_params(SCENARIO), PERIOD_S, AxisPairing())
+        super().__init__(AdrcLaw(controller_params(SCENARIO), PERIOD_S), PERIOD_S, AxisPairing())
         self.controls = controls
 
     def control(self, obs: Observation, tick: Tick) -> Vector3:
-        self.u_mm_s = self.controls[tick.index]
         self.held = False
-        self.last_velocity_mm_s = self.pairing.to_robot_velocity_mm_s(*self.u_mm_s)
+        self.last_velocity_mm_s = self.pairing.to_robot_velocity_mm_s(*self.controls[tick.index])
         return self.last_velocity_mm_s
 
 
