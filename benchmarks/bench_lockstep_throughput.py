@@ -51,7 +51,10 @@ def run_once(mode: str, duration_s: float) -> float:
     from hil_bench.runner import run_scenario
     from hil_bench.scenarios import load_scenario
 
-    scenario, path = load_scenario("paper-static", [*MODES[mode], f"run.duration_s={duration_s}"])
+    # the preset pairing: the same ticks as before the probe was the default (every tick
+    # is the approach's, so duration / wall is the loop's speed)
+    overrides = [*MODES[mode], 'controller.pairing="preset"', f"run.duration_s={duration_s}"]
+    scenario, path = load_scenario("paper-static", overrides)
     with tempfile.TemporaryDirectory() as tmp:
         result = run_scenario(scenario, Path(tmp) / "run", base_dir=path.parent, figures=False)
     return duration_s / result.wall_s

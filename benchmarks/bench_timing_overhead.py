@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 from drivers.registry import default_registry
+from hil_bench.controllers.adrc_law import AdrcLaw
 from hil_bench.runner import EyeHandController, run_scenario
 from hil_bench.runner.drivers import driver_context
 from hil_bench.runner.run import controller_params, scenario_pairing
@@ -39,9 +40,11 @@ PERIOD_S = 0.02
 
 
 def _bare_loop_s(ticks: int) -> float:
-    scenario, _ = load_scenario("paper-static", ["run.driver=loopback"])
+    scenario, _ = load_scenario(
+        "paper-static", ["run.driver=loopback", 'controller.pairing="preset"']
+    )
     controller = EyeHandController(
-        controller_params(scenario), PERIOD_S, scenario_pairing(scenario)
+        AdrcLaw(controller_params(scenario), PERIOD_S), PERIOD_S, scenario_pairing(scenario)
     )
     driver = default_registry().create("loopback", driver_context(scenario))
     with driver:
@@ -55,7 +58,12 @@ def _bare_loop_s(ticks: int) -> float:
 
 def _full_run_s(ticks: int, out: Path) -> tuple[float, float]:
     scenario, _ = load_scenario(
-        "paper-static", ["run.driver=loopback", f"run.duration_s={ticks * PERIOD_S}"]
+        "paper-static",
+        [
+            "run.driver=loopback",
+            'controller.pairing="preset"',
+            f"run.duration_s={ticks * PERIOD_S}",
+        ],
     )
     result = run_scenario(scenario, out, figures=False)
     started = time.perf_counter()

@@ -18,7 +18,8 @@ is how the hand's image moves per mm along robot axis ``k``) and picks:
 It refuses (:class:`ProbeError`, with the reason) when the hand is not seen, when a
 displacement is below ``_SNR`` times the noise measured at rest, when the hand's image
 still moves during the rests after the moves (frames that lag the commands by more
-than ``settle_ticks``: the rests' fitted drifts fail a chi-square test at 0.1 %), when
+than ``settle_ticks``: the rests' fitted drifts fail an F test at 0.1 %, which assumes
+white image noise), when
 the response
 is near-singular (the robot axes move the hand along nearly the same image line),
 or, for a pairing, when an image axis responds to the other robot axis with more than
@@ -76,9 +77,9 @@ class ProbePlan:
     def __post_init__(self) -> None:
         if not (self.step_mm > 0 and self.speed_mm_s > 0):
             raise ProbeError("bad_plan", "probe step_mm and speed_mm_s must be > 0")
-        if self.settle_ticks < 0 or self.average_ticks < 2 or len(set(self.axes)) < 2:
+        if self.settle_ticks < 0 or self.average_ticks < 3 or len(set(self.axes)) < 2:
             raise ProbeError(
-                "bad_plan", "a probe needs settle_ticks >= 0, average_ticks >= 2, two axes"
+                "bad_plan", "a probe needs settle_ticks >= 0, average_ticks >= 3, two axes"
             )
 
 

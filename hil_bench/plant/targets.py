@@ -80,22 +80,27 @@ class JumpTarget:
         return np.array(current, dtype=np.float64)
 
 
-@dataclass(frozen=True)
 class StartingAt:
-    """``path`` started late: held at its start until ``start_s`` (sample
-    ``start_sample``), then followed on its own time and sample count from there.
+    """``path`` started late: held at its start until plant time ``start_s``, then
+    followed on its own time and sample count from there (its sample 0 is the plant's
+    first sample at or after ``start_s``, whatever the plant counts samples by: loop
+    ticks in lockstep, servo cycles in real time).
 
     A scenario's scripted target starts with the approach, after the probe's moves.
     """
 
-    path: TargetPath
-    start_s: float
-    start_sample: int
+    def __init__(self, path: TargetPath, start_s: float) -> None:
+        self.path = path
+        self.start_s = start_s
+        self._origin: int | None = None
 
     def image_px(self, t_s: float, sample_index: int) -> FloatArray:
-        return self.path.image_px(
-            max(0.0, t_s - self.start_s), max(0, sample_index - self.start_sample)
-        )
+        if t_s < self.start_s - 1e-9:  # (a plant reset back to time 0 starts it again)
+            self._origin = None
+            return self.path.image_px(0.0, 0)
+        if self._origin is None or sample_index < self._origin:
+            self._origin = sample_index
+        return self.path.image_px(max(0.0, t_s - self.start_s), sample_index - self._origin)
 
 
 @dataclass(frozen=True)

@@ -86,6 +86,8 @@ class EyeHandController:
         self.stale_ticks = 0
         #: whether the last tick held (True) or stepped the law (False)
         self.held = False
+        #: whether the last tick's velocity was one of the probe's moves
+        self.probe_move = False
         #: whether the last tick's observation was stale
         self.stale = False
         self._newest_seq = -1
@@ -96,9 +98,10 @@ class EyeHandController:
     def u_mm_s(self) -> tuple[float, float] | None:
         """The two image-axis controls (mm/s) of the last tick, for a law that has them
         (zero during the probe); None for a law that commands the hand directly."""
-        if self._probe is not None:
-            return (0.0, 0.0)
-        return self.law.controls_mm_s
+        controls = self.law.controls_mm_s
+        if self._probe is not None or self.probe_move:
+            return None if controls is None else (0.0, 0.0)
+        return controls
 
     @property
     def probing(self) -> bool:
@@ -150,9 +153,10 @@ class EyeHandController:
         if self._probe is not None:
             velocity = self._probe_tick(obs)
             if velocity is not None:
-                self.held, self.stale = False, False
+                self.held, self.stale, self.probe_move = False, False, True
                 self.last_velocity_mm_s = velocity
                 return velocity
+        self.probe_move = False
         hand, target = obs.hand_px, obs.target_px
         self.stale = stale = obs.seq <= self._newest_seq
         if stale:

@@ -116,8 +116,13 @@ class RowBuilder:
             if true_target is not None:
                 row["true_ref_x_px"], row["true_ref_y_px"] = true_target
                 row["true_error_px"] = math.dist(truth.hand_px_true, true_target)
-            disturbance = controller.law.true_disturbance_px_s(
-                truth.jacobian_px_per_mm, truth.applied_velocity_mm_s
+            # (the probe's moves: no law ran, so no disturbance it should have estimated)
+            disturbance = (
+                None
+                if controller.probe_move
+                else controller.law.true_disturbance_px_s(
+                    truth.jacobian_px_per_mm, truth.applied_velocity_mm_s
+                )
             )
             if disturbance is not None:
                 row["dist_true_x_px_s"], row["dist_true_y_px_s"] = disturbance
@@ -131,7 +136,8 @@ class RowBuilder:
                 )
         self._applied(obs, row)
         if not outcome.final:
-            row.update(controller.law.estimates())
+            if not controller.probe_move:
+                row.update(controller.law.estimates())
             controls = controller.u_mm_s
             if controls is not None:
                 row["u_x_mm_s"], row["u_y_mm_s"] = controls

@@ -23,6 +23,7 @@ from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
 from hil_bench.controllers.adrc_law import AdrcLaw
+from hil_bench.controllers.kinds import build_law
 from hil_bench.controllers.pairing import AxisPairing, default_pairing
 from hil_bench.controllers.probe import DirectionProbe
 from hil_bench.errors import ConfigError, LinkError, ScenarioError
@@ -136,8 +137,15 @@ def run_scenario(
             DirectionProbe(spec.period_s, spec.probe_plan),
             mode="decouple" if spec.decouple == "probe" else "pairing",
         )
+    law = build_law(
+        spec.kind,
+        spec.period_s,
+        adrc=params,
+        params=None if spec.kind == "adrc" else spec.baseline_params(),
+        j_hat_from_probe=spec.j_hat == "probe",
+    )
     controller = EyeHandController(
-        AdrcLaw(params, spec.period_s, j_hat_from_probe=spec.j_hat == "probe"),
+        law,
         spec.period_s,
         None if probe is not None else scenario_pairing(scenario),
         spec.stale_policy,
@@ -166,7 +174,8 @@ def run_scenario(
         raise
     meta: dict[str, Any] = {
         "scenario": scenario.model_dump(mode="json"),
-        "controller_params": params.to_dict(),
+        **({"controller_params": params.to_dict()} if spec.kind == "adrc" else {}),
+        "controller": law.describe(),
         "pairing": "probe" if controller.probing else list(controller.pairing.names()),
         "observation_mode": run.mode,
         "camera_mode": _camera_mode(driver, run.mode),

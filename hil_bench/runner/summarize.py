@@ -33,8 +33,15 @@ def summarize_run_dir(run_dir: str | Path, *, figures: bool = True) -> RunResult
         if not needed.is_file():
             raise ConfigError(f"{out}: no {needed.name}; is it a hil-bench run folder?")
     meta = read_run_meta(out)
+    scenario_table = meta.get("scenario")
+    controller = scenario_table.get("controller") if isinstance(scenario_table, dict) else None
+    if isinstance(controller, dict) and controller.get("pairing") == "auto":
+        # a run from before the probe was the default: "auto" meant the preset's pairing
+        # for a camera preset and the probe for a camera table
+        camera = scenario_table.get("plant", {}).get("camera")  # type: ignore[union-attr]
+        controller["pairing"] = "preset" if isinstance(camera, str) else "probe"
     try:
-        scenario = Scenario.model_validate(meta.get("scenario"))
+        scenario = Scenario.model_validate(scenario_table)
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"])

@@ -152,7 +152,9 @@ class Supervisor:
         answer."""
         if self.spec.enabled:
             self._check_observation(obs, tick)
-        return self.threshold_stop is not None and self.threshold_stop(obs, tick)
+        if self.threshold_stop is None or self.controller.probing:  # the approach's rule
+            return False
+        return self.threshold_stop(obs, tick)
 
     def control(self, obs: Observation, tick: Tick) -> Vector3:
         """The control stage: the controller's velocity, checked before it is sent."""

@@ -50,7 +50,7 @@ def plant_config_from_scenario(scenario: Scenario, base_dir: Path | None = None)
     plant = scenario.plant
     target = target_path_from_spec(plant, base_dir)
     if scenario.controller.probes:  # the target's script starts with the approach
-        target = StartingAt(target, scenario.approach_start_s, scenario.controller.probe_ticks)
+        target = StartingAt(target, scenario.approach_start_s)
     return PlantConfig(
         robot=plant.robot,
         camera=plant.camera_model(),

@@ -32,6 +32,8 @@ from pydantic import (
     model_validator,
 )
 
+from hil_bench.controllers.kinds import BASELINE_PARAMS, law_params
+from hil_bench.controllers.law import LawParams
 from hil_bench.controllers.probe import DirectionProbe, ProbePlan
 from hil_bench.errors import ConfigError
 from hil_bench.scenarios.judging import ExpectSpec, SuiteSpec, SuperviseSpec
@@ -313,7 +315,7 @@ class ProbeSpec(_Strict):
     step_mm: PositiveFloat = 20.0
     speed_mm_s: PositiveFloat = 200.0
     settle_ticks: Annotated[int, Field(ge=0)] = 5
-    average_ticks: Annotated[int, Field(ge=2)] = 4
+    average_ticks: Annotated[int, Field(ge=3)] = 4
     axes: list[Literal["x", "y", "z"]] = Field(default=["x", "y"], min_length=2, max_length=3)
     """The robot axes the probe moves along, and a pairing may drive (add ``"z"`` for a
     camera that sees the quill's motion better than one of the plane's)."""
@@ -329,6 +331,17 @@ class ProbeSpec(_Strict):
 class ControllerSpec(_Strict):
     """The controller half."""
 
+    kind: Literal[
+        "adrc", "ladrc", "pid", "broyden", "broyden_dynamic", "kalman", "true_jacobian"
+    ] = "adrc"
+    """Which controller (docs/baselines.md): the paper's ADRC, or a baseline with its own
+    parameter table of that name (``[controller.pid]``)."""
+    ladrc: dict[str, Any] | None = None
+    pid: dict[str, Any] | None = None
+    broyden: dict[str, Any] | None = None
+    broyden_dynamic: dict[str, Any] | None = None
+    kalman: dict[str, Any] | None = None
+    true_jacobian: dict[str, Any] | None = None
     preset: str = "table1"
     presets_file: str | None = None
     x: dict[str, Any] | None = None
@@ -347,6 +360,31 @@ class ControllerSpec(_Strict):
     probe: ProbeSpec = ProbeSpec()
     u_max_mm_s: PositiveFloat | None = None
     stale_policy: Literal["hold", "zero"] = "zero"
+
+    @field_validator("pairing", mode="before")
+    @classmethod
+    def _no_auto(cls, value: Any) -> Any:
+        if value == "auto":
+            raise ValueError(
+                '"auto" is no longer a pairing: the probe ("probe") is the default for every '
+                'camera; "preset" is the camera preset\'s calibrated pairing'
+            )
+        return value
+
+    @model_validator(mode="after")
+    def _baseline_tables(self) -> ControllerSpec:
+        for kind in BASELINE_PARAMS:
+            table = getattr(self, kind)
+            if table is not None:
+                try:
+                    law_params(kind, table, f"controller.{kind}")
+                except ConfigError as exc:
+                    raise ValueError(str(exc)) from None
+        return self
+
+    def baseline_params(self) -> LawParams:
+        """The chosen baseline's parameters (its table over the defaults)."""
+        return law_params(self.kind, getattr(self, self.kind), f"controller.{self.kind}")
 
     @model_validator(mode="after")
     def _probe_options(self) -> ControllerSpec:

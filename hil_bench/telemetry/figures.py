@@ -159,9 +159,15 @@ def _eso_dist(ax: Axes, run: _Run, axis: str, title: str) -> None:
 
 
 def _trajectory(ax: Axes, run: _Run, title: str) -> None:
-    """Image-plane paths, x right and y up, start (o) and end (s) marked."""
-    few = run.n <= _ANNOTATE_MAX_SAMPLES
+    """Image-plane paths of the approach, x right and y up, start (o) and end (s)
+    marked; the hand's path over a probe before it in grey."""
+    sample = run.get("sample")
+    approach = sample >= 0 if sample is not None else np.ones(run.n, dtype=bool)
+    few = int(np.count_nonzero(approach)) <= _ANNOTATE_MAX_SAMPLES
     drawn = False
+    probe_x, probe_y = run.get("hand_x_px"), run.get("hand_y_px")
+    if probe_x is not None and probe_y is not None and not approach.all():
+        ax.plot(probe_x[~approach], probe_y[~approach], color="0.7", linewidth=0.6, label="probe")
     paths = (
         ("ref", "target p*", "C0", "x"),
         ("hand", "hand p", "C1", "o"),
@@ -171,6 +177,7 @@ def _trajectory(ax: Axes, run: _Run, title: str) -> None:
         x, y = run.get(f"{prefix}_x_px"), run.get(f"{prefix}_y_px")
         if x is None or y is None:
             continue
+        x, y, numbers = x[approach], y[approach], run.x[approach]
         dashed = prefix.startswith("true")
         ax.plot(
             x,
@@ -184,13 +191,15 @@ def _trajectory(ax: Axes, run: _Run, title: str) -> None:
             zorder=3 if prefix == "ref" else 2,  # the target stays visible over a noisy hand
         )
         ok = np.flatnonzero(np.isfinite(x) & np.isfinite(y))
+        if not ok.size:
+            continue
         if not dashed:
             ax.plot(x[ok[0]], y[ok[0]], "o", color=color, markersize=8, fillstyle="none")
             ax.plot(x[ok[-1]], y[ok[-1]], "s", color=color, markersize=8, fillstyle="none")
         if few and prefix == "hand":
             for k in ok:
                 ax.annotate(
-                    str(int(run.x[k])) if run.x_label == "sample" else str(k),
+                    str(int(numbers[k])) if run.x_label == "sample" else str(k),
                     (x[k], y[k]),
                     fontsize=6,
                     xytext=(3, 3),

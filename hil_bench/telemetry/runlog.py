@@ -88,6 +88,9 @@ RUN_LOG_COLUMNS: Final[tuple[str, ...]] = (
     "applied_s",
     "e2e_latency_s",
     "lost_commands",
+    # a law's image-Jacobian estimate and the plant's true one (docs/baselines.md)
+    *(f"jhat_{i}{r}_px_per_mm" for i in "xy" for r in "xyz"),
+    *(f"true_j_{i}{r}_px_per_mm" for i in "xy" for r in "xyz"),
 )
 
 #: One cell of a row: a number, a string, or ``None`` for an empty cell.

@@ -212,9 +212,9 @@ def summarize_run(
         for c in (_column(columns, "u_x_mm_s", n), _column(columns, "u_y_mm_s", n))
         if c is not None
     ]
-    peak_u = _stat(np.abs(np.concatenate(u)), "max") if u else None
+    peak_u = _stat(np.abs(np.concatenate([c[approach] for c in u])), "max") if u else None
     cmd = [_column(columns, f"cmd_v{a}_mm_s", n) for a in "xyz"]
-    cmd_parts = [np.nan_to_num(c) for c in cmd if c is not None]
+    cmd_parts = [np.nan_to_num(c[approach]) for c in cmd if c is not None]
     peak_cmd = _stat(np.sqrt(sum(c * c for c in cmd_parts)), "max") if cmd_parts else None
 
     period = _column(columns, "period_s", n)

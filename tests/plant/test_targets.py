@@ -31,11 +31,16 @@ def test_circle_follows_eq_42() -> None:
 
 def test_a_path_started_late_holds_its_start_then_runs_on_its_own_clock() -> None:
     # a scenario's target starts with the approach, after the probe's 65 ticks
-    late = StartingAt(JumpTarget(), start_s=1.3, start_sample=65)
+    late = StartingAt(JumpTarget(), start_s=1.3)
     assert_allclose(late.image_px(0.0, 0), [113.0, 108.0])
+    assert_allclose(late.image_px(1.3, 65), [113.0, 108.0])  # its sample 0: the plant's 65
     assert_allclose(late.image_px(1.3 + 9 * 0.02, 65 + 9), [113.0, 108.0])
     assert_allclose(late.image_px(1.3 + 10 * 0.02, 65 + 10), [184.0, 212.0])
-    circle = StartingAt(CircleTarget(), start_s=1.3, start_sample=65)
+    # a plant counting servo cycles (real time): its samples count on from the start time
+    servo = StartingAt(JumpTarget(), start_s=1.3)
+    assert_allclose(servo.image_px(1.30, 81), [113.0, 108.0])
+    assert_allclose(servo.image_px(1.46, 91), [184.0, 212.0])
+    circle = StartingAt(CircleTarget(), start_s=1.3)
     assert_allclose(circle.image_px(0.5, 25), [0.0, 150.0], atol=1e-12)  # held at (0, 150)
     assert_allclose(circle.image_px(1.3 + 2.0, 165), CircleTarget().image_px(2.0, 100))
 

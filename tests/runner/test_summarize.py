@@ -24,6 +24,18 @@ def test_a_finished_run_summarizes_to_the_same_numbers(tmp_path: Path) -> None:
     assert again.exit_code == result.exit_code == 0
 
 
+def test_a_run_from_before_the_probe_default_still_summarizes(tmp_path: Path) -> None:
+    import json
+
+    result, _ = run_shipped("paper-static", tmp_path, ('controller.pairing="preset"',))
+    meta_path = tmp_path / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["scenario"]["controller"]["pairing"] = "auto"  # what such a run's meta.json says
+    meta_path.write_text(json.dumps(meta))
+    again = summarize_run_dir(tmp_path, figures=False)
+    assert again.summary == result.summary
+
+
 _KILLED_RUN = """
 import os, sys
 from hil_bench.telemetry import runlog

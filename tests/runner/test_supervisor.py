@@ -288,3 +288,14 @@ def test_a_stop_commands_zero_velocity_then_disables_and_closes(tmp_path: Path) 
     assert result.stop is not None
     assert result.stop.reason == "wrong_direction"
     assert RecordingLoopback.log[-3:] == ["write (0.0, 0.0, 0.0)", "deactivate", "close"]
+
+
+def test_the_threshold_stop_waits_for_the_approach(tmp_path: Path) -> None:
+    # the target a few px from the hand: the probe's moves pass through the threshold,
+    # but only the approach may end the run there
+    result, columns = run_shipped(
+        "paper-experiment", tmp_path, ("plant.target.positions_px=[[22, 4], [22, 4]]",)
+    )
+    assert result.reason == "stop_condition"
+    assert columns["sample"][0] < 0
+    assert columns["sample"][-1] >= 0

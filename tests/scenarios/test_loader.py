@@ -191,3 +191,8 @@ def test_j_hat_from_the_probe_needs_the_probe() -> None:
         load_scenario("paper-static", ['controller.pairing="preset"', 'controller.j_hat="probe"'])
     probed, _ = load_scenario("paper-static", ['controller.j_hat="probe"'])
     assert probed.probes  # every scenario probes by default, so it may
+
+
+def test_the_old_auto_pairing_is_refused_saying_what_replaced_it() -> None:
+    with pytest.raises(ScenarioError, match=r'"auto" is no longer a pairing: the probe'):
+        load_scenario("paper-static", ['controller.pairing="auto"'])
