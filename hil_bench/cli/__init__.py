@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from hil_bench import __version__
 from hil_bench.errors import HilBenchError
 
-from . import adrc, plant, runs, suite
+from . import adrc, compare, plant, runs, suite
 
 __all__ = ["build_parser", "main"]
 
@@ -36,6 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     runs.add_scenarios(sub)
     runs.add_summarize(sub)
     suite.add_test(sub)
+    compare.add_compare(sub)
+    compare.add_tune(sub)
     adrc.add_presets(sub)
     adrc.add_period(sub)
     adrc.add_ideal(sub)

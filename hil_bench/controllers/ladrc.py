@@ -91,7 +91,7 @@ class LinearAdrcLaw(ControlLaw):
         self.axis_map: AxisMap = AxisPairing()
         self.period_s = 0.02
         self.b0 = (0.9, 0.9)
-        self._x = self._y = _AxisLadrc(params, 0.9, self.period_s)
+        self._x = self._y = _AxisLadrc(params, 0.9, 0.0)  # (the period comes with start)
         self._elapsed_s = 0.0
 
     def start(self, start: LawStart) -> None:
