@@ -353,7 +353,18 @@ def compare(
             as_completed(futures), total=len(futures), desc="compare", unit="run",
             disable=not progress,
         ):  # fmt: skip
-            rows[futures[future]] = future.result()
+            i = futures[future]
+            try:
+                rows[i] = future.result()
+            except Exception as exc:  # one cell's error is its row's failure; the rest go on
+                case, c, seed = cells[i]
+                rows[i] = {
+                    "case": case.name,
+                    "controller": c.name,
+                    "seed": seed,
+                    "success": False,
+                    "failure": f"error: {type(exc).__name__}: {exc}".splitlines()[0],
+                }
     finally:
         if own:
             pool.shutdown(wait=True, cancel_futures=True)

@@ -10,7 +10,7 @@ seeds of
 with ``ITAE = sum t_k |e_k| h`` (px s^2, the approach's true error, t from the
 approach's start), ``effort = sum |v_k|^2 h`` (mm^2/s, the commanded hand speed) and
 ``RHO = 0.01``: on ``paper-static`` the paper's ADRC (Table I) has ITAE 720-750 and
-effort 23 000, so the effort term is about a third of its cost. A run the supervisor
+effort 23 000, so the effort term is about a quarter of its cost. A run the supervisor
 stopped, or that did not settle inside the threshold, adds ``FAILED`` = 10 000. The
 calibrated reference (``true_jacobian``) is tuned for speed alone (``RHO = 0``): it
 stands for the best a full calibration buys. The gains are then frozen: no other case is

@@ -11,6 +11,7 @@ from hil_bench.cli import main
 from hil_bench.compare import (
     CSV_COLUMNS,
     TUNED_FILE,
+    _cell,
     compare,
     load_cases,
     load_controllers,
@@ -36,8 +37,9 @@ def test_compare_writes_the_table_and_plots_and_its_rows_are_the_direct_runs(
         controller = next(c for c in controllers if c.name == row["controller"])
         folder = tmp_path / "d" / f"{case.name}-{controller.name}-{row['seed']}"
         direct = run_cell(case, controller, int(row["seed"]), str(folder))
-        for key in ("success", "samples_to_threshold", "iae_px_s", "tail_rms_px"):
-            assert row[key] == str(direct[key]), (row["case"], row["controller"], key)
+        for key in CSV_COLUMNS:
+            if key != "out_dir":
+                assert row[key] == _cell(direct[key]), (row["case"], row["controller"], key)
     markdown = (tmp_path / "c" / "compare.md").read_text()
     assert "| static | adrc | 2/2 |" in markdown
 

@@ -34,6 +34,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from hil_bench.controllers.law import (
+    AxisMap,
     ControlLaw,
     FloatArray,
     LawParams,
@@ -42,6 +43,7 @@ from hil_bench.controllers.law import (
     clamp_speed,
     jacobian_columns,
 )
+from hil_bench.controllers.pairing import AxisPairing
 from hil_bench.errors import ConfigError
 from hil_bench.types import JacobianRows, PixelXY, Vector3
 
@@ -77,7 +79,8 @@ class BroydenParams(IbvsParams):
     min_motion_mm: float = 1.0
     """the hand displacement below which the Jacobian is not updated, mm."""
     p0_per_mm2: float = 0.01
-    """the initial (and largest per axis) inverse excitation of the RLS update, 1/mm^2."""
+    """the initial inverse excitation of the RLS update per axis, 1/mm^2 (the trace of P
+    is capped at n times it)."""
     target_filter_s: float = 0.1
     """the time constant of the target-velocity estimate (dynamic variant), s."""
 
@@ -125,6 +128,7 @@ class _Ibvs(ControlLaw):
         self.period_s = 0.0
         self.axes: tuple[int, ...] = (0, 1)
         self.j_hat: FloatArray = np.zeros((2, 2))
+        self.axis_map: AxisMap = AxisPairing()
         self._limited = False
         self._velocity: FloatArray = np.zeros(2)
         self._last_hand: FloatArray | None = None
@@ -135,6 +139,7 @@ class _Ibvs(ControlLaw):
 
     def start(self, start: LawStart) -> None:
         self.period_s = start.period_s
+        self.axis_map = start.axis_map
         self.axes = tuple(start.axes)
         self.j_hat = start.first_jacobian(self.guess_px_per_mm)[:, list(self.axes)]
         n = len(self.axes)
@@ -191,7 +196,14 @@ class _Ibvs(ControlLaw):
         self._moved = self._moved + self._velocity * self.period_s
         self._velocity = np.array([applied_mm_s[a] for a in self.axes], dtype=np.float64)
         self._elapsed_s += self.period_s
-        self._limited = False
+        # a held (re-sent) clamped command is still at the limit; a zero one is not
+        self._limited = self._limited and bool(np.any(self._velocity))
+
+    @property
+    def controls_mm_s(self) -> tuple[float, float]:
+        """The command through the start's axis map: the two image-axis controls that
+        would have sent it (so a peak control is comparable with the ADRC's)."""
+        return self.axis_map.to_controller_mm_s(as_vector3(self._velocity, self.axes))
 
     def predicted_px_s(self, velocity_mm_s: Any) -> tuple[float, float]:
         v = np.array([velocity_mm_s[a] for a in self.axes], dtype=np.float64)

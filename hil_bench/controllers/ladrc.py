@@ -12,7 +12,9 @@ There is no tracking differentiator: the reference is the target as measured.
 
 ``b0`` is the image's response to each control through the start's axis map: the
 probe's measured gain where a probe ran (``b0_px_per_mm = 0``, the default), else the
-given value. ``tests/controllers/test_ladrc.py`` checks this law against ``pyadrc``'s.
+given value. ``tests/controllers/test_baselines.py`` checks this law against
+``pyadrc``'s. On a tick without a fresh observation the ESO predicts over the period
+with the control that ran (no correction), so a dropped frame loses no control.
 """
 
 from __future__ import annotations
@@ -69,6 +71,11 @@ class _AxisLadrc:
         self.z1 = self.z2 = self.u = 0.0
         self.started = False
 
+    def predict(self, h: float) -> None:
+        """One period with no measurement: the ESO runs on its model with the applied u."""
+        if self.started:
+            self.z1 += h * (self.z2 + self.b0 * self.u)
+
     def step(self, r: float, y: float, dt_s: float) -> float:
         if not self.started:
             self.z1, self.z2, self.started = y, 0.0, True
@@ -92,7 +99,6 @@ class LinearAdrcLaw(ControlLaw):
         self.period_s = 0.02
         self.b0 = (0.9, 0.9)
         self._x = self._y = _AxisLadrc(params, 0.9, 0.0)  # (the period comes with start)
-        self._elapsed_s = 0.0
 
     def start(self, start: LawStart) -> None:
         self.axis_map = start.axis_map
@@ -106,7 +112,6 @@ class LinearAdrcLaw(ControlLaw):
             self.b0 = (0.9, 0.9)
         self._x = _AxisLadrc(self.params, self.b0[0], h)
         self._y = _AxisLadrc(self.params, self.b0[1], h)
-        self._elapsed_s = 0.0
 
     def step(
         self,
@@ -115,15 +120,15 @@ class LinearAdrcLaw(ControlLaw):
         robot_hand_mm: Vector3 | None = None,
         true_jacobian: JacobianRows | None = None,
     ) -> Vector3:
-        dt_s = self._elapsed_s + self.period_s
-        self._elapsed_s = 0.0
-        u_x = self._x.step(target_px[0], hand_px[0], dt_s)
-        u_y = self._y.step(target_px[1], hand_px[1], dt_s)
+        u_x = self._x.step(target_px[0], hand_px[0], self.period_s)
+        u_y = self._y.step(target_px[1], hand_px[1], self.period_s)
         return self.axis_map.to_robot_velocity_mm_s(u_x, u_y)
 
     def hold(self, applied_mm_s: Vector3) -> None:
-        # the ESO runs on at the next step over the whole interval, with what was applied
-        self._elapsed_s += self.period_s
+        # the period just ended ran the last control: the ESO predicts over it (there is
+        # no measurement to correct with); the held command runs over the next one
+        self._x.predict(self.period_s)
+        self._y.predict(self.period_s)
         self._x.u, self._y.u = self.axis_map.to_controller_mm_s(applied_mm_s)
 
     @property

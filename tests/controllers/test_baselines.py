@@ -67,6 +67,24 @@ def test_the_linear_adrc_closes_the_loop_at_its_bandwidth_as_pyadrc_does() -> No
     assert 1.5 < _settle_s(mine) < 3.0
 
 
+def test_a_dropped_frame_does_not_bias_the_linear_adrc_observer() -> None:
+    # y' = 0.8 u, no disturbance; every third frame missing (the zero stale policy): the
+    # ESO must predict over the gap with the control that ran, not book it as disturbance
+    law = LinearAdrcLaw(LinearAdrcParams(omega_c_rad_s=2.0, b0_px_per_mm=0.8))
+    law.start(_start())
+    y, u, z2 = 0.0, 0.0, []
+    for k in range(300):
+        if k % 3 == 2:
+            law.hold((0.0, 0.0, 0.0))
+            u = 0.0
+        else:
+            u = law.step((100.0, 0.0), (y, 0.0))[0]
+            z2.append(law.estimates()["eso_z2_x_px_s"])
+        y += H * 0.8 * u
+    assert abs(float(np.mean(z2[20:]))) < 0.5
+    assert abs(y - 100.0) < 0.5
+
+
 def test_the_pid_integral_does_not_wind_up_at_the_limit() -> None:
     law = PidLaw(PidParams(kp_mm_s_per_px=1.0, ki_mm_s2_per_px=2.0, u_max_mm_s=20.0))
     law.start(_start())
