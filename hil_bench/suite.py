@@ -174,6 +174,7 @@ def run_suite(
     jobs: int | None = None,
     junit: str | Path | None = None,
     progress: bool = False,
+    executor: concurrent.futures.Executor | None = None,
 ) -> list[CaseResult]:
     """Run ``cases``; write ``out/results.md`` and, with ``junit``, the JUnit XML report.
 
@@ -189,7 +190,9 @@ def run_suite(
     bar = _progress(len(cases)) if progress else None
     done: dict[int, CaseResult] = {}
     try:
-        if jobs == 1 or len(cases) <= 1:
+        if executor is not None:
+            _run_on(executor, cases, folder, done, bar)
+        elif jobs == 1 or len(cases) <= 1:
             for index, case in enumerate(cases):
                 done[index] = run_case(case, folder)
                 if bar is not None:
@@ -204,6 +207,26 @@ def run_suite(
         if junit is not None:
             write_junit(results, Path(junit))
     return results
+
+
+def _run_on(
+    executor: concurrent.futures.Executor,
+    cases: Sequence[SuiteCase],
+    folder: Path,
+    done: dict[int, CaseResult],
+    bar: Any,
+) -> None:
+    """The cases on a caller's executor (``--executor``; the caller closes it)."""
+    futures = {executor.submit(run_case, case, folder): i for i, case in enumerate(cases)}
+    try:
+        for future in concurrent.futures.as_completed(futures):
+            done[futures[future]] = future.result()
+            if bar is not None:
+                bar.update(1)
+    except KeyboardInterrupt:
+        for future in futures:
+            future.cancel()
+        raise
 
 
 def _run_pool(

@@ -18,10 +18,14 @@ executor (``docs/timing.md`` says how, with Dask or Ray).
 from __future__ import annotations
 
 import csv
+import hashlib
 import itertools
+import json
 import math
 import os
 import re
+import shutil
+import traceback
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
@@ -137,6 +141,69 @@ def run_point(scenario_name: str, overrides: list[str], out_dir: str) -> dict[st
     }
 
 
+RESULTS_FILENAME = "results.csv"
+SWEEP_META_FILENAME = "sweep.json"
+_RESULT_HEAD = ("point_id", "point", "status", "error")
+_RETRIES = 3  # times a local pool whose worker died is rebuilt and its points resubmitted
+
+
+def point_id(scenario: Any) -> str:
+    """A point's identity: a hash of its fully resolved scenario and the hil-bench
+    version (16 hex digits)."""
+    from hil_bench import __version__
+
+    text = json.dumps(scenario.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(f"{__version__}\n{text}".encode()).hexdigest()[:16]
+
+
+def safe_point(scenario_name: str, overrides: list[str], out_dir: str) -> dict[str, Any]:
+    """:func:`run_point`, with an error recorded as the point's failure (its last
+    traceback line and where it was raised) instead of raised."""
+    try:
+        return {"status": "ok", "error": "", **run_point(scenario_name, overrides, out_dir)}
+    except Exception as exc:  # a point that raises fails alone; the sweep goes on
+        frames = traceback.extract_tb(exc.__traceback__)
+        where = f" at {Path(frames[-1].filename).name}:{frames[-1].lineno}" if frames else ""
+        message = str(exc).splitlines()[0] if str(exc) else ""
+        return {"status": "failed", "error": f"{type(exc).__name__}: {message}{where}"}
+
+
+def _parse_cell(text: str) -> Any:
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_results(out_dir: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A sweep folder's ``sweep.json`` and its results table (one row per finished
+    point, in point order; numbers as numbers)."""
+    out = Path(out_dir)
+    meta_path, table_path = out / SWEEP_META_FILENAME, out / RESULTS_FILENAME
+    if not meta_path.is_file() or not table_path.is_file():
+        raise ConfigError(f"{out}: no {SWEEP_META_FILENAME} and {RESULTS_FILENAME}: not a sweep")
+    meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    names = [a["name"] for a in meta["axes"]]
+    with table_path.open(newline="", encoding="utf-8") as handle:
+        rows = []
+        for raw in csv.DictReader(handle):
+            row: dict[str, Any] = {
+                k: (v if k in names or k in ("point_id", "error", "status") else _parse_cell(v))
+                for k, v in raw.items()
+            }
+            rows.append(row)
+    latest = {row["point"]: row for row in rows}  # a rerun point's last row counts
+    return meta, [latest[k] for k in sorted(latest)]
+
+
 def run_sweep(
     scenario_name: str,
     axes: Sequence[Axis],
@@ -146,64 +213,147 @@ def run_sweep(
     executor: Executor | None = None,
     jobs: int | None = None,
     progress: bool = True,
+    resume: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run the grid; write ``sweep.csv`` and ``sweep.png`` in ``out_dir``; return the rows.
+    """Run the grid; write each finished point at once as a row of ``results.csv``
+    (flushed), and at the end ``sweep.csv`` and ``sweep.png`` built from it; return the
+    rows of the points that succeeded.
 
-    On Ctrl-C the points not yet started are cancelled, ``sweep.csv`` holds the points
-    done, and :class:`KeyboardInterrupt` propagates (``hil-bench sweep`` exits 130).
+    Every point's scenario is resolved (and refused, if bad) before anything runs; a
+    point is identified by :func:`point_id`. ``resume``: continue the sweep already in
+    ``out_dir`` (the same scenario, axes and overrides), skipping the points its
+    results table has as done. A point that raises is recorded as failed and the
+    sweep goes on. A local pool whose worker dies is rebuilt and the unfinished points
+    resubmitted. On Ctrl-C the points not yet started are cancelled, ``sweep.csv``
+    holds the points done, and :class:`KeyboardInterrupt` propagates
+    (``hil-bench sweep`` exits 130).
     """
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    from tqdm import tqdm
+
+    from hil_bench import __version__
+    from hil_bench.scenarios import load_scenario
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     points = grid(axes)
     base = list(overrides)
-    own = executor is None
-    pool: Executor = executor or ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
-    rows: list[dict[str, Any]] = [{} for _ in points]
-    interrupted = complete = False
-    futures: dict[Any, int] = {}
-
-    def record(future: Any) -> None:
-        i = futures[future]
-        shown = {name: value.strip('"') for name, value in points[i].items()}
-        rows[i] = {**shown, **future.result()}
-
-    try:
-        futures = {
-            pool.submit(
-                run_point,
-                scenario_name,
-                [*base, *point_overrides(axes, point)],
-                str(out / f"point-{i:03d}"),
-            ): i
-            for i, point in enumerate(points)
+    meta = {
+        "scenario": scenario_name,
+        "axes": [
+            {"name": a.name, "fields": list(a.fields), "values": list(a.values)} for a in axes
+        ],
+        "overrides": base,
+        "version": __version__,
+    }
+    point_overrides_list = [[*base, *point_overrides(axes, point)] for point in points]
+    ids = [
+        point_id(load_scenario(scenario_name, [*o, "run.time_mode=lockstep"])[0])
+        for o in point_overrides_list
+    ]  # (a bad point is refused here, before anything runs or is written)
+    table_path = out / RESULTS_FILENAME
+    done: set[int] = set()
+    if resume:
+        old_meta, old_rows = read_results(out)
+        if {k: old_meta.get(k) for k in ("scenario", "axes", "overrides")} != {
+            k: meta[k] for k in ("scenario", "axes", "overrides")
+        }:
+            raise ConfigError(
+                f"--resume {out}: that sweep ran {old_meta.get('scenario')} over other axes "
+                "or overrides; resume it with the same command"
+            )
+        done = {
+            int(r["point"])
+            for r in old_rows
+            if r["status"] == "ok" and r["point_id"] == ids[int(r["point"])]
         }
-        from concurrent.futures import as_completed
+    elif table_path.exists():
+        raise ConfigError(f"{out} holds a sweep already: --resume it, or choose another --out")
+    (out / SWEEP_META_FILENAME).write_text(json.dumps(meta, indent=2), encoding="utf-8")
+    names = [a.name for a in axes]
+    columns = [*_RESULT_HEAD, *names, *QUALITY_COLUMNS, "period_s", "out_dir"]
+    todo = [i for i in range(len(points)) if i not in done]
+    for i in todo:  # a point killed mid-run left a partial folder: it runs again
+        folder = out / f"point-{i:03d}"
+        if resume and folder.exists():
+            shutil.rmtree(folder)
+    new_table = not table_path.exists()
+    handle = table_path.open("a", newline="", encoding="utf-8")
+    writer = csv.DictWriter(handle, columns, extrasaction="ignore")
+    if new_table:
+        writer.writeheader()
+        handle.flush()
 
-        from tqdm import tqdm
+    def record(i: int, result: dict[str, Any]) -> None:
+        shown = {name: value.strip('"') for name, value in points[i].items()}
+        row = {"point_id": ids[i], "point": i, **shown, **result}
+        writer.writerow({k: "" if row.get(k) is None else row[k] for k in columns})
+        handle.flush()
+        done.add(i)
 
-        for future in tqdm(
-            as_completed(futures),
-            total=len(futures),
-            desc="sweep",
-            unit="run",
-            disable=not progress,
-        ):
-            record(future)
-        complete = True
-    except KeyboardInterrupt:  # cancel the points not started; keep the table of those done
-        interrupted = True
-        for pending in futures:
-            if not pending.cancel() and pending.done() and pending.exception() is None:
-                record(pending)
-        raise
+    own = executor is None
+    bar = tqdm(total=len(points), initial=len(done), desc="sweep", unit="run",
+               disable=not progress)  # fmt: skip
+    interrupted = complete = False
+    try:
+        for _attempt in range(_RETRIES + 1):
+            pool: Executor = executor or ProcessPoolExecutor(
+                max_workers=jobs or os.cpu_count() or 1
+            )
+            pending = [i for i in range(len(points)) if i not in done]
+            futures = {
+                pool.submit(
+                    safe_point, scenario_name, point_overrides_list[i], str(out / f"point-{i:03d}")
+                ): i
+                for i in pending
+            }
+            try:
+                for future in as_completed(futures):
+                    record(futures[future], future.result())
+                    bar.update(1)
+                complete = True
+            except BrokenProcessPool:
+                if not own:
+                    raise
+                for i in pending:  # the dead worker's point left a partial folder
+                    folder = out / f"point-{i:03d}"
+                    if i not in done and folder.exists():
+                        shutil.rmtree(folder)
+            except KeyboardInterrupt:  # cancel the points not started; keep those done
+                interrupted = True
+                for future in futures:
+                    finished = not future.cancel() and future.done()
+                    if finished and future.exception() is None and futures[future] not in done:
+                        record(futures[future], future.result())
+                raise
+            finally:
+                if own:
+                    pool.shutdown(wait=not interrupted, cancel_futures=interrupted)
+            if complete:
+                break
+        else:
+            raise ConfigError(f"sweep: the worker pool broke {_RETRIES + 1} times; --resume it")
     finally:
-        if own:
-            pool.shutdown(wait=not interrupted, cancel_futures=interrupted)
+        bar.close()
+        handle.close()
         if complete or interrupted:
-            _write_table(out / "sweep.csv", [a.name for a in axes], [r for r in rows if r])
-        if complete:
-            _plot(out / "sweep.png", axes, rows)
-    return rows
+            report_sweep(out, plot=complete)
+    return [r for r in read_results(out)[1] if r["status"] == "ok"]
+
+
+def report_sweep(out_dir: str | Path, *, plot: bool = True) -> list[dict[str, Any]]:
+    """``sweep.csv`` and ``sweep.png`` of a sweep folder, from its results table alone
+    (``hil-bench sweep --report DIR``); returns the rows of the points that succeeded."""
+    out = Path(out_dir)
+    meta, rows = read_results(out)
+    axes = [Axis(a["name"], tuple(a["fields"]), tuple(a["values"])) for a in meta["axes"]]
+    ok = [r for r in rows if r["status"] == "ok"]
+    _write_table(out / "sweep.csv", [a.name for a in axes], ok)
+    if plot and ok:
+        _plot(out / "sweep.png", axes, ok)
+    return ok
 
 
 def _write_table(path: Path, names: list[str], rows: list[dict[str, Any]]) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from .options import add_executor_option
+
 if TYPE_CHECKING:
     from .options import Subcommands
 
@@ -38,10 +40,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     cases = load_cases(args.cases)
     seeds = _seeds(args.seeds)
     out = Path(args.out) if args.out else Path("runs") / "compare" / time.strftime("%Y%m%d-%H%M%S")
+    from hil_bench.executors import open_executor
+
     try:
-        rows = compare(
-            controllers, cases, seeds, out, jobs=args.jobs, progress=not args.no_progress
-        )
+        with open_executor(args.executor, args.jobs) as executor:
+            rows = compare(
+                controllers, cases, seeds, out, executor=executor, progress=not args.no_progress
+            )
     except KeyboardInterrupt:
         print(f"interrupted: the cells done are in {out / 'compare.csv'}")
         return 130
@@ -96,6 +101,7 @@ def add_compare(sub: Subcommands) -> None:
     p.add_argument("--params", help="a controllers file (default: the committed tuning)")
     p.add_argument("--out", help="output folder (default runs/compare/TIMESTAMP)")
     p.add_argument("--jobs", type=int, help="worker processes (default: the cores)")
+    add_executor_option(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_compare)
 

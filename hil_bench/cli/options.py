@@ -23,3 +23,13 @@ def add_set_option(parser: argparse.ArgumentParser, help_text: str) -> None:
         metavar="FIELD=VALUE",
         help=help_text,
     )
+
+
+def add_executor_option(parser: argparse.ArgumentParser) -> None:
+    """``--executor local[:N] | dask-local:N | dask://HOST:PORT`` (docs/scaling.md)."""
+    parser.add_argument(
+        "--executor",
+        metavar="SPEC",
+        help="where the runs go: local[:N] (a process pool, the default), dask-local:N "
+        "(a Dask LocalCluster) or dask://HOST:PORT (a Dask scheduler); docs/scaling.md",
+    )

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
-from .options import add_set_option
+from .options import add_executor_option, add_set_option
 
 if TYPE_CHECKING:
     from .options import Subcommands
@@ -87,24 +87,56 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
+    from hil_bench.errors import ConfigError
+    from hil_bench.executors import open_executor
     from hil_bench.scenarios import load_scenario
-    from hil_bench.sweep import QUALITY_COLUMNS, parse_vary, run_sweep
+    from hil_bench.sweep import (
+        QUALITY_COLUMNS,
+        RESULTS_FILENAME,
+        Axis,
+        parse_vary,
+        read_results,
+        report_sweep,
+        run_sweep,
+    )
 
-    axes = [parse_vary(text) for text in args.vary]
-    load_scenario(args.scenario, list(args.set))  # refuse a bad scenario before any run
-    out = Path(args.out) if args.out else Path("runs") / "sweeps" / time.strftime("%Y%m%d-%H%M%S")
-    try:
-        rows = run_sweep(
-            args.scenario,
-            axes,
-            out,
-            overrides=args.set,
-            jobs=args.jobs,
-            progress=not args.no_progress,
+    if args.report:
+        rows = report_sweep(args.report)
+        print(f"{len(rows)} points; table: {Path(args.report) / 'sweep.csv'}")
+        return 0
+    scenario, overrides = args.scenario, list(args.set)
+    axes = [parse_vary(text) for text in args.vary or []]
+    if args.resume:
+        meta, _ = read_results(args.resume)
+        scenario = scenario or meta["scenario"]
+        axes = axes or [
+            Axis(a["name"], tuple(a["fields"]), tuple(a["values"])) for a in meta["axes"]
+        ]
+        overrides = overrides or list(meta["overrides"])
+        out = Path(args.resume)
+    else:
+        if not scenario or not axes:
+            raise ConfigError("sweep: give a scenario and at least one --vary (or --resume DIR)")
+        out = (
+            Path(args.out) if args.out else Path("runs") / "sweeps" / time.strftime("%Y%m%d-%H%M%S")
         )
+    load_scenario(scenario, overrides)  # refuse a bad scenario before any run
+    try:
+        with open_executor(args.executor, args.jobs) as executor:
+            rows = run_sweep(
+                scenario,
+                axes,
+                out,
+                overrides=overrides,
+                executor=executor,
+                progress=not args.no_progress,
+                resume=bool(args.resume),
+            )
     except KeyboardInterrupt:
-        print(f"interrupted: the points done are in {out / 'sweep.csv'}")
+        print(f"interrupted: the points done are in {out / RESULTS_FILENAME}; --resume {out}")
         return 130
+    _, all_rows = read_results(out)
+    failed = [r for r in all_rows if r["status"] != "ok"]
     names = [a.name for a in axes]
     shown = [
         c
@@ -121,8 +153,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             for c in shown
         ]
         print("  ".join(f"{c:>20s}" for c in cells))
-    print(f"table: {out / 'sweep.csv'}; plot: {out / 'sweep.png'}")
-    return 0
+    for r in failed:
+        print(f"point {r['point']} failed: {r['error']}")
+    print(
+        f"table: {out / 'sweep.csv'}; plot: {out / 'sweep.png'}; "
+        f"every point: {out / RESULTS_FILENAME}"
+    )
+    return 1 if failed else 0
 
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
@@ -186,11 +223,10 @@ def add_timing(sub: Subcommands) -> None:
 def add_sweep(sub: Subcommands) -> None:
     """``hil-bench sweep``."""
     sweep = sub.add_parser("sweep", help="run a scenario over a grid of field values, in parallel")
-    sweep.add_argument("scenario", help="a shipped scenario name or a .toml file")
+    sweep.add_argument("scenario", nargs="?", help="a shipped scenario name or a .toml file")
     sweep.add_argument(
         "--vary",
         action="append",
-        required=True,
         metavar="FIELD=V1,V2,...",
         help="a field (or alias: latency, jitter, drop, period, noise, j_hat) "
         "and its values, e.g. latency=0,20,40,80ms; repeat for a grid",
@@ -198,6 +234,13 @@ def add_sweep(sub: Subcommands) -> None:
     add_set_option(sweep, "override a scenario field at every point")
     sweep.add_argument("--out", help="output folder (default runs/sweeps/TIMESTAMP)")
     sweep.add_argument("--jobs", type=int, help="worker processes (default: the cores)")
+    add_executor_option(sweep)
+    sweep.add_argument(
+        "--resume", metavar="DIR", help="continue the sweep in DIR, skipping its points done"
+    )
+    sweep.add_argument(
+        "--report", metavar="DIR", help="rebuild DIR's sweep.csv and sweep.png from its results"
+    )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=_cmd_sweep)
 

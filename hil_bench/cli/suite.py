@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from .options import add_executor_option
+
 if TYPE_CHECKING:
     from .options import Subcommands
 
@@ -28,10 +30,18 @@ def _cmd_test(args: argparse.Namespace) -> int:
         raise ConfigError(f"--seeds {args.seeds!r}: must be whole numbers, e.g. 1,2,3") from None
     cases = collect_cases(args.paths, seeds=seeds, drivers=_list(args.drivers))
     out = Path(args.out) if args.out else Path("runs") / "tests" / time.strftime("%Y%m%d-%H%M%S")
+    from hil_bench.executors import open_executor
+
     try:
-        results = run_suite(
-            cases, out, jobs=args.jobs, junit=args.junit, progress=not args.no_progress
-        )
+        if args.executor:
+            with open_executor(args.executor, args.jobs) as executor:
+                results = run_suite(
+                    cases, out, executor=executor, junit=args.junit, progress=not args.no_progress
+                )
+        else:
+            results = run_suite(
+                cases, out, jobs=args.jobs, junit=args.junit, progress=not args.no_progress
+            )
     except KeyboardInterrupt:
         print(f"interrupted: the cases done are in {out / 'results.md'}")
         return 130
@@ -66,5 +76,6 @@ def add_test(sub: Subcommands) -> None:
     )
     test.add_argument("--seeds", help="run every scenario with each seed, e.g. 1,2,3")
     test.add_argument("--drivers", help="run every scenario over each driver, e.g. sim,loopback")
+    add_executor_option(test)
     test.add_argument("--no-progress", action="store_true", help="no progress bar")
     test.set_defaults(func=_cmd_test)

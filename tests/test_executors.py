@@ -1,0 +1,163 @@
+"""--executor: a local pool or Dask, the same results; sweeps that survive and resume."""
+
+from __future__ import annotations
+
+import csv
+import sys
+from collections.abc import Callable
+from concurrent.futures import Future
+from pathlib import Path
+from typing import Any, TypeVar
+
+import pytest
+
+from hil_bench.cli import main
+from hil_bench.errors import ConfigError
+from hil_bench.executors import open_executor, parse_executor
+from hil_bench.sweep import RESULTS_FILENAME, parse_vary, read_results, report_sweep, run_sweep
+from tests.test_sweep import InlineExecutor
+
+T = TypeVar("T")
+SHORT = ("run.duration_s=0.2", "expect={}")
+AXES = [parse_vary("latency=0,1,2"), parse_vary("seed=1,2")]
+
+
+def _table(out: Path) -> list[dict[str, str]]:
+    with (out / RESULTS_FILENAME).open(newline="") as handle:
+        rows = sorted(csv.DictReader(handle), key=lambda r: int(r["point"]))
+    for row in rows:
+        row.pop("out_dir")  # each sweep's own folder
+    return rows
+
+
+@pytest.mark.parametrize(
+    ("spec", "parsed"),
+    [
+        (None, ("local", None)),
+        ("local:3", ("local", 3)),
+        ("dask-local:2", ("dask-local", 2)),
+        ("dask://10.0.0.5:8786", ("dask", "tcp://10.0.0.5:8786")),
+    ],
+)
+def test_the_executor_forms_parse(spec: str | None, parsed: tuple[str, Any]) -> None:
+    assert parse_executor(spec) == parsed
+
+
+@pytest.mark.parametrize("spec", ["ray:2", "local:0", "dask://host", "dask://h:99999"])
+def test_a_bad_executor_is_refused_with_the_accepted_forms(spec: str) -> None:
+    with pytest.raises(ConfigError, match="--executor"):
+        parse_executor(spec)
+
+
+def test_a_dask_executor_without_distributed_names_the_install_command(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
+    with (
+        pytest.raises(ConfigError, match=r'pip install -e "\.\[cluster\]"'),
+        open_executor("dask-local:1"),
+    ):
+        pass
+
+
+def test_the_same_sweep_on_a_local_pool_and_on_dask_gives_the_same_table(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    for spec in ("local:2", "dask-local:2"):
+        with open_executor(spec) as executor:
+            run_sweep(
+                "paper-static", AXES, tmp_path / spec, overrides=SHORT, executor=executor,
+                progress=False,
+            )  # fmt: skip
+    assert _table(tmp_path / "local:2") == _table(tmp_path / "dask-local:2")
+    assert len(_table(tmp_path / "local:2")) == 6
+
+
+def test_a_worker_with_another_version_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("distributed")
+    import hil_bench.executors as executors
+
+    # the client is another hil-bench than its workers (which report the real one)
+    patched = {**executors.local_versions(), "hil-bench": "9.9.9"}
+    monkeypatch.setattr(executors, "client_versions", lambda: patched)
+    refused = pytest.raises(ConfigError, match=r"has hil-bench 0\.1\.0, this client 9\.9\.9")
+    with refused, open_executor("dask-local:1"):
+        pass
+
+
+class _KilledAfter(InlineExecutor):
+    """Runs ``n`` points, then the sweep is killed (Ctrl-C on the next)."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.n = n
+
+    def submit(self, fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Future[T]:
+        if len(self.calls) >= self.n:
+            self.calls.append(args)
+            future: Future[T] = Future()
+            future.set_exception(KeyboardInterrupt())
+            return future
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_a_killed_sweep_resumed_ends_with_the_clean_table_rerunning_only_the_rest(
+    tmp_path: Path,
+) -> None:
+    run_sweep("paper-static", AXES, tmp_path / "clean", overrides=SHORT,
+              executor=InlineExecutor(), progress=False)  # fmt: skip
+    killed = tmp_path / "killed"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep("paper-static", AXES, killed, overrides=SHORT, executor=_KilledAfter(2),
+                  progress=False)  # fmt: skip
+    assert len(read_results(killed)[1]) == 2  # each finished point was written at once
+    again = InlineExecutor()
+    run_sweep("paper-static", AXES, killed, overrides=SHORT, executor=again, progress=False,
+              resume=True)  # fmt: skip
+    assert len(again.calls) == 4  # only the points not done
+    assert _table(killed) == _table(tmp_path / "clean")
+    with pytest.raises(ConfigError, match="resume it with the same command"):
+        run_sweep("paper-static", [parse_vary("latency=0,5")], killed, overrides=SHORT,
+                  executor=InlineExecutor(), progress=False, resume=True)  # fmt: skip
+
+
+def test_a_point_that_raises_is_recorded_as_failed_and_the_sweep_goes_on(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hil_bench.sweep as sweep
+
+    real = sweep.run_point
+
+    def flaky(scenario: str, overrides: list[str], out_dir: str) -> dict[str, Any]:
+        if out_dir.endswith("point-001"):
+            raise RuntimeError("the plant fell over")
+        return real(scenario, overrides, out_dir)
+
+    monkeypatch.setattr(sweep, "run_point", flaky)
+    rows = run_sweep("paper-static", [parse_vary("latency=0,1,2")], tmp_path, overrides=SHORT,
+                     executor=InlineExecutor(), progress=False)  # fmt: skip
+    assert len(rows) == 2
+    _, table = read_results(tmp_path)
+    failed = [r for r in table if r["status"] == "failed"]
+    assert [r["point"] for r in failed] == [1]
+    assert failed[0]["error"].startswith("RuntimeError: the plant fell over at test_executors.py")
+
+
+def test_the_report_is_rebuilt_from_the_results_table_alone(tmp_path: Path) -> None:
+    run_sweep("paper-static", [parse_vary("latency=0,1")], tmp_path, overrides=SHORT,
+              executor=InlineExecutor(), progress=False)  # fmt: skip
+    first = (tmp_path / "sweep.csv").read_text()
+    (tmp_path / "sweep.csv").unlink()
+    (tmp_path / "sweep.png").unlink()
+    assert main(["sweep", "--report", str(tmp_path)]) == 0
+    assert (tmp_path / "sweep.csv").read_text() == first
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+    assert len(report_sweep(tmp_path)) == 2
+
+
+def test_compare_and_test_take_the_executor_option(tmp_path: Path) -> None:
+    out = str(tmp_path / "c")
+    code = main(["compare", "--controllers", "adrc", "--cases", "static", "--seeds", "1",
+                 "--executor", "local:1", "--out", out, "--no-progress"])  # fmt: skip
+    assert code == 0
+    code = main(["test", "--executor", "local:1", "--out", str(tmp_path / "t"), "--no-progress"])
+    assert code == 0
