@@ -161,3 +161,41 @@ def test_compare_and_test_take_the_executor_option(tmp_path: Path) -> None:
     assert code == 0
     code = main(["test", "--executor", "local:1", "--out", str(tmp_path / "t"), "--no-progress"])
     assert code == 0
+
+
+def test_a_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path: Path) -> None:
+    import multiprocessing
+    import os
+    import signal
+    import threading
+    import time
+
+    axes = [parse_vary("latency=0,1,2,3"), parse_vary("seed=1,2")]
+    long = ("run.duration_s=1.0", "expect={}")
+    run_sweep("paper-static", axes, tmp_path / "clean", overrides=long,
+              executor=InlineExecutor(), progress=False)  # fmt: skip
+    out = tmp_path / "killed"
+    errors: list[BaseException] = []
+
+    def sweep() -> None:
+        try:
+            run_sweep("paper-static", axes, out, overrides=long, jobs=2, progress=False)
+        except BaseException as exc:  # reported below
+            errors.append(exc)
+
+    thread = threading.Thread(target=sweep)
+    thread.start()
+    deadline = time.monotonic() + 60
+    killed = False
+    while thread.is_alive() and time.monotonic() < deadline and not killed:
+        table = out / RESULTS_FILENAME
+        if table.exists() and len(table.read_text().splitlines()) >= 2:  # a point done
+            workers = multiprocessing.active_children()
+            if workers:
+                os.kill(workers[0].pid, signal.SIGKILL)  # type: ignore[arg-type]
+                killed = True
+        time.sleep(0.01)
+    thread.join(120)
+    assert killed
+    assert not errors, errors
+    assert _table(out) == _table(tmp_path / "clean")
