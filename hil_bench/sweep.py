@@ -387,26 +387,45 @@ def _plot(path: Path, axes: Sequence[Axis], rows: list[dict[str, Any]]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    first = axes[0]
-    second = axes[1] if len(axes) > 1 else None
+    # a seed axis is not plotted along: each point shows the mean over its seeds, with
+    # the min-max band
+    seeds = [a for a in axes if a.fields == ("run.seed",)]
+    shown = [a for a in axes if a not in seeds] or list(axes)
+    seeds = [a for a in seeds if a not in shown]
+    first = shown[0]
+    second = shown[1] if len(shown) > 1 else None
     groups: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
-        groups.setdefault(row[second.name] if second else "", []).append(row)
+        groups.setdefault(str(row[second.name]) if second else "", []).append(row)
     metrics = ("samples_to_threshold", "rms_error_px", "iae_px_s", "peak_control_mm_s")
     fig, panels = plt.subplots(1, len(metrics), figsize=(4 * len(metrics), 3.4))
     duration_like = any(_WITH_UNIT.match(v.strip('"')) for v in first.values)
     for label, group in groups.items():
-        xs = [axis_number(r[first.name], r["period_s"]) for r in group]
+        by_x: dict[float, list[dict[str, Any]]] = {}
+        for r in group:
+            by_x.setdefault(axis_number(str(r[first.name]), r["period_s"]), []).append(r)
+        xs = sorted(by_x)
         for ax, metric in zip(panels, metrics, strict=True):
-            ys = [math.nan if r.get(metric) is None else float(r[metric]) for r in group]
-            ax.plot(xs, ys, marker="o", label=f"{second.name}={label}" if second else None)
+            values = [
+                [math.nan if r.get(metric) is None else float(r[metric]) for r in by_x[x]]
+                for x in xs
+            ]
+            mean = [math.fsum(v) / len(v) for v in values]
+            name = f"{second.name}={label}" if second else None
+            (line,) = ax.plot(xs, mean, marker="o", label=name)
+            if seeds:
+                ax.fill_between(
+                    xs, [min(v) for v in values], [max(v) for v in values],
+                    color=line.get_color(), alpha=0.2, linewidth=0,
+                )  # fmt: skip
     for ax, metric in zip(panels, metrics, strict=True):
         ax.set_title(metric.replace("_", " "), fontsize=10)
         ax.set_xlabel(f"{first.name} (ms)" if duration_like else first.name)
         ax.grid(alpha=0.3)
     if second:
         panels[0].legend(fontsize=8)
-    fig.suptitle("control quality against " + first.name + " (unsettled runs: threshold n/a)")
+    over = f", mean and range over {len(seeds[0].values)} seeds" if seeds else ""
+    fig.suptitle(f"control quality against {first.name}{over} (unsettled runs: threshold n/a)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
