@@ -159,6 +159,9 @@ def point_id(scenario: Any) -> str:
 def safe_point(scenario_name: str, overrides: list[str], out_dir: str) -> dict[str, Any]:
     """:func:`run_point`, with an error recorded as the point's failure (its last
     traceback line and where it was raised) instead of raised."""
+    folder = Path(out_dir)
+    if folder.exists():  # an attempt on a worker that died: it never reported, run it again
+        shutil.rmtree(folder)
     try:
         return {"status": "ok", "error": "", **run_point(scenario_name, overrides, out_dir)}
     except Exception as exc:  # a point that raises fails alone; the sweep goes on
@@ -274,11 +277,6 @@ def run_sweep(
     (out / SWEEP_META_FILENAME).write_text(json.dumps(meta, indent=2), encoding="utf-8")
     names = [a.name for a in axes]
     columns = [*_RESULT_HEAD, *names, *QUALITY_COLUMNS, "period_s", "out_dir"]
-    todo = [i for i in range(len(points)) if i not in done]
-    for i in todo:  # a point killed mid-run left a partial folder: it runs again
-        folder = out / f"point-{i:03d}"
-        if resume and folder.exists():
-            shutil.rmtree(folder)
     new_table = not table_path.exists()
     handle = table_path.open("a", newline="", encoding="utf-8")
     writer = csv.DictWriter(handle, columns, extrasaction="ignore")
@@ -314,13 +312,9 @@ def run_sweep(
                     record(futures[future], future.result())
                     bar.update(1)
                 complete = True
-            except BrokenProcessPool:
+            except BrokenProcessPool:  # (a dead worker's half-run point is redone)
                 if not own:
                     raise
-                for i in pending:  # the dead worker's point left a partial folder
-                    folder = out / f"point-{i:03d}"
-                    if i not in done and folder.exists():
-                        shutil.rmtree(folder)
             except KeyboardInterrupt:  # cancel the points not started; keep those done
                 interrupted = True
                 for future in futures:

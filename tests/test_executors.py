@@ -199,3 +199,46 @@ def test_a_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path: Path
     assert killed
     assert not errors, errors
     assert _table(out) == _table(tmp_path / "clean")
+
+
+def test_a_dask_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    import os
+    import signal
+    import threading
+    import time
+
+    from distributed import Client, LocalCluster
+
+    axes = [parse_vary("latency=0,1,2,3"), parse_vary("seed=1,2")]
+    long = ("run.duration_s=1.0", "expect={}")
+    run_sweep("paper-static", axes, tmp_path / "clean", overrides=long,
+              executor=InlineExecutor(), progress=False)  # fmt: skip
+    out = tmp_path / "killed"
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                           dashboard_address=None)  # fmt: skip
+    with cluster, Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+        errors: list[BaseException] = []
+
+        def sweep() -> None:
+            try:
+                run_sweep("paper-static", axes, out, overrides=long,
+                          executor=client.get_executor(), progress=False)  # fmt: skip
+            except BaseException as exc:  # reported below
+                errors.append(exc)
+
+        thread = threading.Thread(target=sweep)
+        thread.start()
+        deadline = time.monotonic() + 60
+        killed = False
+        while thread.is_alive() and time.monotonic() < deadline and not killed:
+            table = out / RESULTS_FILENAME
+            if table.exists() and len(table.read_text().splitlines()) >= 2:
+                os.kill(pids[0], signal.SIGKILL)  # the nanny starts another; Dask reruns
+                killed = True
+            time.sleep(0.01)
+        thread.join(120)
+    assert killed
+    assert not errors, errors
+    assert _table(out) == _table(tmp_path / "clean")
