@@ -36,13 +36,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from hil_bench.compare import same_task_px  # noqa: E402
 from hil_bench.runner import run_scenario  # noqa: E402
 from hil_bench.scenarios import load_scenario  # noqa: E402
-from hil_bench.vision.camera import CameraModel  # noqa: E402
-
-WORKCELL = CameraModel.from_preset("workcell")
-START_MM = WORKCELL.backproject_px((0.0, 0.0), 0.0)
-TARGET_MM = WORKCELL.backproject_px((200.0, -100.0), 0.0)
 
 
 def poses() -> list[tuple[str, list[str]]]:
@@ -68,7 +64,7 @@ def run(label: str, camera: list[str], mode: str) -> dict[str, Any]:
     """One run; its row of the table."""
     scenario, _ = load_scenario("paper-static", camera)
     model = scenario.plant.camera_model()
-    start, target = model.project_point_mm(START_MM), model.project_point_mm(TARGET_MM)
+    start, target = same_task_px(camera)
     row: dict[str, Any] = {"pose": label, "mode": mode}
     if not (model.in_image(start, 20.0) and model.in_image(target, 20.0)):
         row.update(verdict="not in view", settle=None, final=None, chose="")

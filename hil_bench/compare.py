@@ -97,18 +97,27 @@ class ControllerEntry:
     meta: dict[str, Any] = field(default_factory=dict)
 
 
-def _same_task(camera: str) -> tuple[str, ...]:
-    """``paper-static``'s task (the same work-plane start and target) seen by ``camera``."""
+def same_task_px(camera: Sequence[str]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Where ``paper-static``'s start and target work-plane points (those the
+    ``workcell`` camera sees at (0, 0) and (200, -100) px) appear, px, in the camera the
+    ``camera`` overrides give. The camera model sets the task up; no controller sees it."""
     from hil_bench.scenarios import load_scenario
     from hil_bench.vision.camera import CameraModel
 
     workcell = CameraModel.from_preset("workcell")
     start_mm = workcell.backproject_px((0.0, 0.0), 0.0)
     target_mm = workcell.backproject_px((200.0, -100.0), 0.0)
-    scenario, _ = load_scenario("paper-static", [camera])
+    scenario, _ = load_scenario("paper-static", list(camera))
     model = scenario.plant.camera_model()
-    s = model.project_point_mm(tuple(float(v) for v in start_mm))
-    t = model.project_point_mm(tuple(float(v) for v in target_mm))
+    return (
+        model.project_point_mm(tuple(float(v) for v in start_mm)),
+        model.project_point_mm(tuple(float(v) for v in target_mm)),
+    )
+
+
+def _same_task(camera: str) -> tuple[str, ...]:
+    """``paper-static``'s task seen by ``camera``, as overrides."""
+    s, t = same_task_px([camera])
     return (
         camera,
         f"plant.hand_start_px=[{s[0]:.3f}, {s[1]:.3f}]",
@@ -281,6 +290,17 @@ def cell_overrides(case: Case, controller: ControllerEntry, seed: int) -> list[s
     ]
 
 
+def approach_speed_mm_s(columns: dict[str, Any]) -> Any:
+    """The commanded hand speed of each approach row (sample >= 0) of a run log, mm/s."""
+    import numpy as np
+
+    approach = np.asarray(columns["sample"]) >= 0
+    squared = sum(
+        np.nan_to_num(np.asarray(columns[f"cmd_v{a}_mm_s"], dtype=float)) ** 2 for a in "xyz"
+    )
+    return np.sqrt(squared)[approach]
+
+
 def run_cell(case: Case, controller: ControllerEntry, seed: int, out_dir: str) -> dict[str, Any]:
     """One cell (in a worker process): its row of ``compare.csv``."""
     import numpy as np
@@ -293,10 +313,7 @@ def run_cell(case: Case, controller: ControllerEntry, seed: int, out_dir: str) -
     result = run_scenario(scenario, out_dir, base_dir=path.parent, figures=False)
     summary = result.summary
     columns = read_run_log(result.log_path)
-    approach = np.asarray(columns["sample"]) >= 0
-    speed = np.sqrt(
-        sum(np.nan_to_num(np.asarray(columns[f"cmd_v{a}_mm_s"], dtype=float)) ** 2 for a in "xyz")
-    )[approach]
+    speed = approach_speed_mm_s(columns)
     if result.stop is not None:
         failure, success = result.stop.reason, False
     elif case.track_px is not None:

@@ -237,15 +237,9 @@ def _run_pool(
     bar: Any,
 ) -> None:
     with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(run_case, case, folder): i for i, case in enumerate(cases)}
         try:
-            for future in concurrent.futures.as_completed(futures):
-                done[futures[future]] = future.result()
-                if bar is not None:
-                    bar.update(1)
+            _run_on(pool, cases, folder, done, bar)
         except KeyboardInterrupt:
-            for future in futures:
-                future.cancel()
             with contextlib.suppress(Exception):
                 pool.shutdown(wait=False, cancel_futures=True)
             raise

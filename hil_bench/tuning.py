@@ -112,6 +112,7 @@ def run_cost(
     """One run's cost (see the module docstring)."""
     import numpy as np
 
+    from hil_bench.compare import approach_speed_mm_s
     from hil_bench.runner import run_scenario
     from hil_bench.scenarios import load_scenario
     from hil_bench.telemetry import read_run_log
@@ -126,12 +127,8 @@ def run_cost(
     approach = np.asarray(columns["sample"]) >= 0
     t_s = np.asarray(columns["t_s"], dtype=float)[approach]
     error = np.asarray(columns["true_error_px"], dtype=float)[approach]
-    speed2 = sum(
-        np.nan_to_num(np.asarray(columns[f"cmd_v{a}_mm_s"], dtype=float)[approach]) ** 2
-        for a in "xyz"
-    )
     itae = float(np.nansum(t_s * np.abs(error)) * h)
-    effort = float(np.sum(speed2) * h)
+    effort = float(np.sum(approach_speed_mm_s(columns) ** 2) * h)
     cost = itae + rho * effort
     if result.stop is not None or result.summary.samples_to_settle is None:
         cost += FAILED

@@ -163,23 +163,24 @@ def test_compare_and_test_take_the_executor_option(tmp_path: Path) -> None:
     assert code == 0
 
 
-def test_a_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path: Path) -> None:
-    import multiprocessing
+_KILL_AXES = [parse_vary("latency=0,1,2,3"), parse_vary("seed=1,2")]
+_KILL_OVERRIDES = ("run.duration_s=1.0", "expect={}")
+
+
+def _kill_a_worker_during(out: Path, executor: Any, worker_pid: Callable[[], int | None]) -> None:
+    """Run the kill sweep into ``out`` on ``executor`` (None: its own local pool of 2) in
+    a thread, SIGKILL ``worker_pid()`` once a point is done, and check it finished."""
     import os
     import signal
     import threading
     import time
 
-    axes = [parse_vary("latency=0,1,2,3"), parse_vary("seed=1,2")]
-    long = ("run.duration_s=1.0", "expect={}")
-    run_sweep("paper-static", axes, tmp_path / "clean", overrides=long,
-              executor=InlineExecutor(), progress=False)  # fmt: skip
-    out = tmp_path / "killed"
     errors: list[BaseException] = []
 
     def sweep() -> None:
         try:
-            run_sweep("paper-static", axes, out, overrides=long, jobs=2, progress=False)
+            run_sweep("paper-static", _KILL_AXES, out, overrides=_KILL_OVERRIDES, jobs=2,
+                      executor=executor, progress=False)  # fmt: skip
         except BaseException as exc:  # reported below
             errors.append(exc)
 
@@ -190,55 +191,44 @@ def test_a_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path: Path
     while thread.is_alive() and time.monotonic() < deadline and not killed:
         table = out / RESULTS_FILENAME
         if table.exists() and len(table.read_text().splitlines()) >= 2:  # a point done
-            workers = multiprocessing.active_children()
-            if workers:
-                os.kill(workers[0].pid, signal.SIGKILL)  # type: ignore[arg-type]
+            pid = worker_pid()
+            if pid is not None:
+                os.kill(pid, signal.SIGKILL)
                 killed = True
         time.sleep(0.01)
     thread.join(120)
     assert killed
     assert not errors, errors
-    assert _table(out) == _table(tmp_path / "clean")
+
+
+def _clean_kill_sweep(out: Path) -> None:
+    run_sweep("paper-static", _KILL_AXES, out, overrides=_KILL_OVERRIDES,
+              executor=InlineExecutor(), progress=False)  # fmt: skip
+
+
+def test_a_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path: Path) -> None:
+    import multiprocessing
+
+    def a_pool_worker() -> int | None:
+        workers = multiprocessing.active_children()
+        return workers[0].pid if workers else None
+
+    _clean_kill_sweep(tmp_path / "clean")
+    _kill_a_worker_during(tmp_path / "killed", None, a_pool_worker)
+    assert _table(tmp_path / "killed") == _table(tmp_path / "clean")
 
 
 def test_a_dask_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path: Path) -> None:
     pytest.importorskip("distributed")
     import os
-    import signal
-    import threading
-    import time
 
     from distributed import Client, LocalCluster
 
-    axes = [parse_vary("latency=0,1,2,3"), parse_vary("seed=1,2")]
-    long = ("run.duration_s=1.0", "expect={}")
-    run_sweep("paper-static", axes, tmp_path / "clean", overrides=long,
-              executor=InlineExecutor(), progress=False)  # fmt: skip
-    out = tmp_path / "killed"
+    _clean_kill_sweep(tmp_path / "clean")
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
                            dashboard_address=None)  # fmt: skip
     with cluster, Client(cluster) as client:
-        pids = list(client.run(os.getpid).values())
-        errors: list[BaseException] = []
-
-        def sweep() -> None:
-            try:
-                run_sweep("paper-static", axes, out, overrides=long,
-                          executor=client.get_executor(), progress=False)  # fmt: skip
-            except BaseException as exc:  # reported below
-                errors.append(exc)
-
-        thread = threading.Thread(target=sweep)
-        thread.start()
-        deadline = time.monotonic() + 60
-        killed = False
-        while thread.is_alive() and time.monotonic() < deadline and not killed:
-            table = out / RESULTS_FILENAME
-            if table.exists() and len(table.read_text().splitlines()) >= 2:
-                os.kill(pids[0], signal.SIGKILL)  # the nanny starts another; Dask reruns
-                killed = True
-            time.sleep(0.01)
-        thread.join(120)
-    assert killed
-    assert not errors, errors
-    assert _table(out) == _table(tmp_path / "clean")
+        pid = next(iter(client.run(os.getpid).values()))
+        # the nanny starts another worker; Dask reruns the lost point there
+        _kill_a_worker_during(tmp_path / "killed", client.get_executor(), lambda: pid)
+    assert _table(tmp_path / "killed") == _table(tmp_path / "clean")

@@ -8,21 +8,17 @@ replace the preset's ``J_hat``.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 from hil_bench.adrc import ControllerParams, ImageSpaceADRC
-from hil_bench.adrc.disturbance import total_disturbance_px_s
-from hil_bench.controllers.law import AxisMap, ControlLaw, LawStart
+from hil_bench.controllers.law import AxisMap, LawStart, PairedLaw
 from hil_bench.controllers.pairing import AxisPairing
 from hil_bench.types import JacobianRows, PixelXY, Vector3
 
 __all__ = ["AdrcLaw"]
 
-_AT_LIMIT = 1.0 - 1e-9  # |u| at least this fraction of u_max is saturated
 
-
-class AdrcLaw(ControlLaw):
+class AdrcLaw(PairedLaw):
     """The paper's two-axis ADRC.
 
     Args:
@@ -32,6 +28,7 @@ class AdrcLaw(ControlLaw):
     """
 
     kind: ClassVar[str] = "adrc"
+    estimates_disturbance: ClassVar[bool] = True
 
     def __init__(
         self, params: ControllerParams, period_s: float, j_hat_from_probe: bool = False
@@ -82,17 +79,13 @@ class AdrcLaw(ControlLaw):
         """The two axes' J_hat, px/mm."""
         return self.adrc.x.j_hat, self.adrc.y.j_hat
 
-    def predicted_px_s(self, velocity_mm_s: Sequence[float]) -> tuple[float, float]:
-        u_x, u_y = self.axis_map.to_controller_mm_s(velocity_mm_s)
-        return self.adrc.x.j_hat * u_x, self.adrc.y.j_hat * u_y
+    @property
+    def model_gains_px_per_mm(self) -> tuple[float, float]:
+        return self.j_hat
 
     @property
-    def at_limit(self) -> bool:
-        u_x, u_y = self._u
-        max_x, max_y = self.adrc.x.u_max, self.adrc.y.u_max
-        return (max_x is not None and abs(u_x) >= max_x * _AT_LIMIT) or (
-            max_y is not None and abs(u_y) >= max_y * _AT_LIMIT
-        )
+    def limits_mm_s(self) -> tuple[float | None, float | None]:
+        return self.adrc.x.u_max, self.adrc.y.u_max
 
     def estimates(self) -> dict[str, float]:
         ax, ay = self.adrc.x, self.adrc.y
@@ -106,13 +99,6 @@ class AdrcLaw(ControlLaw):
             "eso_z2_x_px_s": ax.z2,
             "eso_z2_y_px_s": ay.z2,
         }
-
-    def true_disturbance_px_s(
-        self, true_jacobian: JacobianRows, applied_mm_s: Vector3
-    ) -> tuple[float, float]:
-        return total_disturbance_px_s(
-            true_jacobian, applied_mm_s, self.axis_map.to_controller_mm_s(applied_mm_s), self.j_hat
-        )
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "params": self.params.to_dict()}

@@ -19,12 +19,10 @@ with the control that ran (no correction), so a dropped frame loses no control.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from hil_bench.adrc.disturbance import total_disturbance_px_s
-from hil_bench.controllers.law import AxisMap, ControlLaw, LawParams, LawStart
+from hil_bench.controllers.law import AxisMap, LawParams, LawStart, PairedLaw
 from hil_bench.controllers.pairing import AxisPairing
 from hil_bench.errors import ConfigError
 from hil_bench.types import JacobianRows, PixelXY, Vector3
@@ -88,10 +86,11 @@ class _AxisLadrc:
         return self.u
 
 
-class LinearAdrcLaw(ControlLaw):
+class LinearAdrcLaw(PairedLaw):
     """Two first-order linear ADRCs through the axis map."""
 
     kind: ClassVar[str] = "ladrc"
+    estimates_disturbance: ClassVar[bool] = True
 
     def __init__(self, params: LinearAdrcParams) -> None:
         self.params = params
@@ -135,14 +134,13 @@ class LinearAdrcLaw(ControlLaw):
     def controls_mm_s(self) -> tuple[float, float]:
         return self._x.u, self._y.u
 
-    def predicted_px_s(self, velocity_mm_s: Sequence[float]) -> tuple[float, float]:
-        u_x, u_y = self.axis_map.to_controller_mm_s(velocity_mm_s)
-        return self.b0[0] * u_x, self.b0[1] * u_y
+    @property
+    def model_gains_px_per_mm(self) -> tuple[float, float]:
+        return self.b0
 
     @property
-    def at_limit(self) -> bool:
-        u_max = self.params.u_max_mm_s * (1.0 - 1e-9)
-        return abs(self._x.u) >= u_max or abs(self._y.u) >= u_max
+    def limits_mm_s(self) -> tuple[float, float]:
+        return self.params.u_max_mm_s, self.params.u_max_mm_s
 
     def estimates(self) -> dict[str, float]:
         return {
@@ -151,12 +149,6 @@ class LinearAdrcLaw(ControlLaw):
             "eso_z2_x_px_s": self._x.z2,
             "eso_z2_y_px_s": self._y.z2,
         }
-
-    def true_disturbance_px_s(
-        self, true_jacobian: JacobianRows, applied_mm_s: Vector3
-    ) -> tuple[float, float]:
-        u = self.axis_map.to_controller_mm_s(applied_mm_s)
-        return total_disturbance_px_s(true_jacobian, applied_mm_s, u, self.b0)
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "params": self.params.to_dict(), "b0_px_per_mm": self.b0}

@@ -35,6 +35,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 import numpy.typing as npt
 
+from hil_bench.adrc.disturbance import total_disturbance_px_s
 from hil_bench.controllers.pairing import AXIS_NAMES, AxisPairing
 from hil_bench.controllers.probe import Decoupling
 from hil_bench.errors import ConfigError
@@ -47,12 +48,14 @@ __all__ = [
     "ControlLaw",
     "LawParams",
     "LawStart",
+    "PairedLaw",
     "jacobian_columns",
 ]
 
 AxisMap = AxisPairing | Decoupling
 FloatArray = npt.NDArray[np.float64]
 _P = TypeVar("_P", bound="LawParams")
+_AT_LIMIT = 1.0 - 1e-9  # |u| at least this fraction of its limit is saturated
 
 #: log columns of a 2 x 3 Jacobian estimate, px/mm: image axis, then robot axis
 JACOBIAN_COLUMNS: tuple[str, ...] = tuple(
@@ -201,6 +204,53 @@ class ControlLaw(ABC):
     def describe(self) -> dict[str, Any]:
         """What the law is, for meta.json: its kind and parameters."""
         return {"kind": self.kind}
+
+
+class PairedLaw(ControlLaw):
+    """A law with one control per image axis (mm/s), mapped onto robot axes by the
+    start's axis map (the ADRC, the linear ADRC, PID). Its model gain per control and
+    its per-axis limits give what it predicts and when it is saturated; a law with an
+    ESO (``estimates_disturbance``) also gives the true total disturbance of eq. (24)."""
+
+    axis_map: AxisMap
+    #: whether the law's ESO estimates the total disturbance (then it is logged)
+    estimates_disturbance: ClassVar[bool] = False
+
+    @property
+    @abstractmethod
+    def controls_mm_s(self) -> tuple[float, float]:
+        """The two image-axis controls u of the last step (or hold), mm/s."""
+
+    @property
+    @abstractmethod
+    def model_gains_px_per_mm(self) -> tuple[float, float]:
+        """The image's response to each control in the law's own model, px/mm."""
+
+    @property
+    @abstractmethod
+    def limits_mm_s(self) -> tuple[float | None, float | None]:
+        """Each control's saturation, mm/s (None: none)."""
+
+    def predicted_px_s(self, velocity_mm_s: Sequence[float]) -> tuple[float, float]:
+        u_x, u_y = self.axis_map.to_controller_mm_s(velocity_mm_s)
+        g_x, g_y = self.model_gains_px_per_mm
+        return g_x * u_x, g_y * u_y
+
+    @property
+    def at_limit(self) -> bool:
+        u_x, u_y = self.controls_mm_s
+        max_x, max_y = self.limits_mm_s
+        return (max_x is not None and abs(u_x) >= max_x * _AT_LIMIT) or (
+            max_y is not None and abs(u_y) >= max_y * _AT_LIMIT
+        )
+
+    def true_disturbance_px_s(
+        self, true_jacobian: JacobianRows, applied_mm_s: Vector3
+    ) -> tuple[float, float] | None:
+        if not self.estimates_disturbance:
+            return None
+        u = self.axis_map.to_controller_mm_s(applied_mm_s)
+        return total_disturbance_px_s(true_jacobian, applied_mm_s, u, self.model_gains_px_per_mm)
 
 
 def clamp_speed(velocity: FloatArray, speed_max_mm_s: float) -> tuple[FloatArray, bool]:

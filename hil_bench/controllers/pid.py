@@ -10,11 +10,10 @@ the ADRC's do, so every gain is positive.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from hil_bench.controllers.law import AxisMap, ControlLaw, LawParams, LawStart
+from hil_bench.controllers.law import AxisMap, LawParams, LawStart, PairedLaw
 from hil_bench.controllers.pairing import AxisPairing
 from hil_bench.types import JacobianRows, PixelXY, Vector3
 
@@ -71,7 +70,7 @@ class _AxisPid:
         return u
 
 
-class PidLaw(ControlLaw):
+class PidLaw(PairedLaw):
     """Two image-axis PIDs through the axis map."""
 
     kind: ClassVar[str] = "pid"
@@ -113,17 +112,13 @@ class PidLaw(ControlLaw):
     def controls_mm_s(self) -> tuple[float, float]:
         return self._x.u, self._y.u
 
-    def predicted_px_s(self, velocity_mm_s: Sequence[float]) -> tuple[float, float]:
-        u_x, u_y = self.axis_map.to_controller_mm_s(velocity_mm_s)
-        return self.gains_px_per_mm[0] * u_x, self.gains_px_per_mm[1] * u_y
+    @property
+    def model_gains_px_per_mm(self) -> tuple[float, float]:
+        return self.gains_px_per_mm
 
     @property
-    def at_limit(self) -> bool:
-        u_max = self.params.u_max_mm_s * (1.0 - 1e-9)
-        return abs(self._x.u) >= u_max or abs(self._y.u) >= u_max
-
-    def estimates(self) -> dict[str, float]:
-        return {}
+    def limits_mm_s(self) -> tuple[float, float]:
+        return self.params.u_max_mm_s, self.params.u_max_mm_s
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "params": self.params.to_dict()}
