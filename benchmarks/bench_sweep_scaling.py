@@ -6,7 +6,12 @@ In one run, interleaved over ``--repeats``:
   a sweep's machinery is measured against);
 * ``local:1`` and ``local:2``: ``run_sweep`` on a process pool;
 * ``dask-local:2``: ``run_sweep`` on a Dask LocalCluster of two worker processes
-  (started once, outside the timing; its start-up is printed on its own).
+  (started outside the timing, as a long-lived cluster would be; its start-up, which
+  includes each worker's imports, is printed on its own, with the speed-up it leaves
+  when counted in);
+* ``dask defaults:2``: the same on a LocalCluster as Dask makes it by default (its
+  profiler on, workers not warmed): the peer, what a user passing
+  ``client.get_executor()`` gets.
 
 Prints each one's median and range of wall seconds, the speed-up over serial and the
 per-point overhead, and the load average before and after. ``--memory`` also runs a
@@ -30,6 +35,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from distributed import Client, LocalCluster  # noqa: E402
 
 from hil_bench.executors import open_executor  # noqa: E402
 from hil_bench.sweep import grid, parse_vary, point_overrides, run_point, run_sweep  # noqa: E402
@@ -73,7 +80,9 @@ def main() -> None:
     parser.add_argument("--memory", action="store_true")
     args = parser.parse_args()
     load_before = os.getloadavg()
-    times: dict[str, list[float]] = {"serial": [], "local:1": [], "local:2": [], "dask-local:2": []}
+    times: dict[str, list[float]] = {
+        "serial": [], "local:1": [], "local:2": [], "dask-local:2": [], "dask defaults:2": [],
+    }  # fmt: skip
     dask_start: list[float] = []
     for k in range(args.repeats):  # each arm in turn; the Dask client only in its own
         with tempfile.TemporaryDirectory() as tmp:
@@ -86,6 +95,14 @@ def main() -> None:
             with open_executor("dask-local:2") as dask:
                 dask_start.append(time.perf_counter() - t0)
                 times["dask-local:2"].append(_sweep(args.points, base / "dask", dask))
+            with (
+                LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                             dashboard_address=None) as cluster,  # type: ignore[no-untyped-call]
+                Client(cluster) as client,  # type: ignore[no-untyped-call]
+            ):  # fmt: skip
+                times["dask defaults:2"].append(
+                    _sweep(args.points, base / "dask-defaults", client.get_executor())
+                )
         print(f"repeat {k + 1}: " + ", ".join(f"{n} {v[-1]:.2f} s" for n, v in times.items()))
     dask_start_s = statistics.median(dask_start)
     serial = statistics.median(times["serial"])
@@ -95,11 +112,17 @@ def main() -> None:
         median = statistics.median(values)
         overhead_ms = (median - serial / (2 if name.endswith(":2") else 1)) / args.points * 1e3
         print(
-            f"  {name:13s} {median:6.2f} s ({min(values):.2f}-{max(values):.2f})  "
+            f"  {name:15s} {median:6.2f} s ({min(values):.2f}-{max(values):.2f})  "
             f"speed-up {serial / median:4.2f} x  overhead {overhead_ms:+.1f} ms/point "
             "(over serial / workers)"
         )
-    print(f"  (the Dask LocalCluster's start-up, median, not in its time: {dask_start_s:.2f} s)")
+    dask_with_start = statistics.median(
+        t + s for t, s in zip(times["dask-local:2"], dask_start, strict=True)
+    )
+    print(
+        f"  (the Dask LocalCluster's start-up, median, not in its time: {dask_start_s:.2f} s; "
+        f"counted in: {dask_with_start:.2f} s, speed-up {serial / dask_with_start:4.2f} x)"
+    )
     if args.memory:
         for points in (64, 1000):
             out = subprocess.run([sys.executable, "-c", _CHILD, str(points)], cwd=ROOT,

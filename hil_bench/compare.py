@@ -26,16 +26,16 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import statistics
 import sys
 from collections.abc import Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hil_bench.errors import ConfigError
+from hil_bench.executors import local_pool
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -357,7 +357,7 @@ def compare(
     out.mkdir(parents=True, exist_ok=True)
     cells = [(case, c, seed) for case in cases for c in controllers for seed in seeds]
     own = executor is None
-    pool: Executor = executor or ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
+    pool: Executor = executor or local_pool(jobs)
     rows: list[dict[str, Any] | None] = [None] * len(cells)
     try:
         futures = {

@@ -16,16 +16,25 @@ worker, the package and both versions. Only lockstep runs go to an executor.
 from __future__ import annotations
 
 import contextlib
+import importlib
+import logging
 import os
 import re
 from collections.abc import Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import CancelledError, Executor, ProcessPoolExecutor
 from importlib import metadata
 from typing import Any
 
-from hil_bench.errors import ConfigError
+from hil_bench.errors import ConfigError, LinkError
 
-__all__ = ["CHECKED_PACKAGES", "local_versions", "open_executor", "parse_executor"]
+__all__ = [
+    "CHECKED_PACKAGES",
+    "local_pool",
+    "local_versions",
+    "open_executor",
+    "parse_executor",
+    "warm",
+]
 
 #: the packages whose versions must match between the client and every worker
 CHECKED_PACKAGES = ("hil-bench", "numpy", "pybullet", "pydantic", "opencv-python-headless")
@@ -33,6 +42,14 @@ _INSTALL = 'pip install -e ".[cluster]"'
 _LOCAL = re.compile(r"^local(?::(\d+))?$")
 _DASK_LOCAL = re.compile(r"^dask-local:(\d+)$")
 _DASK = re.compile(r"^dask://([^:/\s]+):(\d+)$")
+#: what a run imports, loaded once per worker before the first point (see :func:`warm`)
+_RUN_MODULES = ("hil_bench.runner", "hil_bench.telemetry.timing_report")
+#: a LocalCluster's workers run without Dask's statistical profiler: it samples the
+#: task thread's stack every 10 ms, which cost 10-17 % of a point's time here
+#: (docs/scaling.md); remote workers are started with the same setting
+_DASK_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: how long a client waits for a running scheduler's first worker to join
+WORKER_WAIT_S = 30.0
 
 
 def parse_executor(spec: str | None) -> tuple[str, Any]:
@@ -73,6 +90,52 @@ def client_versions() -> dict[str, str]:
     return local_versions()
 
 
+#: the loggers Dask gives their own handlers (distributed.yaml's ``logging``)
+_DASK_LOGGERS = ("distributed", "distributed.client", "tornado", "tornado.application")
+
+
+class _DaskLogLines(logging.Filter):
+    """Dask's client logs in one line: a lost connection's tracebacks (which the command
+    reports itself, once) are dropped; any other record loses its traceback."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        from distributed.comm.core import CommClosedError
+
+        if record.exc_info and record.exc_info[1] is not None:
+            if isinstance(record.exc_info[1], CommClosedError | OSError | CancelledError):
+                return False
+            record.exc_info = record.exc_text = None
+            record.stack_info = None
+        return bool(record.getMessage().strip())
+
+
+@contextlib.contextmanager
+def _dask_logs_in_one_line() -> Iterator[None]:
+    handlers = {h for name in _DASK_LOGGERS for h in logging.getLogger(name).handlers}
+    one_line = _DaskLogLines()
+    for handler in handlers:
+        handler.addFilter(one_line)
+    try:
+        yield
+    finally:
+        for handler in handlers:
+            handler.removeFilter(one_line)
+
+
+def warm() -> None:
+    """Import what a run needs, so a worker's first point does not pay for it (a local
+    pool's workers are forked from a warmed client and inherit it)."""
+    for name in _RUN_MODULES:
+        importlib.import_module(name)
+
+
+def local_pool(workers: int | None = None) -> ProcessPoolExecutor:
+    """A process pool of ``workers`` (default: the cores), forked from this process once
+    it has imported what a run needs (:func:`warm`)."""
+    warm()
+    return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+
+
 def check_versions(client: Any) -> None:
     """Refuse workers whose versions differ from the client's (ConfigError)."""
     mine = client_versions()
@@ -94,25 +157,35 @@ def open_executor(spec: str | None, jobs: int | None = None) -> Iterator[Executo
     default pool size of ``local``)."""
     kind, value = parse_executor(spec)
     if kind == "local":
-        with ProcessPoolExecutor(max_workers=value or jobs or os.cpu_count() or 1) as pool:
+        with local_pool(value or jobs) as pool:
             yield pool
         return
     try:
-        from distributed import Client, LocalCluster
+        import distributed  # noqa: F401
     except ImportError:
         raise ConfigError(
             f"--executor {spec}: Dask's distributed is not installed: {_INSTALL}"
         ) from None
+    with _dask_logs_in_one_line():
+        yield from _open_dask(kind, value, spec)
+
+
+def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
+    import dask
+    from distributed import Client, LocalCluster
+
     if kind == "dask-local":
-        cluster = LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=value,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        )
+        with dask.config.set(_DASK_WORKER_CONFIG):  # (the nannies pass it to their workers)
+            cluster = LocalCluster(  # type: ignore[no-untyped-call]
+                n_workers=value,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            )
         with cluster, Client(cluster) as client:  # type: ignore[no-untyped-call]
             check_versions(client)
+            client.run(warm)
             yield client.get_executor()
         return
     try:
@@ -120,5 +193,19 @@ def open_executor(spec: str | None, jobs: int | None = None) -> Iterator[Executo
     except OSError as exc:
         raise ConfigError(f"--executor {spec}: no Dask scheduler there: {exc}") from None
     with client:
+        try:
+            client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except TimeoutError:
+            raise ConfigError(
+                f"--executor {spec}: no worker joined the scheduler in {WORKER_WAIT_S:g} s: "
+                f"start one with dask worker {value} --nthreads 1"
+            ) from None
         check_versions(client)
-        yield client.get_executor()  # type: ignore[no-untyped-call]
+        client.run(warm)
+        try:
+            yield client.get_executor()  # type: ignore[no-untyped-call]
+        except (CancelledError, LinkError) as exc:  # its futures dropped: was it the scheduler?
+            if client.status == "running":
+                raise
+            detail = f": {exc}" if str(exc) else ""
+            raise LinkError(f"the Dask scheduler at {value} was lost{detail}") from None

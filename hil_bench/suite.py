@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from hil_bench.errors import ConfigError, HilBenchError
+from hil_bench.executors import local_pool
 from hil_bench.scenarios import load_scenario
 
 __all__ = ["CaseResult", "SuiteCase", "collect_cases", "run_suite", "shipped_suite"]
@@ -236,7 +237,7 @@ def _run_pool(
     done: dict[int, CaseResult],
     bar: Any,
 ) -> None:
-    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+    with local_pool(jobs) as pool:
         try:
             _run_on(pool, cases, folder, done, bar)
         except KeyboardInterrupt:

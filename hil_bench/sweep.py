@@ -22,17 +22,17 @@ import hashlib
 import itertools
 import json
 import math
-import os
 import re
 import shutil
 import traceback
 from collections.abc import Iterable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hil_bench.errors import ConfigError
+from hil_bench.errors import ConfigError, LinkError
+from hil_bench.executors import local_pool
 
 #: short names for the fields a sweep most often varies -> scenario fields
 ALIASES: dict[str, tuple[str, ...]] = {
@@ -229,9 +229,11 @@ def run_sweep(
     sweep goes on. A local pool whose worker dies is rebuilt and the unfinished points
     resubmitted. On Ctrl-C the points not yet started are cancelled, ``sweep.csv``
     holds the points done, and :class:`KeyboardInterrupt` propagates
-    (``hil-bench sweep`` exits 130).
+    (``hil-bench sweep`` exits 130). An executor that drops its points (a Dask
+    scheduler lost) raises :class:`LinkError` saying how many are done and how to
+    resume; ``sweep.csv`` holds the points done.
     """
-    from concurrent.futures import as_completed
+    from concurrent.futures import CancelledError, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
     from tqdm import tqdm
@@ -294,12 +296,10 @@ def run_sweep(
     own = executor is None
     bar = tqdm(total=len(points), initial=len(done), desc="sweep", unit="run",
                disable=not progress)  # fmt: skip
-    interrupted = complete = False
+    interrupted = complete = lost = False
     try:
         for _attempt in range(_RETRIES + 1):
-            pool: Executor = executor or ProcessPoolExecutor(
-                max_workers=jobs or os.cpu_count() or 1
-            )
+            pool: Executor = executor or local_pool(jobs)
             pending = [i for i in range(len(points)) if i not in done]
             futures = {
                 pool.submit(
@@ -315,6 +315,12 @@ def run_sweep(
             except BrokenProcessPool:  # (a dead worker's half-run point is redone)
                 if not own:
                     raise
+            except CancelledError:  # not by us: the executor dropped its work
+                lost = True
+                raise LinkError(
+                    f"sweep: the executor dropped the points not done ({len(done)} of "
+                    f"{len(points)} done, in {table_path}); --resume {out}"
+                ) from None
             except KeyboardInterrupt:  # cancel the points not started; keep those done
                 interrupted = True
                 for future in futures:
@@ -332,7 +338,7 @@ def run_sweep(
     finally:
         bar.close()
         handle.close()
-        if complete or interrupted:
+        if complete or interrupted or lost:
             report_sweep(out, plot=complete)
     return [r for r in read_results(out)[1] if r["status"] == "ok"]
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import csv
+import subprocess
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from pathlib import Path
 from typing import Any, TypeVar
@@ -232,3 +234,92 @@ def test_a_dask_worker_killed_during_a_sweep_does_not_change_the_table(tmp_path:
         # the nanny starts another worker; Dask reruns the lost point there
         _kill_a_worker_during(tmp_path / "killed", client.get_executor(), lambda: pid)
     assert _table(tmp_path / "killed") == _table(tmp_path / "clean")
+
+
+def _listening(port: int) -> bool:
+    import socket
+
+    with socket.socket() as probe:
+        return probe.connect_ex(("127.0.0.1", port)) == 0
+
+
+_QUIET: dict[str, Any] = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+
+
+@pytest.fixture
+def dask_scheduler() -> Iterator[tuple[int, subprocess.Popen[bytes]]]:
+    """A ``dask scheduler`` on a free loopback port, no worker: (port, its process)."""
+    pytest.importorskip("distributed")
+    import socket
+
+    with socket.create_server(("127.0.0.1", 0)) as probe:
+        port = probe.getsockname()[1]
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                                  "--host", "127.0.0.1", "--port", str(port),
+                                  "--no-dashboard"], **_QUIET)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not _listening(port) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        yield port, scheduler
+    finally:
+        scheduler.kill()
+        scheduler.wait()
+
+
+def test_a_scheduler_no_worker_joins_is_refused_naming_the_worker_command(
+    dask_scheduler: tuple[int, subprocess.Popen[bytes]], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hil_bench.executors as executors
+
+    port, _ = dask_scheduler
+    monkeypatch.setattr(executors, "WORKER_WAIT_S", 0.5)
+    refused = pytest.raises(
+        ConfigError, match=r"no worker joined .* 0\.5 s: start one with dask worker tcp://"
+    )
+    with refused, open_executor(f"dask://127.0.0.1:{port}"):
+        pass
+
+
+def test_a_lost_scheduler_stops_the_sweep_with_a_message_and_resume_finishes_it(
+    tmp_path: Path, dask_scheduler: tuple[int, subprocess.Popen[bytes]]
+) -> None:
+    import os
+    import signal
+
+    port, scheduler = dask_scheduler
+    overrides = ("run.duration_s=2.0", "expect={}")
+    run_sweep("paper-static", [parse_vary("seed=1,2,3,4,5,6")], tmp_path / "clean",
+              overrides=overrides, executor=InlineExecutor(), progress=False)  # fmt: skip
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                               f"tcp://127.0.0.1:{port}", "--nthreads", "1",
+                               "--no-dashboard", "--no-nanny"], **_QUIET)  # fmt: skip
+    try:
+        out = tmp_path / "lost"
+        sweep = subprocess.Popen(
+            [sys.executable, "-m", "hil_bench.cli", "sweep", "paper-static", "--vary",
+             "seed=1,2,3,4,5,6", *(x for o in overrides for x in ("--set", o)),
+             "--executor", f"dask://127.0.0.1:{port}", "--out", str(out), "--no-progress"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        table, deadline = out / RESULTS_FILENAME, time.monotonic() + 60
+        while sweep.poll() is None and time.monotonic() < deadline:
+            if table.exists() and len(table.read_text().splitlines()) >= 2:  # a point done
+                os.kill(scheduler.pid, signal.SIGKILL)
+                break
+            time.sleep(0.01)
+        _, stderr = sweep.communicate(timeout=60)
+    finally:
+        worker.kill()
+        worker.wait()
+    # (Dask may log, in one line, that it tried to reconnect first)
+    assert "Traceback" not in stderr
+    assert stderr.strip().splitlines()[-1:] == [
+        f"hil-bench: error: the Dask scheduler at tcp://127.0.0.1:{port} was lost: sweep: the "
+        f"executor dropped the points not done ({len(read_results(out)[1])} of 6 done, in "
+        f"{table}); --resume {out}"
+    ]
+    assert sweep.returncode == 2
+    assert 1 <= len(read_results(out)[1]) < 6
+    assert main(["sweep", "--resume", str(out), "--executor", "local:1", "--no-progress"]) == 0
+    assert _table(out) == _table(tmp_path / "clean")
