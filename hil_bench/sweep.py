@@ -382,10 +382,7 @@ def axis_number(value: str, period_s: float) -> float:
 
 
 def _plot(path: Path, axes: Sequence[Axis], rows: list[dict[str, Any]]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # (no pyplot: a figure that is only saved)
 
     # a seed axis is not plotted along: each point shows the mean over its seeds, with
     # the min-max band
@@ -398,7 +395,8 @@ def _plot(path: Path, axes: Sequence[Axis], rows: list[dict[str, Any]]) -> None:
     for row in rows:
         groups.setdefault(str(row[second.name]) if second else "", []).append(row)
     metrics = ("samples_to_threshold", "rms_error_px", "iae_px_s", "peak_control_mm_s")
-    fig, panels = plt.subplots(1, len(metrics), figsize=(4 * len(metrics), 3.4))
+    fig = Figure(figsize=(4 * len(metrics), 3.4))
+    panels = fig.subplots(1, len(metrics))
     duration_like = any(_WITH_UNIT.match(v.strip('"')) for v in first.values)
     for label, group in groups.items():
         by_x: dict[float, list[dict[str, Any]]] = {}
@@ -426,6 +424,6 @@ def _plot(path: Path, axes: Sequence[Axis], rows: list[dict[str, Any]]) -> None:
         panels[0].legend(fontsize=8)
     over = f", mean and range over {len(seeds[0].values)} seeds" if seeds else ""
     fig.suptitle(f"control quality against {first.name}{over} (unsettled runs: threshold n/a)")
-    fig.tight_layout()
+    # a fixed layout: tight_layout drew the figure twice (0.37 s against 0.15 s here)
+    fig.subplots_adjust(left=0.045, right=0.99, bottom=0.16, top=0.82, wspace=0.28)
     fig.savefig(path, dpi=90)
-    plt.close(fig)
