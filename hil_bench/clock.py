@@ -5,9 +5,11 @@ timestamps). A clock tells the time and waits until a deadline; both on one
 monotonic axis in seconds whose origin means nothing.
 
 * :class:`MonotonicClock` reads :func:`time.perf_counter` (monotonic, the
-  highest resolution Python has) and waits in two phases: it sleeps until
-  ``spin_s`` before the deadline, then busy-waits the rest, because a sleep
-  alone wakes tens to hundreds of microseconds late.
+  highest resolution Python has) and waits in two phases: it sleeps until a
+  margin before the deadline, then busy-waits the rest, because a sleep alone
+  wakes tens of microseconds to milliseconds late. By default the margin is
+  learned: a high quantile of the sleeps' own measured overshoot, so it covers
+  this machine's wake-up latency now, without spinning longer than it needs.
 * :class:`FakeClock` is advanced by hand; waiting jumps straight to the
   deadline, so a test of the real-time path never sleeps.
 """
@@ -17,11 +19,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Protocol, runtime_checkable
+from dataclasses import asdict, dataclass
+from typing import Any, Protocol, runtime_checkable
 
 from hil_bench.errors import ConfigError
 
-__all__ = ["Clock", "FakeClock", "MonotonicClock", "next_slot"]
+__all__ = ["Clock", "FakeClock", "MonotonicClock", "WaitStats", "next_slot"]
 
 
 @runtime_checkable
@@ -37,45 +40,129 @@ class Clock(Protocol):
         ...
 
 
+@dataclass(frozen=True)
+class WaitStats:
+    """What a :class:`MonotonicClock`'s waits cost and how late its sleeps woke.
+
+    Attributes:
+        waits: waits that had a deadline ahead.
+        sleeps: waits that slept (the rest only spun: the deadline was within the margin).
+        late_wakes: sleeps that woke after their deadline (the margin was too short).
+        margin_s: the spin margin at the end, s.
+        overshoot_p50_s, overshoot_p99_s, overshoot_max_s: how late the last
+            ``window`` sleeps woke against what they asked for, s.
+        spin_s: the time spent busy-waiting in all, s (its CPU cost).
+    """
+
+    waits: int
+    sleeps: int
+    late_wakes: int
+    margin_s: float
+    overshoot_p50_s: float
+    overshoot_p99_s: float
+    overshoot_max_s: float
+    spin_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """For meta.json."""
+        return asdict(self)
+
+
 class MonotonicClock:
     """The real clock: :func:`time.perf_counter`, with sleep-then-spin waits.
 
     Args:
-        spin_s: how long before a deadline to stop sleeping and busy-wait, s.
-            ``0`` sleeps the whole way (cheap on CPU, late by the OS's wake-up
-            latency). The default, 1 ms, covers the usual Linux wake-up
-            latency at the cost of about 1 ms of CPU per tick.
+        spin_s: a fixed margin before each deadline to stop sleeping and busy-wait,
+            s; ``0`` sleeps the whole way (cheap on CPU, late by the OS's wake-up
+            latency). ``None`` (the default) learns it: every ``RECOMPUTE_EVERY``
+            sleeps the margin becomes ``MARGIN_FACTOR`` times the ``QUANTILE`` of the
+            last ``WINDOW`` sleeps' overshoot, plus ``GUARD_S``, within
+            [``MIN_SPIN_S``, ``MAX_SPIN_S``]; it starts at ``INITIAL_SPIN_S``.
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
     """
 
+    INITIAL_SPIN_S = 1e-3
+    WINDOW = 256
+    RECOMPUTE_EVERY = 16
+    QUANTILE = 0.995
+    MARGIN_FACTOR = 1.25
+    GUARD_S = 30e-6
+    MIN_SPIN_S = 50e-6
+    MAX_SPIN_S = 0.1
+
     def __init__(
         self,
-        spin_s: float = 1e-3,
+        spin_s: float | None = None,
         *,
         now: Callable[[], float] = time.perf_counter,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
-        if not (math.isfinite(spin_s) and spin_s >= 0.0):
+        if spin_s is not None and not (math.isfinite(spin_s) and spin_s >= 0.0):
             raise ConfigError(f"spin_s = {spin_s!r}: must be finite and >= 0")
-        self.spin_s = spin_s
+        self.adaptive = spin_s is None
+        self.spin_s = self.INITIAL_SPIN_S if spin_s is None else spin_s
         self._now = now
         self._sleep = sleep
+        self._overshoots_s: list[float] = []  # the last WINDOW sleeps' (a ring)
+        self._sleeps = self._waits = self._late = 0
+        self._spun_s = 0.0
 
     def now_s(self) -> float:
         """:func:`time.perf_counter`, s."""
         return self._now()
 
     def wait_until_s(self, deadline_s: float) -> float:
-        """Sleep until ``spin_s`` before ``deadline_s``, then spin; returns the wake time, s."""
+        """Sleep until the margin before ``deadline_s``, then spin; returns the wake time, s."""
         now = self._now
-        remaining_s = deadline_s - now() - self.spin_s
+        t = now()
+        if t >= deadline_s:
+            return t
+        self._waits += 1
+        remaining_s = deadline_s - t - self.spin_s
         if remaining_s > 0.0:
             self._sleep(remaining_s)
-        t = now()
+            woke = now()
+            self._learn(woke - (t + remaining_s))
+            t = woke
+            if t > deadline_s:
+                self._late += 1
+        spin_from = t
         while t < deadline_s:
             t = now()
+        self._spun_s += t - spin_from
         return t
+
+    def _learn(self, overshoot_s: float) -> None:
+        window = self._overshoots_s
+        if len(window) < self.WINDOW:
+            window.append(overshoot_s)
+        else:
+            window[self._sleeps % self.WINDOW] = overshoot_s
+        self._sleeps += 1
+        if self.adaptive and self._sleeps % self.RECOMPUTE_EVERY == 0:
+            high = _quantile(sorted(window), self.QUANTILE)
+            margin_s = self.MARGIN_FACTOR * max(high, 0.0) + self.GUARD_S
+            self.spin_s = min(self.MAX_SPIN_S, max(self.MIN_SPIN_S, margin_s))
+
+    def wait_stats(self) -> WaitStats:
+        """What the waits so far cost and how late the sleeps woke."""
+        ordered = sorted(self._overshoots_s) or [math.nan]
+        return WaitStats(
+            waits=self._waits,
+            sleeps=self._sleeps,
+            late_wakes=self._late,
+            margin_s=self.spin_s,
+            overshoot_p50_s=_quantile(ordered, 0.5),
+            overshoot_p99_s=_quantile(ordered, 0.99),
+            overshoot_max_s=ordered[-1],
+            spin_s=self._spun_s,
+        )
+
+
+def _quantile(ordered: list[float], q: float) -> float:
+    """The ``q`` quantile of sorted values (the nearest rank at or above it)."""
+    return ordered[min(len(ordered) - 1, max(0, math.ceil(q * len(ordered)) - 1))]
 
 
 class FakeClock:

@@ -24,6 +24,7 @@ import json
 import math
 import re
 import shutil
+import threading
 import traceback
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor
@@ -298,7 +299,10 @@ def run_sweep(
                disable=not progress)  # fmt: skip
     interrupted = complete = lost = False
     try:
+        plotter: threading.Thread | None = None
         for _attempt in range(_RETRIES + 1):
+            if plotter is not None:
+                plotter.join()  # (no fork while a thread may hold an import's lock)
             pool: Executor = executor or local_pool(jobs)
             pending = [i for i in range(len(points)) if i not in done]
             futures = {
@@ -307,6 +311,9 @@ def run_sweep(
                 ): i
                 for i in pending
             }
+            if plotter is None:  # import the plot's library while the points run, not after
+                plotter = threading.Thread(target=_import_plotting, daemon=True)
+                plotter.start()
             try:
                 for future in as_completed(futures):
                     record(futures[future], future.result())
@@ -354,6 +361,11 @@ def report_sweep(out_dir: str | Path, *, plot: bool = True) -> list[dict[str, An
     if plot and ok:
         _plot(out / "sweep.png", axes, ok)
     return ok
+
+
+def _import_plotting() -> None:
+    import matplotlib.backends.backend_agg
+    import matplotlib.figure  # noqa: F401
 
 
 def _write_table(path: Path, names: list[str], rows: list[dict[str, Any]]) -> None:

@@ -22,6 +22,7 @@ from drivers.base import Driver
 from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
+from hil_bench.clock import MonotonicClock
 from hil_bench.controllers.adrc_law import AdrcLaw
 from hil_bench.controllers.kinds import build_law
 from hil_bench.controllers.pairing import AxisPairing, default_pairing
@@ -43,6 +44,7 @@ from hil_bench.runtime.loop import (
     Tick,
     TickOutcome,
 )
+from hil_bench.runtime.scheduling import SchedulingRequest, scheduled
 from hil_bench.runtime.timing import TimeMode
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.telemetry import (
@@ -162,7 +164,12 @@ def run_scenario(
         if run.time_mode == "realtime" or not driver.lockstep
         else TimeMode.LOCKSTEP
     )
+    realtime = run.realtime
+    request = SchedulingRequest(realtime.fifo_priority, realtime.cpus, realtime.timerslack_ns)
     try:
+        if mode is TimeMode.REALTIME:
+            with scheduled(request):  # refused here, in one line, before a folder is made
+                pass
         if new_folder_in is not None:
             out = new_run_dir(new_folder_in)
         elif out_dir is not None:
@@ -210,6 +217,7 @@ def run_scenario(
             realtime=mode is TimeMode.REALTIME,
             threshold_stop=_threshold_stop(run.threshold_px) if run.stop_on_threshold else None,
         )
+        clock = MonotonicClock(spin_s=realtime.spin_s)
         try:
             with driver:
                 loop = FixedPeriodLoop(
@@ -217,13 +225,19 @@ def run_scenario(
                     supervisor.control,
                     period_s=scenario.controller.period_s,
                     mode=mode,
+                    clock=clock,
                     detect=FrameDetector(*marker_features(scenario)),
                     stop=supervisor.stop,
                     on_tick=on_tick,
                     duration_s=duration_s,
                 )
                 try:
-                    loop_result = loop.run()
+                    if mode is TimeMode.REALTIME:
+                        with scheduled(request) as holding:
+                            meta["realtime"] = {"scheduling": holding}
+                            loop_result = loop.run()
+                    else:
+                        loop_result = loop.run()
                 except LinkError as exc:  # the plant went silent or away: the run stops
                     stopped: RunStopped | None = link_stop(exc)
                 else:
@@ -242,6 +256,8 @@ def run_scenario(
             wall_s = time.perf_counter() - started
             writer.close()
             meta["counts"] = _counts(driver, controller, rows)
+            if "realtime" in meta:  # what the waits cost and how late the sleeps woke
+                meta["counts"]["waits"] = clock.wait_stats().to_dict()
             if probe is not None:
                 meta["probe"] = _probe_meta(controller)
             if stop is not None:

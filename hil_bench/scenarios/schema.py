@@ -418,6 +418,27 @@ class ControllerSpec(_Strict):
         return DirectionProbe(self.period_s, self.probe_plan).total_ticks if self.probes else 0
 
 
+class RealtimeSpec(_Strict):
+    """How a real-time run's loop waits and how its thread is scheduled (used only in
+    real time; docs/loop.md)."""
+
+    #: the fixed spin margin before each deadline, s; unset: learned from the sleeps
+    spin_s: Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)] | None = None
+    #: SCHED_FIFO at this priority (needs the privilege; refused in one line without)
+    fifo_priority: Annotated[int, Field(ge=1, le=99)] | None = None
+    #: the CPUs the loop's thread may run on
+    cpus: list[Annotated[int, Field(ge=0)]] | None = None
+    #: the loop thread's timer slack, ns (Linux's default for a normal thread: 50 000)
+    timerslack_ns: Annotated[int, Field(ge=1)] | None = None
+
+    @field_validator("cpus")
+    @classmethod
+    def _some_cpus(cls, value: list[int] | None) -> list[int] | None:
+        if value is not None and not value:
+            raise ValueError("give at least one CPU, or leave it unset")
+        return value
+
+
 class RunSpec(_Strict):
     """How the run goes."""
 
@@ -430,6 +451,7 @@ class RunSpec(_Strict):
     time_mode: Literal["lockstep", "realtime"] = "lockstep"
     seed: int = 1
     figures: Literal["static", "circle", "experiment"] = "static"
+    realtime: RealtimeSpec = RealtimeSpec()
 
     @field_validator("duration_s")
     @classmethod

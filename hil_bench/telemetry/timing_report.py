@@ -151,7 +151,25 @@ def format_timing_report(report: TimingReport) -> str:
                 or "no drops, duplicates, reorders, freezes or bursts"
             )
         )
+    waits = counts.get("waits")
+    if isinstance(waits, dict):
+        lines.append("  " + _waits_line(waits))
     return "\n".join(lines)
+
+
+def _waits_line(waits: Mapping[str, Any]) -> str:
+    """The real-time clock's waits in one line (:class:`hil_bench.clock.WaitStats`)."""
+
+    def us(name: str) -> str:
+        value = waits.get(name)
+        return "n/a" if value is None or not math.isfinite(value) else f"{value * 1e6:.0f}"
+
+    return (
+        f"waits: spin margin {waits['margin_s'] * 1e3:.2f} ms at the end; sleeps woke "
+        f"p50 {us('overshoot_p50_s')} / p99 {us('overshoot_p99_s')} / max "
+        f"{us('overshoot_max_s')} us late; {waits['late_wakes']} of {waits['sleeps']} woke "
+        f"past the deadline; spun {waits['spin_s']:.2f} s in all"
+    )
 
 
 def write_timing_report(report: TimingReport, out_dir: str | Path, plot: bool = True) -> list[Path]:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Iterator
+
+import numpy as np
 import pytest
 
 from hil_bench.clock import Clock, FakeClock, MonotonicClock
@@ -11,10 +15,16 @@ from hil_bench.errors import ConfigError
 class _Timeline:
     """A fake time source: each reading costs ``read_cost_s``; sleeping moves time on."""
 
-    def __init__(self, read_cost_s: float = 1e-6, oversleep_s: float = 0.0) -> None:
+    def __init__(
+        self,
+        read_cost_s: float = 1e-6,
+        oversleep_s: float = 0.0,
+        oversleeps_s: Iterator[float] | None = None,
+    ) -> None:
         self.t_s = 0.0
         self.read_cost_s = read_cost_s
         self.oversleep_s = oversleep_s
+        self.oversleeps_s = oversleeps_s  # each sleep's own, when given
         self.sleeps: list[float] = []
         self.reads = 0
 
@@ -25,7 +35,8 @@ class _Timeline:
 
     def sleep(self, duration_s: float) -> None:
         self.sleeps.append(duration_s)
-        self.t_s += duration_s + self.oversleep_s
+        extra = next(self.oversleeps_s) if self.oversleeps_s is not None else self.oversleep_s
+        self.t_s += duration_s + extra
 
 
 def test_monotonic_clock_sleeps_most_of_the_way_then_spins() -> None:
@@ -57,6 +68,68 @@ def test_spin_zero_sleeps_the_whole_way() -> None:
     clock = MonotonicClock(spin_s=0.0, now=line.now, sleep=line.sleep)
     woke_s = clock.wait_until_s(0.01)
     assert woke_s == pytest.approx(0.01 + 1e-4, abs=1e-5)
+
+
+def _vm_like(seed: int, typical_s: float, tail_s: float) -> Iterator[float]:
+    """Sleep overshoots like this VM's: mostly ``typical_s``-ish, 1 % up to ``tail_s``."""
+    rng = np.random.default_rng(seed)
+    while True:
+        tail = rng.random() < 0.01
+        yield float(rng.uniform(0.5, 1.0) * (tail_s if tail else typical_s))
+
+
+def _run_waits(clock: MonotonicClock, line: _Timeline, ticks: int, period_s: float) -> list[float]:
+    """Wait for ``ticks`` deadlines ``period_s`` apart; each wake's lateness, s."""
+    start = line.t_s
+    late = []
+    for k in range(1, ticks + 1):
+        deadline = start + k * period_s
+        late.append(clock.wait_until_s(deadline) - deadline)
+    return late
+
+
+def test_the_learned_margin_covers_the_sleeps_overshoot_at_p99() -> None:
+    line = _Timeline(read_cost_s=2e-6, oversleeps_s=_vm_like(1, 200e-6, 2e-3))
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 300, 0.02)  # learning
+    late = np.array(_run_waits(clock, line, 2000, 0.02))
+    assert np.percentile(late, 99) < 10e-6  # the spin met the deadline in >= 99 % of ticks
+    stats = clock.wait_stats()
+    assert stats.late_wakes <= 0.01 * stats.waits  # (the 1 % tail, at most)
+    assert 200e-6 <= stats.margin_s <= 1.25 * 2e-3 + MonotonicClock.GUARD_S
+    assert stats.sleeps == stats.waits == 2300
+
+
+def test_the_margin_shrinks_when_the_machine_wakes_on_time_again() -> None:
+    loaded = _vm_like(2, 2e-3, 5e-3)
+    quiet = _vm_like(3, 20e-6, 40e-6)
+    line = _Timeline(oversleeps_s=itertools.chain(itertools.islice(loaded, 400), quiet))
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 400, 0.02)
+    assert clock.spin_s > 2e-3
+    _run_waits(clock, line, MonotonicClock.WINDOW + MonotonicClock.RECOMPUTE_EVERY, 0.02)
+    assert clock.spin_s <= 1.25 * 40e-6 + MonotonicClock.GUARD_S + 1e-12
+    assert clock.spin_s >= MonotonicClock.MIN_SPIN_S
+    spun_s = clock.wait_stats().spin_s
+    _run_waits(clock, line, 100, 0.02)
+    # on a machine that wakes on time it spins ~0.05 ms a tick, not the fixed 1 ms
+    assert (clock.wait_stats().spin_s - spun_s) / 100 < 0.1e-3
+
+
+def test_the_margin_is_bounded_by_its_limits() -> None:
+    line = _Timeline(oversleep_s=1.0)  # a sleep a second late, every time
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 64, 0.5)
+    assert clock.spin_s == MonotonicClock.MAX_SPIN_S
+    assert clock.wait_stats().late_wakes > 0
+
+
+def test_a_fixed_margin_stays_fixed() -> None:
+    line = _Timeline(oversleeps_s=_vm_like(4, 2e-3, 4e-3))
+    clock = MonotonicClock(spin_s=3e-4, now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 100, 0.02)
+    assert clock.spin_s == 3e-4
+    assert clock.wait_stats().late_wakes > 50  # (a margin shorter than the overshoot)
 
 
 def test_real_monotonic_clock_reads_increasing_time_and_returns_past_deadlines() -> None:

@@ -1,0 +1,128 @@
+"""Real-time scheduling of the loop's thread: SCHED_FIFO, CPU affinity, timer slack.
+
+Each is optional and Linux-only, applied to the calling thread for a ``with`` block and
+undone after it. What was asked for and is not permitted is refused in one line that
+says what to change (:class:`ConfigError`): a run with other scheduling than it asked
+for would measure something else. ``scenario.run.realtime`` asks for them; the run
+applies them only in real time, and ``meta.json`` records what held
+(:func:`scheduled`'s dict).
+
+* ``fifo_priority`` (1-99): ``SCHED_FIFO`` at that priority. It needs root,
+  ``CAP_SYS_NICE`` or an ``rtprio`` limit (``/etc/security/limits.conf``). A FIFO
+  thread that spins keeps its core from every normal thread; Linux's RT throttling
+  (``kernel.sched_rt_runtime_us``, 95 % by default) leaves the rest 5 %.
+* ``cpus``: the CPUs the thread may run on (``sched_setaffinity``).
+* ``timerslack_ns``: how much the kernel may delay a sleep's wake-up to batch timers
+  (``prctl(PR_SET_TIMERSLACK)``; 50 000 ns for a normal thread, ignored under FIFO).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from hil_bench.errors import ConfigError
+
+__all__ = ["SchedulingRequest", "scheduled"]
+
+_PR_SET_TIMERSLACK = 29
+_PR_GET_TIMERSLACK = 30
+_WHERE = "run.realtime"
+
+
+@dataclass(frozen=True)
+class SchedulingRequest:
+    """What the loop's thread asks for (``None``: leave as it is)."""
+
+    fifo_priority: int | None = None
+    cpus: Sequence[int] | None = None
+    timerslack_ns: int | None = None
+
+    @property
+    def empty(self) -> bool:
+        """Nothing asked for."""
+        return self.fifo_priority is None and self.cpus is None and self.timerslack_ns is None
+
+
+def _libc() -> Any:
+    return ctypes.CDLL(None, use_errno=True)
+
+
+def _timerslack_ns() -> int | None:
+    if not sys.platform.startswith("linux"):
+        return None
+    return int(_libc().prctl(_PR_GET_TIMERSLACK, 0, 0, 0, 0))
+
+
+def _set_timerslack_ns(value: int) -> None:
+    if _libc().prctl(_PR_SET_TIMERSLACK, value, 0, 0, 0) != 0:
+        err = ctypes.get_errno()
+        raise OSError(err, os.strerror(err))
+
+
+def _policy_name(policy: int) -> str:
+    names = {getattr(os, n): n for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR") if hasattr(os, n)}
+    return names.get(policy, str(policy))
+
+
+@contextlib.contextmanager
+def scheduled(request: SchedulingRequest) -> Iterator[dict[str, Any]]:
+    """Apply ``request`` to the calling thread for the block; yields what holds in it
+    (policy, priority, CPUs, timer slack) for ``meta.json``; undoes it after."""
+    undo: list[Any] = []
+    try:
+        if not request.empty and not sys.platform.startswith("linux"):
+            raise ConfigError(f"{_WHERE}: real-time scheduling options need Linux")
+        if request.timerslack_ns is not None:
+            before = _timerslack_ns()
+            try:
+                _set_timerslack_ns(request.timerslack_ns)
+            except OSError as exc:
+                raise ConfigError(
+                    f"{_WHERE}.timerslack_ns = {request.timerslack_ns}: not permitted here "
+                    f"({exc.strerror})"
+                ) from None
+            undo.append(lambda: _set_timerslack_ns(before or 50_000))
+        if request.cpus is not None:
+            before_cpus = os.sched_getaffinity(0)
+            try:
+                os.sched_setaffinity(0, set(request.cpus))
+            except OSError as exc:
+                raise ConfigError(
+                    f"{_WHERE}.cpus = {list(request.cpus)}: not permitted here ({exc.strerror}); "
+                    f"this process may use CPUs {sorted(before_cpus)}"
+                ) from None
+            undo.append(lambda: os.sched_setaffinity(0, before_cpus))
+        if request.fifo_priority is not None:
+            before_policy, before_param = os.sched_getscheduler(0), os.sched_getparam(0)
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(request.fifo_priority))
+            except OSError as exc:
+                raise ConfigError(
+                    f"{_WHERE}.fifo_priority = {request.fifo_priority}: SCHED_FIFO is not "
+                    f"permitted here ({exc.strerror}): run as root, with CAP_SYS_NICE, or with "
+                    "an rtprio limit in /etc/security/limits.conf (docs/loop.md)"
+                ) from None
+            undo.append(lambda: os.sched_setscheduler(0, before_policy, before_param))
+        yield _holding()
+    finally:
+        for step in reversed(undo):
+            with contextlib.suppress(OSError):
+                step()
+
+
+def _holding() -> dict[str, Any]:
+    """The calling thread's scheduling now."""
+    if not sys.platform.startswith("linux"):
+        return {"policy": "unknown"}
+    return {
+        "policy": _policy_name(os.sched_getscheduler(0)),
+        "priority": os.sched_getparam(0).sched_priority,
+        "cpus": sorted(os.sched_getaffinity(0)),
+        "timerslack_ns": _timerslack_ns(),
+    }

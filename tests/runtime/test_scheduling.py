@@ -1,0 +1,90 @@
+"""Real-time scheduling of the loop's thread: applied for a block, undone, refused in one line."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from hil_bench.errors import ConfigError
+from hil_bench.runner import run_scenario
+from hil_bench.runtime.scheduling import SchedulingRequest, scheduled
+from hil_bench.scenarios import load_scenario
+
+linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux scheduling calls")
+
+
+@linux
+def test_timer_slack_and_cpus_hold_in_the_block_and_are_undone_after() -> None:
+    cpus_before = os.sched_getaffinity(0)
+    one = min(cpus_before)
+    with scheduled(SchedulingRequest(cpus=[one], timerslack_ns=1)) as holding:
+        assert holding["cpus"] == [one]
+        assert holding["timerslack_ns"] == 1
+        assert os.sched_getaffinity(0) == {one}
+    assert os.sched_getaffinity(0) == cpus_before
+    with scheduled(SchedulingRequest()) as after:
+        assert after["timerslack_ns"] != 1
+
+
+@linux
+def test_fifo_not_permitted_is_refused_in_one_line_saying_what_to_change(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def refuse(pid: int, policy: int, param: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    with (
+        pytest.raises(ConfigError) as caught,
+        scheduled(SchedulingRequest(fifo_priority=10)),
+    ):
+        pass
+    message = str(caught.value)
+    assert message.startswith("run.realtime.fifo_priority = 10: SCHED_FIFO is not permitted")
+    assert "CAP_SYS_NICE" in message
+    assert "\n" not in message
+
+
+@linux
+def test_fifo_is_asked_for_at_its_priority_and_the_old_policy_put_back(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    calls: list[tuple[int, int]] = []
+    monkeypatch.setattr(
+        os, "sched_setscheduler", lambda pid, policy, param: calls.append((policy, param[0]))
+    )
+    before = os.sched_getscheduler(0), os.sched_getparam(0)[0]
+    with scheduled(SchedulingRequest(fifo_priority=20)):
+        assert calls == [(os.SCHED_FIFO, 20)]
+    assert calls[-1] == before
+
+
+@linux
+def test_cpus_this_process_cannot_use_are_refused_naming_the_ones_it_can() -> None:
+    refused = pytest.raises(ConfigError, match=r"run\.realtime\.cpus = \[4095\]: not permitted")
+    with refused, scheduled(SchedulingRequest(cpus=[4095])):
+        pass
+
+
+@linux
+def test_a_real_time_run_refused_its_scheduling_makes_no_run_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def refuse(pid: int, policy: int, param: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    scenario, path = load_scenario(
+        "paper-static", ["run.time_mode=realtime", "run.realtime.fifo_priority=10"]
+    )
+    with pytest.raises(ConfigError, match="SCHED_FIFO is not permitted"):
+        run_scenario(scenario, tmp_path / "run", base_dir=path.parent)
+    assert not (tmp_path / "run").exists()
+
+
+def test_an_empty_cpu_list_is_refused_at_load() -> None:
+    with pytest.raises(ConfigError, match=r"run\.realtime\.cpus"):
+        load_scenario("paper-static", ["run.realtime.cpus=[]"])
