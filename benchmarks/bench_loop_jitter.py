@@ -1,18 +1,31 @@
-"""Real-time loop jitter: the fixed-period loop beside a naive ``time.sleep(h)`` loop.
+"""Real-time loop jitter at 50 Hz, 500 Hz and 1 kHz: ours, the peers and the floor, quiet
+and loaded.
 
-Both loops run the same tick (loopback driver read, optional busy work standing
-in for detection and control, write, advance) at the same period, in one
-process, in alternating blocks so that both see the same machine load. For each
-it prints p50 / p99 / max of ``|period error|`` (actual period minus nominal,
-see ``docs/loop.md``) and, for the fixed loop, its deadline lateness and
-overruns; then the ratio naive / fixed of the p99 and the issue's targets
-(fixed p99 <= 200 us and <= 1/5 of the naive loop's).
+At each rate, in one process, in alternating blocks so that every arm sees the same
+machine, each loop runs the same tick (loopback driver read, optional busy work
+standing in for detection and control, write, advance):
 
-    .venv/bin/python benchmarks/bench_loop_jitter.py                 # 50 Hz, 30 s each
-    .venv/bin/python benchmarks/bench_loop_jitter.py --duration-s 5 --work-us 2000
+* ``ours``: the fixed-period loop with the default :class:`MonotonicClock` (its spin
+  margin learned from its own sleeps' overshoot);
+* ``fixed 1 ms``: the same loop with the old fixed 1 ms spin margin (the peer);
+* ``naive``: ``while True: tick(); time.sleep(h)`` (the baseline the target is against);
+* ``spin``: the same loop spinning the whole period (the floor: no sleep to wake from).
 
-Not a test: it takes ``2 * duration_s`` of wall time and its figures depend on
-the machine and its load.
+For each it prints p50 / p99 / max of ``|period error|`` (actual period minus nominal,
+see ``docs/loop.md``), overruns, and the CPU it used (process CPU time over wall time,
+% of one core), then the issue's targets for ``ours``: p99 <= 100 us at 50 Hz and at
+500 Hz, and <= 1/10 of the naive loop's p99 in the same run.
+
+``--load N`` runs everything twice, quiet and then with N processes busy-looping
+beside it (the stated background job), and prints both side by side. ``--fifo``,
+``--timerslack-ns`` and ``--cpus`` run the loops under those settings (``scheduled``).
+
+    .venv/bin/python benchmarks/bench_loop_jitter.py            # 50, 500, 1000 Hz, 10 s each
+    .venv/bin/python benchmarks/bench_loop_jitter.py --load 1 --duration-s 10
+    .venv/bin/python benchmarks/bench_loop_jitter.py --rates 50 --duration-s 30 --work-us 2000
+
+Not a test: it takes ``rates x 4 x duration_s`` of wall time (twice with ``--load``)
+and its figures depend on the machine and its load.
 """
 
 from __future__ import annotations
@@ -21,17 +34,26 @@ import argparse
 import math
 import os
 import platform
+import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
 from hil_bench.clock import MonotonicClock
 from hil_bench.runtime import FixedPeriodLoop, Tick, TimeMode
+from hil_bench.runtime.scheduling import SchedulingRequest, scheduled
 from hil_bench.types import FloatArray, Vector3
+
+ARMS = ("ours", "fixed 1 ms", "naive", "spin")
+_SPIN_WHOLE_PERIOD_S = 1.0  # a margin longer than any period: never sleeps
 
 
 def busy_wait_s(duration_s: float) -> None:
@@ -43,16 +65,33 @@ def busy_wait_s(duration_s: float) -> None:
 
 @dataclass
 class Samples:
-    """Period errors (s) gathered over blocks, plus the fixed loop's extras."""
+    """Period errors (s) gathered over blocks, with overruns, ticks and CPU use."""
 
-    period_error_s: list[FloatArray]
-    lateness_s: list[FloatArray]
+    period_error_s: list[FloatArray] = field(default_factory=list)
     overruns: int = 0
     ticks: int = 0
+    cpu_s: float = 0.0
+    wall_s: float = 0.0
+
+    def add(self, other: Samples) -> None:
+        self.period_error_s += other.period_error_s
+        self.overruns += other.overruns
+        self.ticks += other.ticks
+        self.cpu_s += other.cpu_s
+        self.wall_s += other.wall_s
 
 
-def run_fixed_block(duration_s: float, period_s: float, work_s: float, spin_s: float) -> Samples:
-    """One block of the fixed-period loop in real time."""
+def _timed(block: Callable[[], Samples]) -> Samples:
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    samples = block()
+    samples.cpu_s, samples.wall_s = time.process_time() - cpu0, time.perf_counter() - wall0
+    return samples
+
+
+def run_loop_block(
+    duration_s: float, period_s: float, work_s: float, clock: MonotonicClock
+) -> Samples:
+    """One block of the fixed-period loop in real time on ``clock``."""
 
     def control(obs: Observation, tick: Tick) -> Vector3:
         if work_s > 0.0:
@@ -60,17 +99,10 @@ def run_fixed_block(duration_s: float, period_s: float, work_s: float, spin_s: f
         return (0.0, 0.0, 0.0)
 
     with LoopbackDriver() as driver:
-        loop = FixedPeriodLoop(
-            driver,
-            control,
-            period_s=period_s,
-            mode=TimeMode.REALTIME,
-            clock=MonotonicClock(spin_s=spin_s),
-            duration_s=duration_s,
-        )
+        loop = FixedPeriodLoop(driver, control, period_s=period_s, mode=TimeMode.REALTIME,
+                               clock=clock, duration_s=duration_s)  # fmt: skip
         result = loop.run()
-    rec = result.record
-    return Samples([rec.period_error_s()], [rec.lateness_s()], result.overruns, result.ticks)
+    return Samples([result.record.period_error_s()], result.overruns, result.ticks)
 
 
 def run_naive_block(duration_s: float, period_s: float, work_s: float) -> Samples:
@@ -86,80 +118,95 @@ def run_naive_block(duration_s: float, period_s: float, work_s: float) -> Sample
             driver.write(Command(k, (0.0, 0.0, 0.0), starts[k]))
             driver.advance(period_s)
             time.sleep(period_s)
-    lateness = starts - starts[0] - period_s * np.arange(ticks)  # drift against a grid
-    return Samples([np.diff(starts) - period_s], [lateness], 0, ticks)
+    return Samples([np.diff(starts) - period_s], 0, ticks)
 
 
-def _stats_us(values_s: FloatArray) -> tuple[float, float, float]:
-    a = np.abs(values_s) * 1e6
+def _stats_us(values_s: list[FloatArray]) -> tuple[float, float, float]:
+    a = np.abs(np.concatenate(values_s)) * 1e6
     p50, p99 = np.percentile(a, [50.0, 99.0])
     return float(p50), float(p99), float(a.max())
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark; returns 0 if both targets are met, 1 otherwise."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration-s", type=float, default=30.0, help="per loop (s)")
-    parser.add_argument("--period-s", type=float, default=0.02, help="sampling period h (s)")
-    parser.add_argument("--block-s", type=float, default=5.0, help="alternate loops every (s)")
-    parser.add_argument("--work-us", type=float, default=0.0, help="busy work per tick (us)")
-    parser.add_argument("--spin-us", type=float, default=1000.0, help="spin before deadline")
-    parser.add_argument(
-        "--fifo", action="store_true", help="run both loops under SCHED_FIFO (needs privileges)"
-    )
-    args = parser.parse_args(argv)
-    scheduling = "default (SCHED_OTHER)"
-    if args.fifo:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
-            scheduling = "SCHED_FIFO priority 10"
-        except (OSError, AttributeError) as exc:
-            print(f"--fifo: not permitted here ({exc}); running with default scheduling")
-    h, work_s, spin_s = args.period_s, args.work_us * 1e-6, args.spin_us * 1e-6
-    blocks = max(1, round(args.duration_s / args.block_s))
-    block_s = args.duration_s / blocks
-
-    load_before = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    fixed = Samples([], [])
-    naive = Samples([], [])
+def run_rate(
+    rate_hz: float, duration_s: float, block_s: float, work_s: float
+) -> dict[str, Samples]:
+    """Every arm at one rate, in alternating blocks (each arm keeps its own clock)."""
+    h = 1.0 / rate_hz
+    clocks = {"ours": MonotonicClock(), "fixed 1 ms": MonotonicClock(spin_s=1e-3),
+              "spin": MonotonicClock(spin_s=_SPIN_WHOLE_PERIOD_S)}  # fmt: skip
+    blocks = max(1, round(duration_s / block_s))
+    each_s = duration_s / blocks
+    arms = {arm: Samples() for arm in ARMS}
     for b in range(blocks):
-        order = ("fixed", "naive") if b % 2 == 0 else ("naive", "fixed")
-        for which in order:
-            if which == "fixed":
-                s = run_fixed_block(block_s, h, work_s, spin_s)
-                target = fixed
+        order = ARMS if b % 2 == 0 else tuple(reversed(ARMS))
+        for arm in order:
+            if arm == "naive":
+                arms[arm].add(_timed(lambda: run_naive_block(each_s, h, work_s)))
             else:
-                s = run_naive_block(block_s, h, work_s)
-                target = naive
-            target.period_error_s += s.period_error_s
-            target.lateness_s += s.lateness_s
-            target.overruns += s.overruns
-            target.ticks += s.ticks
+                clock = clocks[arm]
+                arms[arm].add(_timed(lambda c=clock: run_loop_block(each_s, h, work_s, c)))  # type: ignore[misc]
+    return arms
 
-    f_err, n_err = np.concatenate(fixed.period_error_s), np.concatenate(naive.period_error_s)
-    f50, f99, fmax = _stats_us(f_err)
-    n50, n99, nmax = _stats_us(n_err)
-    l50, l99, lmax = _stats_us(np.concatenate(fixed.lateness_s))
-    drift_ms = max(float(s[-1]) for s in naive.lateness_s) * 1e3
-    print(f"loop jitter at {1.0 / h:g} Hz, {args.duration_s:g} s per loop in {blocks} blocks,")
-    print(
-        f"work {args.work_us:g} us/tick, spin {args.spin_us:g} us; Python {sys.version.split()[0]}"
-    )
-    print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; scheduling {scheduling}")
-    print(f"load average before the run: {load_before}")
-    print(f"{'|period error| (us)':28s} {'p50':>9s} {'p99':>9s} {'max':>9s} {'ticks':>7s}")
-    print(f"{'fixed-period loop':28s} {f50:9.1f} {f99:9.1f} {fmax:9.1f} {fixed.ticks:7d}")
-    print(f"{'naive time.sleep(h) loop':28s} {n50:9.1f} {n99:9.1f} {nmax:9.1f} {naive.ticks:7d}")
-    print(f"{'fixed: lateness (us)':28s} {l50:9.1f} {l99:9.1f} {lmax:9.1f}")
-    print(f"fixed: overruns {fixed.overruns}; naive: drift after one block {drift_ms:.1f} ms")
-    ratio = n99 / f99 if f99 > 0 else math.inf
-    ok_abs, ok_ratio = f99 <= 200.0, ratio >= 5.0
-    print(f"p99 ratio naive/fixed: {ratio:.1f}x")
-    print(
-        f"target p99 <= 200 us: {'met' if ok_abs else 'NOT met'}; "
-        f"target ratio >= 5: {'met' if ok_ratio else 'NOT met'}"
-    )
-    return 0 if ok_abs and ok_ratio else 1
+
+def _start_load(processes: int) -> list[subprocess.Popen[bytes]]:
+    burn = "while True: pass"
+    return [subprocess.Popen([sys.executable, "-c", burn]) for _ in range(processes)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; returns 0 if ours meets the targets on the quiet machine."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rates", default="50,500,1000", help="loop rates, Hz (comma-separated)")
+    parser.add_argument("--duration-s", type=float, default=10.0, help="per arm and rate (s)")
+    parser.add_argument("--block-s", type=float, default=2.5, help="alternate arms every (s)")
+    parser.add_argument("--work-us", type=float, default=0.0, help="busy work per tick (us)")
+    parser.add_argument("--load", type=int, default=0, help="also run with N busy processes")
+    parser.add_argument("--fifo", type=int, metavar="PRIO", help="SCHED_FIFO at this priority")
+    parser.add_argument("--timerslack-ns", type=int, help="the loop thread's timer slack")
+    parser.add_argument("--cpus", help="CPUs the loop thread may use (comma-separated)")
+    args = parser.parse_args(argv)
+    rates = [float(r) for r in args.rates.split(",")]
+    cpus = [int(c) for c in args.cpus.split(",")] if args.cpus else None
+    request = SchedulingRequest(args.fifo, cpus, args.timerslack_ns)
+    phases = ["quiet"] + ([f"loaded ({args.load} busy-looping processes)"] if args.load else [])
+    results: dict[str, dict[float, dict[str, Samples]]] = {}
+    loads: dict[str, tuple[float, float]] = {}
+    with scheduled(request) as holding:
+        for phase in phases:
+            load = _start_load(args.load) if phase != "quiet" else []
+            try:
+                before = os.getloadavg()[0]
+                results[phase] = {r: run_rate(r, args.duration_s, args.block_s, args.work_us * 1e-6)
+                                  for r in rates}  # fmt: skip
+                loads[phase] = (before, os.getloadavg()[0])
+            finally:
+                for p in load:
+                    p.kill()
+                    p.wait()
+    print(f"loop jitter, {args.duration_s:g} s per arm and rate in {args.block_s:g} s blocks, "
+          f"work {args.work_us:g} us/tick; Python {sys.version.split()[0]}")  # fmt: skip
+    print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; scheduling {holding}")
+    met = True
+    for phase, by_rate in results.items():
+        print(f"\n{phase}: load average {loads[phase][0]:.2f} before, {loads[phase][1]:.2f} after")
+        print(f"  {'rate':>6s} {'arm':11s} {'p50 us':>8s} {'p99 us':>8s} {'max us':>9s} "
+              f"{'ticks':>6s} {'overruns':>8s} {'CPU %':>6s}")  # fmt: skip
+        for rate, arms in by_rate.items():
+            for arm, s in arms.items():
+                p50, p99, mx = _stats_us(s.period_error_s)
+                cpu = 100.0 * s.cpu_s / s.wall_s if s.wall_s > 0 else math.nan
+                print(f"  {rate:6g} {arm:11s} {p50:8.1f} {p99:8.1f} {mx:9.1f} {s.ticks:6d} "
+                      f"{s.overruns:8d} {cpu:6.1f}")  # fmt: skip
+            ours = _stats_us(arms["ours"].period_error_s)[1]
+            naive = _stats_us(arms["naive"].period_error_s)[1]
+            ratio = naive / ours if ours > 0 else math.inf
+            verdicts = [f"ours p99 / naive p99 = 1/{ratio:.1f}"]
+            if phase == "quiet" and rate in (50.0, 500.0):
+                ok = ours <= 100.0 and ratio >= 10.0
+                met &= ok
+                verdicts.append(f"targets (<= 100 us, <= 1/10 naive) {'met' if ok else 'NOT met'}")
+            print(f"  {rate:6g} {'':11s} " + "; ".join(verdicts))
+    return 0 if met else 1
 
 
 if __name__ == "__main__":
