@@ -22,6 +22,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+
 from hil_bench.errors import ConfigError
 
 __all__ = ["Clock", "FakeClock", "MonotonicClock", "WaitStats", "next_slot"]
@@ -75,21 +77,25 @@ class MonotonicClock:
         spin_s: a fixed margin before each deadline to stop sleeping and busy-wait,
             s; ``0`` sleeps the whole way (cheap on CPU, late by the OS's wake-up
             latency). ``None`` (the default) learns it: every ``RECOMPUTE_EVERY``
-            sleeps the margin becomes ``MARGIN_FACTOR`` times the ``QUANTILE`` of the
-            last ``WINDOW`` sleeps' overshoot, plus ``GUARD_S``, within
-            [``MIN_SPIN_S``, ``MAX_SPIN_S``]; it starts at ``INITIAL_SPIN_S``.
+            sleeps (before a sleep with time to spare) the margin becomes
+            ``MARGIN_FACTOR`` times the ``QUANTILE`` of the last ``WINDOW`` sleeps'
+            overshoot, plus ``GUARD_S``, within [``MIN_SPIN_S``, ``MAX_SPIN_S``]; it
+            starts at ``INITIAL_SPIN_S``. The quantile is of 1024 sleeps so that a
+            few stalls of the whole machine (which spinning cannot beat either) do
+            not set it.
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
     """
 
     INITIAL_SPIN_S = 1e-3
-    WINDOW = 256
+    WINDOW = 1024
     RECOMPUTE_EVERY = 16
-    QUANTILE = 0.995
+    QUANTILE = 0.998  # a late wake spoils two periods: a p99 period needs < 0.5 % late
     MARGIN_FACTOR = 1.25
     GUARD_S = 30e-6
     MIN_SPIN_S = 50e-6
     MAX_SPIN_S = 0.1
+    _RECOMPUTE_ROOM_S = 200e-6  # recompute only with this much time to spare before sleeping
 
     def __init__(
         self,
@@ -104,8 +110,9 @@ class MonotonicClock:
         self.spin_s = self.INITIAL_SPIN_S if spin_s is None else spin_s
         self._now = now
         self._sleep = sleep
-        self._overshoots_s: list[float] = []  # the last WINDOW sleeps' (a ring)
+        self._overshoots_s = np.empty(self.WINDOW)  # the last WINDOW sleeps' (a ring)
         self._sleeps = self._waits = self._late = 0
+        self._learned_at = 0  # sleeps when the margin was last recomputed
         self._spun_s = 0.0
 
     def now_s(self) -> float:
@@ -120,10 +127,19 @@ class MonotonicClock:
             return t
         self._waits += 1
         remaining_s = deadline_s - t - self.spin_s
+        if (
+            self.adaptive
+            and self._sleeps - self._learned_at >= self.RECOMPUTE_EVERY
+            and remaining_s > self._RECOMPUTE_ROOM_S
+        ):
+            self._recompute()
+            t = now()
+            remaining_s = deadline_s - t - self.spin_s
         if remaining_s > 0.0:
             self._sleep(remaining_s)
             woke = now()
-            self._learn(woke - (t + remaining_s))
+            self._overshoots_s[self._sleeps % self.WINDOW] = woke - (t + remaining_s)
+            self._sleeps += 1
             t = woke
             if t > deadline_s:
                 self._late += 1
@@ -133,21 +149,20 @@ class MonotonicClock:
         self._spun_s += t - spin_from
         return t
 
-    def _learn(self, overshoot_s: float) -> None:
-        window = self._overshoots_s
-        if len(window) < self.WINDOW:
-            window.append(overshoot_s)
-        else:
-            window[self._sleeps % self.WINDOW] = overshoot_s
-        self._sleeps += 1
-        if self.adaptive and self._sleeps % self.RECOMPUTE_EVERY == 0:
-            high = _quantile(sorted(window), self.QUANTILE)
-            margin_s = self.MARGIN_FACTOR * max(high, 0.0) + self.GUARD_S
-            self.spin_s = min(self.MAX_SPIN_S, max(self.MIN_SPIN_S, margin_s))
+    def _recompute(self) -> None:
+        """The margin from the window's ``QUANTILE`` (a partial sort, ~10 us for 1024)."""
+        window = self._overshoots_s[: min(self._sleeps, self.WINDOW)]
+        k = min(len(window) - 1, max(0, math.ceil(self.QUANTILE * len(window)) - 1))
+        high = float(np.partition(window, k)[k])
+        margin_s = self.MARGIN_FACTOR * max(high, 0.0) + self.GUARD_S
+        self.spin_s = min(self.MAX_SPIN_S, max(self.MIN_SPIN_S, margin_s))
+        self._learned_at = self._sleeps
 
     def wait_stats(self) -> WaitStats:
         """What the waits so far cost and how late the sleeps woke."""
-        ordered = sorted(self._overshoots_s) or [math.nan]
+        ordered = sorted(self._overshoots_s[: min(self._sleeps, self.WINDOW)].tolist()) or [
+            math.nan
+        ]
         return WaitStats(
             waits=self._waits,
             sleeps=self._sleeps,
