@@ -28,7 +28,7 @@ from typing import Any, Final, Literal
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from hil_bench.errors import ConfigError
 from hil_bench.types import FloatArray
@@ -79,9 +79,45 @@ class _Run:
         return w if np.nanmax(np.abs(w)) > 0 else None
 
 
+MAX_LINE_POINTS = 4000
+"""A signal longer than this is drawn as its envelope: each of ``MAX_LINE_POINTS / 2``
+consecutive stretches by its lowest and highest sample, in order. A figure is 1000-1600
+pixels wide, so the eye cannot tell the difference, and a 1200 s run's figures draw
+4 000 points a line instead of 60 000."""
+
+
+def envelope(
+    x: FloatArray, y: FloatArray, max_points: int = MAX_LINE_POINTS
+) -> tuple[FloatArray, FloatArray]:
+    """``(x, y)`` cut to at most ``max_points`` samples that keep every stretch's
+    extremes (shape ``(n,)`` each; NaN samples count as neither extreme)."""
+    n = y.shape[0]
+    if n <= max_points:
+        return x, y
+    buckets = max_points // 2
+    size = -(-n // buckets)
+    padded = np.full(buckets * size, np.nan)
+    padded[:n] = y
+    rows = padded.reshape(buckets, size)
+    nan = np.isnan(rows)
+    base = np.arange(buckets) * size
+    low = np.argmin(np.where(nan, np.inf, rows), axis=1) + base
+    high = np.argmax(np.where(nan, -np.inf, rows), axis=1) + base
+    index = np.minimum(np.sort(np.stack([low, high], axis=1), axis=1).reshape(-1), n - 1)
+    return x[index], y[index]
+
+
+def _thinned(n: int, max_points: int = MAX_LINE_POINTS) -> NDArray[np.intp]:
+    """Indices of at most ``max_points`` evenly spread samples of ``n``, the ends kept."""
+    if n <= max_points:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, max_points).round().astype(np.intp))
+
+
 def _line(ax: Axes, x: FloatArray, y: FloatArray | None, label: str, **style: Any) -> bool:
     if y is None:
         return False
+    x, y = envelope(x, y)
     ax.plot(x, y, label=label, linewidth=style.pop("linewidth", 1.0), **style)
     return True
 
@@ -167,7 +203,9 @@ def _trajectory(ax: Axes, run: _Run, title: str) -> None:
     drawn = False
     probe_x, probe_y = run.get("hand_x_px"), run.get("hand_y_px")
     if probe_x is not None and probe_y is not None and not approach.all():
-        ax.plot(probe_x[~approach], probe_y[~approach], color="0.7", linewidth=0.6, label="probe")
+        px, py = probe_x[~approach], probe_y[~approach]
+        thin = _thinned(px.shape[0])
+        ax.plot(px[thin], py[thin], color="0.7", linewidth=0.6, label="probe")
     paths = (
         ("ref", "target p*", "C0", "x"),
         ("hand", "hand p", "C1", "o"),
@@ -179,9 +217,10 @@ def _trajectory(ax: Axes, run: _Run, title: str) -> None:
             continue
         x, y, numbers = x[approach], y[approach], run.x[approach]
         dashed = prefix.startswith("true")
+        thin = _thinned(x.shape[0])  # (a path has no envelope; every k-th point of it)
         ax.plot(
-            x,
-            y,
+            x[thin],
+            y[thin],
             color=color,
             label=label,
             linewidth=0.6 if dashed else 1.0,

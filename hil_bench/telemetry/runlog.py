@@ -20,7 +20,7 @@ The column names and units are listed in ``docs/telemetry.md``.
 from __future__ import annotations
 
 import csv
-import io
+import itertools
 import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
@@ -270,6 +270,23 @@ def _column_array(cells: list[str]) -> NDArray[np.generic]:
         return np.array(cells, dtype=np.str_)
 
 
+READ_CHUNK_ROWS: Final = 1024
+"""Rows the reader parses at a time: its memory is this many rows of text plus the
+columns as typed arrays (8 bytes a cell), not the whole file's text and cells."""
+
+
+def _complete_lines(handle: TextIO) -> Iterable[str]:
+    """The file's lines, less a last one without its newline (a write the run's
+    end cut short)."""
+    previous: str | None = None
+    for line in handle:
+        if previous is not None:
+            yield previous
+        previous = line
+    if previous is not None and previous.endswith("\n"):
+        yield previous
+
+
 def read_run_log(path: str | os.PathLike[str]) -> dict[str, NDArray[np.generic]]:
     """Read a run log into one array per column, in file order.
 
@@ -280,24 +297,67 @@ def read_run_log(path: str | os.PathLike[str]) -> dict[str, NDArray[np.generic]]
 
     A last line without its newline (the run was killed while writing it) is
     dropped. Any other line whose cell count differs from the header raises
-    :class:`ProtocolError` naming the line; so does a file with no header.
+    :class:`ProtocolError` naming the line; so does a file with no header. The file
+    is read :data:`READ_CHUNK_ROWS` rows at a time (a 1200 s run's log is 60 000
+    rows), and a column is kept as text only if some cell is not a number.
     """
     path = Path(path)
-    text = path.read_text(encoding="utf-8")
-    if not text.endswith("\n"):
-        cut = text.rfind("\n")
-        text = text[: cut + 1] if cut >= 0 else ""
-    rows = list(csv.reader(io.StringIO(text, newline="")))
-    if not rows:
-        raise ProtocolError(f"run log {path}: no complete header line")
-    header = rows[0]
-    width = len(header)
-    for index, row in enumerate(rows[1:], start=2):
-        if not row and width == 1:
-            row.append("")  # a one-column row with an empty cell is an empty line
-        if len(row) != width:
-            raise ProtocolError(
-                f"run log {path}, line {index}: {len(row)} cells, header has {width}"
-            )
-    by_column = list(zip(*rows[1:], strict=True)) if len(rows) > 1 else [() for _ in header]
-    return {name: _column_array(list(cells)) for name, cells in zip(header, by_column, strict=True)}
+    with path.open(encoding="utf-8", newline="") as handle:
+        reader = csv.reader(_complete_lines(handle))
+        header = next(reader, None)
+        if header is None:
+            raise ProtocolError(f"run log {path}: no complete header line")
+        width = len(header)
+        chunks: list[list[NDArray[np.generic]]] = [[] for _ in header]
+        text_columns: set[int] = set()
+        line = 1
+        while True:
+            rows = list(itertools.islice(reader, READ_CHUNK_ROWS))
+            if not rows:
+                break
+            for row in rows:
+                line += 1
+                if not row and width == 1:
+                    row.append("")  # a one-column row with an empty cell is an empty line
+                if len(row) != width:
+                    raise ProtocolError(
+                        f"run log {path}, line {line}: {len(row)} cells, header has {width}"
+                    )
+            for k, cells in enumerate(zip(*rows, strict=True)):
+                if k in text_columns:
+                    chunks[k].append(np.array(cells, dtype=np.str_))
+                    continue
+                array = _column_array(list(cells))
+                if array.dtype.kind == "U":
+                    text_columns.add(k)
+                chunks[k].append(array)
+            del rows
+    mixed = sorted(k for k in text_columns if any(c.dtype.kind != "U" for c in chunks[k]))
+    if mixed:  # numbers in some chunks, text in others: the column is text, as written
+        text = _text_columns(path, mixed)
+        for k in mixed:
+            chunks[k] = [text[k]]
+    columns: dict[str, NDArray[np.generic]] = {}
+    for k, name in enumerate(header):
+        parts, chunks[k] = chunks[k], []
+        if not parts:
+            columns[name] = np.array([], dtype=np.float64)
+        elif len(parts) == 1:
+            columns[name] = parts[0]
+        elif k in text_columns or all(p.dtype == np.int64 for p in parts):
+            columns[name] = np.concatenate(parts)
+        else:
+            columns[name] = np.concatenate([p.astype(np.float64) for p in parts])
+    return columns
+
+
+def _text_columns(path: Path, indices: Sequence[int]) -> dict[int, NDArray[np.generic]]:
+    """Columns ``indices`` of the log as text (for a column with a cell that is no number)."""
+    with path.open(encoding="utf-8", newline="") as handle:
+        reader = csv.reader(_complete_lines(handle))
+        next(reader)
+        cells: dict[int, list[str]] = {k: [] for k in indices}
+        for row in reader:
+            for k in indices:
+                cells[k].append(row[k] if row else "")
+    return {k: np.array(v, dtype=np.str_) for k, v in cells.items()}

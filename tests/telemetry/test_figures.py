@@ -100,3 +100,22 @@ def test_figures_survive_missing_columns(tmp_path: Path) -> None:
 def test_unknown_kind_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="'spiral'"):
         write_figures({}, tmp_path, "spiral")  # type: ignore[arg-type]
+
+
+def test_a_long_signal_is_drawn_as_its_envelope_keeping_every_extreme() -> None:
+    from hil_bench.telemetry.figures import envelope
+
+    rng = np.random.default_rng(5)
+    x = np.arange(60_000, dtype=np.float64) * 0.02
+    y = rng.normal(size=60_000)
+    y[12_345], y[40_000] = 50.0, -60.0  # one-sample spikes
+    y[100:200] = np.nan
+    ex, ey = envelope(x, y, max_points=4000)
+    assert ex.shape == ey.shape
+    assert ey.shape[0] <= 4000
+    assert np.all(np.diff(ex) >= 0)  # in order
+    assert np.nanmax(ey) == 50.0
+    assert np.nanmin(ey) == -60.0
+    short_x, short_y = envelope(x[:100], y[:100], max_points=4000)
+    assert np.array_equal(short_y, y[:100], equal_nan=True)  # short: drawn as it is
+    assert short_x.shape[0] == 100

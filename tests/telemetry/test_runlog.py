@@ -212,3 +212,26 @@ def test_run_meta_refuses_values_that_are_not_json(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="object"):
         write_run_meta(tmp_path, {"bad": object()})
     assert not (tmp_path / "meta.json").exists()
+
+
+def test_a_long_log_reads_in_chunks_with_the_types_of_a_short_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hil_bench.telemetry.runlog as runlog
+
+    path = tmp_path / "run.csv"
+    lines = ["sample,t_s,note,late"]
+    for k in range(10):
+        note = "x" if k == 7 else str(k)  # text in a later chunk: the column is text
+        late = f"{k}.5" if k >= 4 else str(k)  # integers, then floats: float
+        lines.append(f"{k},{k * 0.02!r},{note},{late}")
+    path.write_text("\n".join(lines) + "\n9999,0.")  # (a cut last line: dropped)
+    whole = read_run_log(path)
+    monkeypatch.setattr(runlog, "READ_CHUNK_ROWS", 3)
+    chunked = read_run_log(path)
+    for name in ("sample", "t_s", "note", "late"):
+        assert chunked[name].dtype == whole[name].dtype
+        assert chunked[name].tolist() == whole[name].tolist()
+    assert chunked["sample"].dtype == np.int64
+    assert chunked["note"].tolist() == ["0", "1", "2", "3", "4", "5", "6", "x", "8", "9"]
+    assert chunked["late"].dtype == np.float64
