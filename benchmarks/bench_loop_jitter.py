@@ -171,18 +171,20 @@ def main(argv: list[str] | None = None) -> int:
     phases = ["quiet"] + ([f"loaded ({args.load} busy-looping processes)"] if args.load else [])
     results: dict[str, dict[float, dict[str, Samples]]] = {}
     loads: dict[str, tuple[float, float]] = {}
-    with scheduled(request) as holding:
-        for phase in phases:
-            load = _start_load(args.load) if phase != "quiet" else []
-            try:
-                before = os.getloadavg()[0]
+    holding: dict[str, object] = {}
+    for phase in phases:
+        # the load first, so that it keeps the normal scheduling the loops are asked off
+        load = _start_load(args.load) if phase != "quiet" else []
+        try:
+            before = os.getloadavg()[0]
+            with scheduled(request) as holding:
                 results[phase] = {r: run_rate(r, args.duration_s, args.block_s, args.work_us * 1e-6)
                                   for r in rates}  # fmt: skip
-                loads[phase] = (before, os.getloadavg()[0])
-            finally:
-                for p in load:
-                    p.kill()
-                    p.wait()
+            loads[phase] = (before, os.getloadavg()[0])
+        finally:
+            for process in load:
+                process.kill()
+                process.wait()
     print(f"loop jitter, {args.duration_s:g} s per arm and rate in {args.block_s:g} s blocks, "
           f"work {args.work_us:g} us/tick; Python {sys.version.split()[0]}")  # fmt: skip
     print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; scheduling {holding}")

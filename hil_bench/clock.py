@@ -52,7 +52,7 @@ class WaitStats:
         late_wakes: sleeps that woke after their deadline (the margin was too short).
         margin_s: the spin margin at the end, s.
         overshoot_p50_s, overshoot_p99_s, overshoot_max_s: how late the last
-            ``window`` sleeps woke against what they asked for, s.
+            ``WINDOW`` sleeps woke against what they asked for, s (None without sleeps).
         spin_s: the time spent busy-waiting in all, s (its CPU cost).
     """
 
@@ -60,9 +60,9 @@ class WaitStats:
     sleeps: int
     late_wakes: int
     margin_s: float
-    overshoot_p50_s: float
-    overshoot_p99_s: float
-    overshoot_max_s: float
+    overshoot_p50_s: float | None
+    overshoot_p99_s: float | None
+    overshoot_max_s: float | None
     spin_s: float
 
     def to_dict(self) -> dict[str, Any]:
@@ -76,26 +76,37 @@ class MonotonicClock:
     Args:
         spin_s: a fixed margin before each deadline to stop sleeping and busy-wait,
             s; ``0`` sleeps the whole way (cheap on CPU, late by the OS's wake-up
-            latency). ``None`` (the default) learns it: every ``RECOMPUTE_EVERY``
-            sleeps (before a sleep with time to spare) the margin becomes
-            ``MARGIN_FACTOR`` times the ``QUANTILE`` of the last ``WINDOW`` sleeps'
-            overshoot, plus ``GUARD_S``, within [``MIN_SPIN_S``, ``MAX_SPIN_S``]; it
-            starts at ``INITIAL_SPIN_S``. The quantile is of 1024 sleeps so that a
-            few stalls of the whole machine (which spinning cannot beat either) do
-            not set it.
+            latency). ``None`` (the default) learns it from the sleeps' own
+            overshoot (how much later than asked they woke):
+
+            * the margin is ``MARGIN_FACTOR`` times the ``SKIP_TOP + 1``-th largest
+              overshoot of the last ``WINDOW`` sleeps (the p99.8 of 1024: a late wake
+              spoils two periods, so a p99 period needs fewer than 0.5 % late, and
+              two stalls of the whole machine, which spinning cannot beat either, do
+              not set it), plus ``GUARD_S``, within [``MIN_SPIN_S``, ``MAX_SPIN_S``];
+            * it is recomputed after every sleep while fewer than
+              ``RECOMPUTE_EVERY`` have been seen, then every ``RECOMPUTE_EVERY``
+              sleeps; before a sleep where there is time to spare, else while
+              spinning;
+            * it starts at ``INITIAL_SPIN_S``, at most a quarter of the first wait;
+            * after ``SLEEPLESS_RESET`` waits in a row without a sleep (the margin
+              reached the period), the window is forgotten and the next wait sleeps
+              half its time, so a margin learned in a bad minute does not stay.
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
     """
 
     INITIAL_SPIN_S = 1e-3
     WINDOW = 1024
+    SKIP_TOP = 2
     RECOMPUTE_EVERY = 16
-    QUANTILE = 0.998  # a late wake spoils two periods: a p99 period needs < 0.5 % late
     MARGIN_FACTOR = 1.25
     GUARD_S = 30e-6
     MIN_SPIN_S = 50e-6
     MAX_SPIN_S = 0.1
-    _RECOMPUTE_ROOM_S = 200e-6  # recompute only with this much time to spare before sleeping
+    SLEEPLESS_RESET = 1024
+    _ROOM_BEFORE_SLEEP_S = 200e-6  # time to spare to recompute before a sleep
+    _ROOM_IN_SPIN_S = 100e-6  # ... or while spinning (a partial sort of 1024: ~10-20 us)
 
     def __init__(
         self,
@@ -111,8 +122,10 @@ class MonotonicClock:
         self._now = now
         self._sleep = sleep
         self._overshoots_s = np.empty(self.WINDOW)  # the last WINDOW sleeps' (a ring)
+        self._samples = 0  # sleeps in the window since it was last forgotten
         self._sleeps = self._waits = self._late = 0
-        self._learned_at = 0  # sleeps when the margin was last recomputed
+        self._learned_at = 0  # samples when the margin was last recomputed
+        self._sleepless = 0  # waits in a row without a sleep
         self._spun_s = 0.0
 
     def now_s(self) -> float:
@@ -126,51 +139,62 @@ class MonotonicClock:
         if t >= deadline_s:
             return t
         self._waits += 1
+        if self.adaptive:
+            if self._waits == 1:
+                self.spin_s = min(self.spin_s, 0.25 * (deadline_s - t))
+            elif self._sleepless >= self.SLEEPLESS_RESET:
+                self._samples = self._learned_at = self._sleepless = 0
+                self.spin_s = 0.5 * (deadline_s - t)
+            if self._due() and deadline_s - t - self.spin_s > self._ROOM_BEFORE_SLEEP_S:
+                self._recompute()
+                t = now()
         remaining_s = deadline_s - t - self.spin_s
-        if (
-            self.adaptive
-            and self._sleeps - self._learned_at >= self.RECOMPUTE_EVERY
-            and remaining_s > self._RECOMPUTE_ROOM_S
-        ):
-            self._recompute()
-            t = now()
-            remaining_s = deadline_s - t - self.spin_s
         if remaining_s > 0.0:
             self._sleep(remaining_s)
             woke = now()
-            self._overshoots_s[self._sleeps % self.WINDOW] = woke - (t + remaining_s)
+            self._overshoots_s[self._samples % self.WINDOW] = woke - (t + remaining_s)
+            self._samples += 1
             self._sleeps += 1
+            self._sleepless = 0
             t = woke
             if t > deadline_s:
                 self._late += 1
+        else:
+            self._sleepless += 1
+        if self.adaptive and self._due() and deadline_s - t > self._ROOM_IN_SPIN_S:
+            self._recompute()
+            t = now()
         spin_from = t
         while t < deadline_s:
             t = now()
         self._spun_s += t - spin_from
         return t
 
+    def _due(self) -> bool:
+        """New overshoot to learn from: after each sleep at first, then every RECOMPUTE_EVERY."""
+        new = self._samples - self._learned_at
+        return new >= self.RECOMPUTE_EVERY or (new > 0 and self._samples < self.RECOMPUTE_EVERY)
+
     def _recompute(self) -> None:
-        """The margin from the window's ``QUANTILE`` (a partial sort, ~10 us for 1024)."""
-        window = self._overshoots_s[: min(self._sleeps, self.WINDOW)]
-        k = min(len(window) - 1, max(0, math.ceil(self.QUANTILE * len(window)) - 1))
+        """The margin from the window (a partial sort, ~10-20 us for 1024)."""
+        window = self._overshoots_s[: min(self._samples, self.WINDOW)]
+        k = max(0, len(window) - 1 - self.SKIP_TOP)
         high = float(np.partition(window, k)[k])
         margin_s = self.MARGIN_FACTOR * max(high, 0.0) + self.GUARD_S
         self.spin_s = min(self.MAX_SPIN_S, max(self.MIN_SPIN_S, margin_s))
-        self._learned_at = self._sleeps
+        self._learned_at = self._samples
 
     def wait_stats(self) -> WaitStats:
         """What the waits so far cost and how late the sleeps woke."""
-        ordered = sorted(self._overshoots_s[: min(self._sleeps, self.WINDOW)].tolist()) or [
-            math.nan
-        ]
+        ordered = sorted(self._overshoots_s[: min(self._samples, self.WINDOW)].tolist())
         return WaitStats(
             waits=self._waits,
             sleeps=self._sleeps,
             late_wakes=self._late,
             margin_s=self.spin_s,
-            overshoot_p50_s=_quantile(ordered, 0.5),
-            overshoot_p99_s=_quantile(ordered, 0.99),
-            overshoot_max_s=ordered[-1],
+            overshoot_p50_s=_quantile(ordered, 0.5) if ordered else None,
+            overshoot_p99_s=_quantile(ordered, 0.99) if ordered else None,
+            overshoot_max_s=ordered[-1] if ordered else None,
             spin_s=self._spun_s,
         )
 

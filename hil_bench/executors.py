@@ -45,7 +45,7 @@ _DASK = re.compile(r"^dask://([^:/\s]+):(\d+)$")
 #: what a run imports, loaded once per worker before the first point (see :func:`warm`)
 _RUN_MODULES = ("hil_bench.runner", "hil_bench.telemetry.timing_report")
 #: a LocalCluster's workers run without Dask's statistical profiler: it samples the
-#: task thread's stack every 10 ms, which cost 10-17 % of a point's time here
+#: task thread's stack every 10 ms, which cost 13-17 % of a point's time here
 #: (docs/scaling.md); remote workers are started with the same setting
 _DASK_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 #: how long a client waits for a running scheduler's first worker to join
@@ -95,14 +95,15 @@ _DASK_LOGGERS = ("distributed", "distributed.client", "tornado", "tornado.applic
 
 
 class _DaskLogLines(logging.Filter):
-    """Dask's client logs in one line: a lost connection's tracebacks (which the command
-    reports itself, once) are dropped; any other record loses its traceback."""
+    """Dask's client logs in one line: a closed connection's tracebacks (which the command
+    reports itself, once) are dropped; any other record keeps its message and loses its
+    traceback."""
 
     def filter(self, record: logging.LogRecord) -> bool:
         from distributed.comm.core import CommClosedError
 
         if record.exc_info and record.exc_info[1] is not None:
-            if isinstance(record.exc_info[1], CommClosedError | OSError | CancelledError):
+            if isinstance(record.exc_info[1], CommClosedError | CancelledError):
                 return False
             record.exc_info = record.exc_text = None
             record.stack_info = None
@@ -132,8 +133,8 @@ def warm() -> None:
 def local_pool(workers: int | None = None) -> ProcessPoolExecutor:
     """A process pool of ``workers`` (default: the cores), forked from this process once
     it has imported what a run needs (:func:`warm`)."""
-    warm()
-    return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    warm()  # (forked workers inherit it; spawned or forkserver ones warm themselves)
+    return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, initializer=warm)
 
 
 def check_versions(client: Any) -> None:
@@ -173,6 +174,7 @@ def open_executor(spec: str | None, jobs: int | None = None) -> Iterator[Executo
 def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
     import dask
     from distributed import Client, LocalCluster
+    from distributed.comm.core import CommClosedError
 
     if kind == "dask-local":
         with dask.config.set(_DASK_WORKER_CONFIG):  # (the nannies pass it to their workers)
@@ -195,17 +197,19 @@ def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
     with client:
         try:
             client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            check_versions(client)
+            client.run(warm)
         except TimeoutError:
             raise ConfigError(
                 f"--executor {spec}: no worker joined the scheduler in {WORKER_WAIT_S:g} s: "
                 f"start one with dask worker {value} --nthreads 1"
             ) from None
-        check_versions(client)
-        client.run(warm)
+        except (OSError, CommClosedError, CancelledError) as exc:  # lost before anything ran
+            raise LinkError(f"the Dask scheduler at {value} was lost: {exc}") from None
         try:
             yield client.get_executor()  # type: ignore[no-untyped-call]
         except (CancelledError, LinkError) as exc:  # its futures dropped: was it the scheduler?
-            if client.status == "running":
-                raise
             detail = f": {exc}" if str(exc) else ""
+            if client.status == "running":  # (something else cancelled a task)
+                raise LinkError(f"the Dask executor dropped its work{detail}") from None
             raise LinkError(f"the Dask scheduler at {value} was lost{detail}") from None

@@ -298,8 +298,8 @@ def run_sweep(
     bar = tqdm(total=len(points), initial=len(done), desc="sweep", unit="run",
                disable=not progress)  # fmt: skip
     interrupted = complete = lost = False
+    plotter: threading.Thread | None = None
     try:
-        plotter: threading.Thread | None = None
         for _attempt in range(_RETRIES + 1):
             if plotter is not None:
                 plotter.join()  # (no fork while a thread may hold an import's lock)
@@ -345,6 +345,8 @@ def run_sweep(
     finally:
         bar.close()
         handle.close()
+        if plotter is not None:
+            plotter.join()  # (two threads importing matplotlib at once can meet half-loaded)
         if complete or interrupted or lost:
             report_sweep(out, plot=complete)
     return [r for r in read_results(out)[1] if r["status"] == "ok"]

@@ -261,6 +261,7 @@ def dask_scheduler() -> Iterator[tuple[int, subprocess.Popen[bytes]]]:
         deadline = time.monotonic() + 60
         while not _listening(port) and time.monotonic() < deadline:
             time.sleep(0.05)
+        assert _listening(port), f"the dask scheduler did not listen on {port} in 60 s"
         yield port, scheduler
     finally:
         scheduler.kill()
@@ -302,13 +303,15 @@ def test_a_lost_scheduler_stops_the_sweep_with_a_message_and_resume_finishes_it(
              "--executor", f"dask://127.0.0.1:{port}", "--out", str(out), "--no-progress"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
-        table, deadline = out / RESULTS_FILENAME, time.monotonic() + 60
+        table, deadline, killed = out / RESULTS_FILENAME, time.monotonic() + 60, False
         while sweep.poll() is None and time.monotonic() < deadline:
             if table.exists() and len(table.read_text().splitlines()) >= 2:  # a point done
                 os.kill(scheduler.pid, signal.SIGKILL)
+                killed = True
                 break
             time.sleep(0.01)
         _, stderr = sweep.communicate(timeout=60)
+        assert killed, f"no point finished before the sweep ended or 60 s passed: {stderr}"
     finally:
         worker.kill()
         worker.wait()

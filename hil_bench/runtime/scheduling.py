@@ -82,6 +82,8 @@ def scheduled(request: SchedulingRequest) -> Iterator[dict[str, Any]]:
             before = _timerslack_ns()
             try:
                 _set_timerslack_ns(request.timerslack_ns)
+                if _timerslack_ns() != request.timerslack_ns:
+                    raise OSError(0, f"the kernel kept {_timerslack_ns()} ns")
             except OSError as exc:
                 raise ConfigError(
                     f"{_WHERE}.timerslack_ns = {request.timerslack_ns}: not permitted here "
@@ -91,6 +93,8 @@ def scheduled(request: SchedulingRequest) -> Iterator[dict[str, Any]]:
         if request.cpus is not None:
             before_cpus = os.sched_getaffinity(0)
             try:
+                if not set(request.cpus) <= before_cpus:  # (Linux would narrow it silently)
+                    raise OSError(0, f"CPU {sorted(set(request.cpus) - before_cpus)} not allowed")
                 os.sched_setaffinity(0, set(request.cpus))
             except OSError as exc:
                 raise ConfigError(

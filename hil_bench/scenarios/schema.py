@@ -429,7 +429,7 @@ class RealtimeSpec(_Strict):
     #: the CPUs the loop's thread may run on
     cpus: list[Annotated[int, Field(ge=0)]] | None = None
     #: the loop thread's timer slack, ns (Linux's default for a normal thread: 50 000)
-    timerslack_ns: Annotated[int, Field(ge=1)] | None = None
+    timerslack_ns: Annotated[int, Field(ge=1, le=1_000_000_000)] | None = None
 
     @field_validator("cpus")
     @classmethod

@@ -263,7 +263,10 @@ def _column_array(cells: list[str]) -> NDArray[np.generic]:
     """Typed array of one column: int64 if every cell is an integer literal,
     float64 (empty cell -> NaN) if every cell parses as a float, else str."""
     if cells and all(_INT_RE.match(c) for c in cells):
-        return np.array([int(c) for c in cells], dtype=np.int64)
+        try:
+            return np.array([int(c) for c in cells], dtype=np.int64)
+        except OverflowError:  # beyond int64: a float column, as a whole file's read
+            pass
     try:
         return np.array([float(c) if c else np.nan for c in cells], dtype=np.float64)
     except ValueError:

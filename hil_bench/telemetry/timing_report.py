@@ -165,8 +165,8 @@ def _waits_line(waits: Mapping[str, Any]) -> str:
         return "n/a" if value is None or not math.isfinite(value) else f"{value * 1e6:.0f}"
 
     return (
-        f"waits: spin margin {waits['margin_s'] * 1e3:.2f} ms at the end; sleeps woke "
-        f"p50 {us('overshoot_p50_s')} / p99 {us('overshoot_p99_s')} / max "
+        f"waits: spin margin {waits['margin_s'] * 1e3:.2f} ms at the end; the last 1024 sleeps "
+        f"woke p50 {us('overshoot_p50_s')} / p99 {us('overshoot_p99_s')} / max "
         f"{us('overshoot_max_s')} us late; {waits['late_wakes']} of {waits['sleeps']} woke "
         f"past the deadline; spun {waits['spin_s']:.2f} s in all"
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 from collections.abc import Iterator
 
 import numpy as np
@@ -78,12 +79,16 @@ def _vm_like(seed: int, typical_s: float, tail_s: float) -> Iterator[float]:
         yield float(rng.uniform(0.5, 1.0) * (tail_s if tail else typical_s))
 
 
-def _run_waits(clock: MonotonicClock, line: _Timeline, ticks: int, period_s: float) -> list[float]:
-    """Wait for ``ticks`` deadlines ``period_s`` apart; each wake's lateness, s."""
+def _run_waits(
+    clock: MonotonicClock, line: _Timeline, ticks: int, period_s: float, work_s: float = 0.0
+) -> list[float]:
+    """Wait for ``ticks`` deadlines ``period_s`` apart, after ``work_s`` of work each;
+    each wake's lateness, s."""
     start = line.t_s
     late = []
     for k in range(1, ticks + 1):
         deadline = start + k * period_s
+        line.t_s = max(line.t_s, deadline - period_s) + work_s
         late.append(clock.wait_until_s(deadline) - deadline)
     return late
 
@@ -114,6 +119,54 @@ def test_the_margin_shrinks_when_the_machine_wakes_on_time_again() -> None:
     _run_waits(clock, line, 100, 0.02)
     # on a machine that wakes on time it spins ~0.05 ms a tick, not the fixed 1 ms
     assert (clock.wait_stats().spin_s - spun_s) / 100 < 0.1e-3
+
+
+def test_at_1_khz_it_sleeps_from_the_start_and_learns() -> None:
+    line = _Timeline(oversleeps_s=_vm_like(5, 20e-6, 40e-6))
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    late = _run_waits(clock, line, 500, 1e-3, work_s=50e-6)
+    stats = clock.wait_stats()
+    assert stats.sleeps >= 490  # (the 1 ms it starts at would have spun every period)
+    assert clock.spin_s < 0.1e-3
+    assert max(late) < 10e-6
+
+
+def test_one_early_stall_does_not_set_the_margin() -> None:
+    stall = itertools.chain(
+        itertools.islice(_vm_like(6, 100e-6, 200e-6), 100), [17e-3], _vm_like(7, 100e-6, 200e-6)
+    )
+    line = _Timeline(oversleeps_s=stall)
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 2000, 0.02, work_s=1e-3)
+    assert clock.spin_s < 1e-3
+    assert clock.wait_stats().sleeps >= 1990
+
+
+def test_a_margin_that_reached_the_period_is_forgotten_after_a_run_of_sleepless_waits() -> None:
+    bad_then_good = itertools.chain(
+        [3e-3],
+        _vm_like(9, 20e-6, 40e-6),  # the first sleep wakes 3 ms late, then on time
+    )
+    line = _Timeline(oversleeps_s=bad_then_good)
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 40, 2e-3)
+    assert clock.spin_s > 2e-3  # spins every 2 ms period now: no sleeps, nothing learned
+    sleeps = clock.wait_stats().sleeps
+    _run_waits(clock, line, MonotonicClock.SLEEPLESS_RESET - 41, 2e-3)  # (39 before)
+    assert clock.wait_stats().sleeps == sleeps
+    _run_waits(clock, line, 100, 2e-3)
+    assert clock.spin_s < 0.2e-3  # relearned on a machine that wakes on time
+    assert clock.wait_stats().sleeps > sleeps + 90
+
+
+def test_the_stats_have_no_overshoot_without_a_sleep() -> None:
+    line = _Timeline()
+    clock = MonotonicClock(spin_s=1.0, now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 5, 0.01)
+    stats = clock.wait_stats()
+    assert stats.sleeps == 0
+    assert stats.overshoot_p99_s is None
+    json.dumps(stats.to_dict(), allow_nan=False)  # (meta.json and timing.json refuse NaN)
 
 
 def test_the_margin_is_bounded_by_its_limits() -> None:

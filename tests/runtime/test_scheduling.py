@@ -88,3 +88,18 @@ def test_a_real_time_run_refused_its_scheduling_makes_no_run_folder(
 def test_an_empty_cpu_list_is_refused_at_load() -> None:
     with pytest.raises(ConfigError, match=r"run\.realtime\.cpus"):
         load_scenario("paper-static", ["run.realtime.cpus=[]"])
+
+
+@linux
+def test_cpus_of_which_some_are_not_allowed_are_refused_not_narrowed() -> None:
+    allowed = os.sched_getaffinity(0)
+    asked = [min(allowed), 4095]
+    refused = pytest.raises(ConfigError, match=r"CPU \[4095\] not allowed")
+    with refused, scheduled(SchedulingRequest(cpus=asked)):
+        pass
+    assert os.sched_getaffinity(0) == allowed
+
+
+def test_a_timer_slack_beyond_a_second_is_refused_at_load() -> None:
+    with pytest.raises(ConfigError, match=r"timerslack_ns"):
+        load_scenario("paper-static", ["run.realtime.timerslack_ns=5000000000"])

@@ -235,3 +235,16 @@ def test_a_long_log_reads_in_chunks_with_the_types_of_a_short_one(
     assert chunked["sample"].dtype == np.int64
     assert chunked["note"].tolist() == ["0", "1", "2", "3", "4", "5", "6", "x", "8", "9"]
     assert chunked["late"].dtype == np.float64
+
+
+def test_an_integer_beyond_int64_makes_a_float_column_in_any_chunk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hil_bench.telemetry.runlog as runlog
+
+    path = tmp_path / "run.csv"
+    path.write_text("sample,big\n0,1.5\n1,2.5\n2,99999999999999999999\n3,4\n")
+    monkeypatch.setattr(runlog, "READ_CHUNK_ROWS", 2)
+    big = read_run_log(path)["big"]
+    assert big.dtype == np.float64
+    assert big.tolist() == [1.5, 2.5, 1e20, 4.0]
