@@ -83,15 +83,17 @@ class MonotonicClock:
               overshoot of the last ``WINDOW`` sleeps (the p99.8 of 1024: a late wake
               spoils two periods, so a p99 period needs fewer than 0.5 % late, and
               two stalls of the whole machine, which spinning cannot beat either, do
-              not set it), plus ``GUARD_S``, within [``MIN_SPIN_S``, ``MAX_SPIN_S``];
+              not set it; with fewer sleeps seen it skips fewer, none below 512),
+              plus ``GUARD_S``, within [``MIN_SPIN_S``, ``MAX_SPIN_S``];
             * it is recomputed after every sleep while fewer than
               ``RECOMPUTE_EVERY`` have been seen, then every ``RECOMPUTE_EVERY``
               sleeps; before a sleep where there is time to spare, else while
               spinning;
             * it starts at ``INITIAL_SPIN_S``, at most a quarter of the first wait;
-            * after ``SLEEPLESS_RESET`` waits in a row without a sleep (the margin
-              reached the period), the window is forgotten and the next wait sleeps
-              half its time, so a margin learned in a bad minute does not stay.
+            * after ``SLEEPLESS_RESET_S`` without a sleep (the margin reached the
+              period), the window is forgotten and the next wait sleeps half its
+              time, so a margin learned in a bad minute does not stay; it costs at
+              most a late tick or two each time.
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
     """
@@ -104,7 +106,7 @@ class MonotonicClock:
     GUARD_S = 30e-6
     MIN_SPIN_S = 50e-6
     MAX_SPIN_S = 0.1
-    SLEEPLESS_RESET = 1024
+    SLEEPLESS_RESET_S = 10.0
     _ROOM_BEFORE_SLEEP_S = 200e-6  # time to spare to recompute before a sleep
     _ROOM_IN_SPIN_S = 100e-6  # ... or while spinning (a partial sort of 1024: ~10-20 us)
 
@@ -125,7 +127,7 @@ class MonotonicClock:
         self._samples = 0  # sleeps in the window since it was last forgotten
         self._sleeps = self._waits = self._late = 0
         self._learned_at = 0  # samples when the margin was last recomputed
-        self._sleepless = 0  # waits in a row without a sleep
+        self._slept_at_s: float | None = None  # when a wait last slept (or first waited)
         self._spun_s = 0.0
 
     def now_s(self) -> float:
@@ -140,11 +142,13 @@ class MonotonicClock:
             return t
         self._waits += 1
         if self.adaptive:
-            if self._waits == 1:
+            if self._slept_at_s is None:
                 self.spin_s = min(self.spin_s, 0.25 * (deadline_s - t))
-            elif self._sleepless >= self.SLEEPLESS_RESET:
-                self._samples = self._learned_at = self._sleepless = 0
+                self._slept_at_s = t
+            elif t - self._slept_at_s >= self.SLEEPLESS_RESET_S:
+                self._samples = self._learned_at = 0
                 self.spin_s = 0.5 * (deadline_s - t)
+                self._slept_at_s = t
             if self._due() and deadline_s - t - self.spin_s > self._ROOM_BEFORE_SLEEP_S:
                 self._recompute()
                 t = now()
@@ -155,12 +159,9 @@ class MonotonicClock:
             self._overshoots_s[self._samples % self.WINDOW] = woke - (t + remaining_s)
             self._samples += 1
             self._sleeps += 1
-            self._sleepless = 0
-            t = woke
+            self._slept_at_s = t = woke
             if t > deadline_s:
                 self._late += 1
-        else:
-            self._sleepless += 1
         if self.adaptive and self._due() and deadline_s - t > self._ROOM_IN_SPIN_S:
             self._recompute()
             t = now()
@@ -178,7 +179,8 @@ class MonotonicClock:
     def _recompute(self) -> None:
         """The margin from the window (a partial sort, ~10-20 us for 1024)."""
         window = self._overshoots_s[: min(self._samples, self.WINDOW)]
-        k = max(0, len(window) - 1 - self.SKIP_TOP)
+        skip = min(self.SKIP_TOP, len(window) * self.SKIP_TOP // self.WINDOW)
+        k = max(0, len(window) - 1 - skip)
         high = float(np.partition(window, k)[k])
         margin_s = self.MARGIN_FACTOR * max(high, 0.0) + self.GUARD_S
         self.spin_s = min(self.MAX_SPIN_S, max(self.MIN_SPIN_S, margin_s))

@@ -131,7 +131,7 @@ def test_at_1_khz_it_sleeps_from_the_start_and_learns() -> None:
     assert max(late) < 10e-6
 
 
-def test_one_early_stall_does_not_set_the_margin() -> None:
+def test_one_early_stall_sets_the_margin_for_at_most_the_reset_time() -> None:
     stall = itertools.chain(
         itertools.islice(_vm_like(6, 100e-6, 200e-6), 100), [17e-3], _vm_like(7, 100e-6, 200e-6)
     )
@@ -139,24 +139,26 @@ def test_one_early_stall_does_not_set_the_margin() -> None:
     clock = MonotonicClock(now=line.now, sleep=line.sleep)
     _run_waits(clock, line, 2000, 0.02, work_s=1e-3)
     assert clock.spin_s < 1e-3
-    assert clock.wait_stats().sleeps >= 1990
+    locked = round(MonotonicClock.SLEEPLESS_RESET_S / 0.02)  # waits that spun the period
+    assert clock.wait_stats().sleeps >= 2000 - locked - 5
 
 
-def test_a_margin_that_reached_the_period_is_forgotten_after_a_run_of_sleepless_waits() -> None:
+def test_a_margin_that_reached_the_period_is_forgotten_after_a_while_without_sleeps() -> None:
     bad_then_good = itertools.chain(
         [3e-3],
         _vm_like(9, 20e-6, 40e-6),  # the first sleep wakes 3 ms late, then on time
     )
-    line = _Timeline(oversleeps_s=bad_then_good)
+    line = _Timeline(read_cost_s=50e-6, oversleeps_s=bad_then_good)
     clock = MonotonicClock(now=line.now, sleep=line.sleep)
     _run_waits(clock, line, 40, 2e-3)
     assert clock.spin_s > 2e-3  # spins every 2 ms period now: no sleeps, nothing learned
-    sleeps = clock.wait_stats().sleeps
-    _run_waits(clock, line, MonotonicClock.SLEEPLESS_RESET - 41, 2e-3)  # (39 before)
-    assert clock.wait_stats().sleeps == sleeps
-    _run_waits(clock, line, 100, 2e-3)
+    assert clock.wait_stats().sleeps == 1
+    ticks_in_reset = round(MonotonicClock.SLEEPLESS_RESET_S / 2e-3)
+    _run_waits(clock, line, ticks_in_reset - 50, 2e-3)
+    assert clock.wait_stats().sleeps == 1
+    _run_waits(clock, line, 200, 2e-3)
     assert clock.spin_s < 0.2e-3  # relearned on a machine that wakes on time
-    assert clock.wait_stats().sleeps > sleeps + 90
+    assert clock.wait_stats().sleeps > 150
 
 
 def test_the_stats_have_no_overshoot_without_a_sleep() -> None:
