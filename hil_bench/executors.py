@@ -171,6 +171,12 @@ def open_executor(spec: str | None, jobs: int | None = None) -> Iterator[Executo
         yield from _open_dask(kind, value, spec)
 
 
+def _ready(client: Any) -> None:
+    """Refuse workers of other versions, then have each import what a run needs."""
+    check_versions(client)
+    client.run(warm)
+
+
 def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
     import dask
     from distributed import Client, LocalCluster
@@ -186,8 +192,7 @@ def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
                 dashboard_address=None,
             )
         with cluster, Client(cluster) as client:  # type: ignore[no-untyped-call]
-            check_versions(client)
-            client.run(warm)
+            _ready(client)
             yield client.get_executor()
         return
     try:
@@ -197,8 +202,7 @@ def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
     with client:
         try:
             client.wait_for_workers(1, timeout=WORKER_WAIT_S)
-            check_versions(client)
-            client.run(warm)
+            _ready(client)
         except TimeoutError:
             raise ConfigError(
                 f"--executor {spec}: no worker joined the scheduler in {WORKER_WAIT_S:g} s: "

@@ -334,7 +334,6 @@ def read_run_log(path: str | os.PathLike[str]) -> dict[str, NDArray[np.generic]]
                 if array.dtype.kind == "U":
                     text_columns.add(k)
                 chunks[k].append(array)
-            del rows
     mixed = sorted(k for k in text_columns if any(c.dtype.kind != "U" for c in chunks[k]))
     if mixed:  # numbers in some chunks, text in others: the column is text, as written
         text = _text_columns(path, mixed)
