@@ -32,13 +32,15 @@ class ServoLoop:
     Args:
         core: the robot whose real-time session is advanced.
         publish: called with each cycle's state report (from the servo thread).
-        clock: the real-time clock (sleep-then-spin by default).
+        clock: the real-time clock; by default sleep, then spin the last 1 ms (the
+            plant's servo keeps its fixed margin: the learned one is the controller
+            loop's, docs/loop.md).
     """
 
     def __init__(self, core: PlantServerCore, publish: Publish, clock: Clock | None = None) -> None:
         self.core = core
         self.publish = publish
-        self.clock: Clock = clock if clock is not None else MonotonicClock()
+        self.clock: Clock = clock if clock is not None else MonotonicClock(spin_s=1e-3)
         self.cycles = 0
         self.overruns = 0
         self._stop = threading.Event()
