@@ -10,7 +10,7 @@ the same damped least-squares joint rates, and one CSV row of the run log's colu
 holds in a lockstep analytic run: the measured and true positions, the TD and ESO
 states, the true total disturbance (eq. 24, from the true image Jacobian and the
 velocity the hand moved at), the controls, the stage times on the wall clock, the
-sequence numbers and stamps.
+sequence numbers and stamps, the hand's position and the joints.
 
 What it leaves out is what the framework is for: the speed, acceleration and workspace
 limits and the braking curves, the joint limits, the watchdog, sequence numbers and
@@ -37,10 +37,11 @@ from hil_bench.adrc import ImageSpaceADRC
 from hil_bench.adrc.presets import controller_preset
 from hil_bench.plant import Plant
 from hil_bench.plant.motion import dls_rates
+from hil_bench.runner.rows import run_log_columns
 from hil_bench.runner.run import scenario_pairing
 from hil_bench.scenarios import load_scenario
 from hil_bench.scenarios.plant import plant_config_from_scenario
-from hil_bench.telemetry.runlog import RUN_LOG_COLUMNS
+from robots import robot_description
 
 
 def run_reference(duration_s: float, out: Path) -> float:
@@ -71,7 +72,9 @@ def run_reference(duration_s: float, out: Path) -> float:
     q = list(world.joint_position_tuple())
     u_prev = (0.0, 0.0)
     ticks = round(duration_s / h)
-    width = len(RUN_LOG_COLUMNS)
+    log_columns = run_log_columns(robot_description(scenario.plant.robot))
+    width = len(log_columns)
+    first_joint = width - len(q)  # the joints' columns end the row
     row: list[float] = [math.nan] * width
     error = first_error = math.nan
     float_repr = float.__repr__
@@ -92,7 +95,7 @@ def run_reference(duration_s: float, out: Path) -> float:
     hand = hand_mm()
     applied = (0.0, 0.0, 0.0)
     with open(out, "w", encoding="utf-8") as log:
-        log.write(",".join(RUN_LOG_COLUMNS) + "\n")
+        log.write(",".join(log_columns) + "\n")
         started = previous = now()
         for k in range(ticks):
             tick_start = now()
@@ -127,7 +130,7 @@ def run_reference(duration_s: float, out: Path) -> float:
             )
             rows = [[r[c] * w for c, w in columns] for r in linear]
             qdot = dls_rates(rows, [v[0] / 1e3, v[1] / 1e3, v[2] / 1e3])
-            q = [qi + rate * h for qi, rate in zip(q, qdot, strict=True)]
+            q_seen, q = q, [qi + rate * h for qi, rate in zip(q, qdot, strict=True)]
             p.resetJointStatesMultiDof(
                 robot,
                 joint_list,
@@ -150,14 +153,15 @@ def run_reference(duration_s: float, out: Path) -> float:
             if k == 0:
                 first_error = error
             t_s = k * h
-            row[0:43] = (
+            row[0:46] = (
                 float(k), t_s, ref[0], ref[1], hand_px[0], hand_px[1], true_px[0], true_px[1],
                 ref[0], ref[1], ax.x1, ay.x1, ax.x2, ay.x2, ax.z1, ay.z1, ax.z2, ay.z2,
                 dist[0], dist[1], u_x, u_y, v[0], v[1], v[2], error, true_error,
                 acquired - tick_start, 0.0, controlled - acquired, sent - controlled,
                 tick_start - previous, math.nan, 0.0, math.nan, float(k), t_s, 0.0, 0.0,
-                float(k - 1), t_s - h, 0.0, 0.0,
+                float(k - 1), t_s - h, 0.0, 0.0, x, y, z,
             )  # fmt: skip
+            row[first_joint:] = q_seen  # (the state reported with the observation)
             previous = tick_start
             log.write(",".join([float_repr(c) for c in row]) + "\n")
             log.flush()

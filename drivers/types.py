@@ -31,8 +31,8 @@ class RobotState:
 
     Attributes:
         hand_mm: hand (marker) position ``(x, y, z)`` in the base frame, mm.
-        joints_rad: joint positions, rad (prismatic joints in mm are listed
-            by the driver's docs; may be empty for a Cartesian double).
+        joints_rad: the driven joints' positions, rad (prismatic joints in m, as
+            PyBullet and the URDF give them); empty where the robot reports none.
         status: :class:`RobotStatus` bit flags.
         last_applied_seq: ``seq`` of the last :class:`Command` the plant
             applied; ``-1`` before the first.

@@ -8,7 +8,9 @@ as PyBullet reads them.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +43,9 @@ class RobotDescription:
     #: side of 0 it starts on, at least ``branch_margin_rad`` from it
     branch_joints: tuple[str, ...] = ()
     branch_margin_rad: float = 0.1
+    #: each driven joint's unit, read from the URDF: "rad" (revolute, continuous) or
+    #: "m" (prismatic), in the order of ``joints``
+    joint_units: tuple[str, ...] = ()
 
 
 def robot_names() -> list[str]:
@@ -114,4 +119,26 @@ def robot_description(name: str) -> RobotDescription:
         raise ConfigError(f"{source}: branch_margin_rad must be in [0, 1) rad")
     if not desc.urdf_path.is_file():
         raise ConfigError(f"{source}: URDF not found at {desc.urdf_path}")
-    return desc
+    return dataclasses.replace(desc, joint_units=_joint_units(desc.urdf_path, joints, source))
+
+
+_UNIT_OF_JOINT_TYPE = {"revolute": "rad", "continuous": "rad", "prismatic": "m"}
+
+
+def _joint_units(urdf_path: Path, joints: tuple[str, ...], source: Path) -> tuple[str, ...]:
+    """The unit ("rad" or "m") of each of ``joints``, from its type in the URDF."""
+    try:
+        root = ET.parse(urdf_path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ConfigError(f"{source}: URDF {urdf_path} unreadable: {exc}") from None
+    types = {j.get("name"): j.get("type") for j in root.iter("joint")}
+    units = []
+    for name in joints:
+        unit = _UNIT_OF_JOINT_TYPE.get(str(types.get(name)))
+        if unit is None:
+            raise ConfigError(
+                f"{source}: joint {name!r} is not a revolute, continuous or prismatic "
+                f"joint of {urdf_path.name} (type {types.get(name)!r})"
+            )
+        units.append(unit)
+    return tuple(units)

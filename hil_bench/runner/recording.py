@@ -34,7 +34,7 @@ import numpy as np
 from hil_bench.errors import ConfigError
 from hil_bench.plant.display import require_display
 from hil_bench.scenarios.schema import Scenario
-from hil_bench.types import FrameU8, Vector3
+from hil_bench.types import FrameU8
 from hil_bench.vision.camera import CameraModel
 from robots import RobotDescription, robot_description
 
@@ -81,9 +81,10 @@ BATCH_ROWS: Final = 4096
 JPEG_QUALITY: Final = 90
 """JPEG quality (0-100) of the recorded and saved frames."""
 
-SIGNAL_SUFFIXES: Final = ("_px", "_px_s", "_mm_s", "_px_per_mm")
+SIGNAL_SUFFIXES: Final = ("_px", "_px_s", "_mm_s", "_px_per_mm", "_mm", "_rad", "_m")
 """A run-log column whose name ends in one of these is a signal (``signals/``): image
-positions, controls, observer states, Jacobians; the rest (seconds, counts, sequence
+positions, controls, observer states, Jacobians, the hand's position and the joints;
+the rest (seconds, counts, sequence
 numbers) is the loop's timing and the link's bookkeeping (``timing/``)."""
 
 TIMELINE_COLUMNS: Final = ("sample", "t_s")
@@ -245,9 +246,7 @@ class TickBatch:
 
     Attributes:
         first_row: the run-log row of the first tick (0 = first data row).
-        rows: the ticks' log rows.
-        hands_mm: the hand position (x, y, z) mm the robot reported, or None.
-        joints: the joint positions (n,) rad or m the robot reported, or None.
+        rows: the ticks' log rows (the robot's hand and joints are among their columns).
         images: the ticks' frames (H, W, 3) uint8, or None.
         frames: ``(row, JPEG bytes)`` of the ticks that carried a frame (the worker fills it).
         stop: the supervisor's ``(reason, message)`` where it stopped the run at the
@@ -256,8 +255,6 @@ class TickBatch:
 
     first_row: int
     rows: list[Mapping[str, Cell]]
-    hands_mm: list[Vector3 | None]
-    joints: list[tuple[float, ...] | None]
     images: list[FrameU8 | None]
     frames: list[tuple[int, bytes]] = field(default_factory=list)
     stop: tuple[str, str] | None = None
@@ -317,7 +314,7 @@ class TickRecorder:
         self.frames_saved = 0
 
     def _new_batch(self, first_row: int) -> None:
-        self._batch = TickBatch(first_row, [], [], [], [])
+        self._batch = TickBatch(first_row, [], [])
 
     # ----- the hook ---------------------------------------------------------------
     def open(self, run_dir: Path) -> dict[str, Any]:
@@ -370,9 +367,6 @@ class TickRecorder:
         obs = outcome.observation
         batch = self._batch
         batch.rows.append(row)
-        state = obs.robot_state
-        batch.hands_mm.append(None if state is None else state.hand_mm)
-        batch.joints.append(None if state is None else state.joints_rad)
         if self._strip_frames:
             batch.images.append(self._frame)
             self._frame = None

@@ -143,8 +143,8 @@ def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
     return np.asarray(v + w * t + np.cross(u, t), dtype=np.float64)
 
 
-def joint_motion(joint: Any, values: Sequence[float]) -> tuple[FloatArray, FloatArray]:
-    """A URDF joint's transforms child -> parent at ``values`` (rad, or m for a prismatic
+def joint_motion(joint: Any, values: FloatArray | Sequence[float]) -> tuple[FloatArray, FloatArray]:
+    """A URDF joint's transforms child -> parent at ``values`` (n,) (rad, or m for a prismatic
     joint): translations (n, 3) m and rotations xyzw (n, 4), as rerun's
     ``UrdfJoint.compute_transform`` gives them one at a time (unclamped).
 

@@ -10,8 +10,9 @@ sample number, and ``plant_time``, the sample's capture time on the plant's cloc
 ``world/camera``                        the camera's pose in the work frame (m)
 ``world/camera/image``                  its pinhole (px) and the frames (JPEG)
 ``world/camera/image/<point>``          hand, target, hand_true, target_true (image px)
-``world/hand``, ``world/target``        the hand (robot state) and target (on z = 0), m
+``world/hand``, ``world/target``        the hand (the log's ``hand_*_mm``) and target (on z = 0), m
 ``world/<robot>/...``                   the URDF; ``world/joints/<joint>`` its joint transforms
+                                        (the log's ``q_<joint>_rad``, ``q_<joint>_m``)
 ``events``                              the supervisor's stop and the verdicts (text)
 ``plant/state/*``, ``plant/command/*``  the plant's reports, the commands it received
 ======================================  =============================================
@@ -53,7 +54,8 @@ from hil_bench.runner.rerun_arrow import (
     strings,
 )
 from hil_bench.runner.rerun_layout import blueprint, plant_blueprint
-from hil_bench.types import FloatArray, Vector3
+from hil_bench.runner.rows import joint_columns
+from hil_bench.types import FloatArray
 
 if TYPE_CHECKING:
     from hil_bench.runner.plant_recording import PlantBatch
@@ -75,6 +77,8 @@ _WORLD_POINT_STYLE: Final = {
     "world/hand": ((230, 60, 40), 0.012),
     "world/target": ((40, 90, 230), 0.012),
 }
+#: the run-log columns of the hand's reported position, mm
+HAND_COLUMNS: Final = ("hand_x_mm", "hand_y_mm", "hand_z_mm")
 _FRUSTUM_M: Final = 0.25  # distance of the drawn image plane from the camera, m
 
 
@@ -89,16 +93,32 @@ def _timelines(
     return sample, np.where(np.isnan(capture_s), t_s, capture_s)
 
 
-def _pairs(columns: Mapping[str, npt.NDArray[Any]], x_col: str, y_col: str) -> FloatArray | None:
-    """Columns ``x_col`` and ``y_col`` side by side, (n, 2); None where either is missing."""
-    if x_col not in columns or y_col not in columns:
-        return None
-    return np.stack([columns[x_col], columns[y_col]], axis=1).astype(np.float64)
-
-
 def _both_numbers(xy: FloatArray) -> npt.NDArray[np.bool_]:
-    """Which rows of ``xy`` (n, 2) have both values, (n,)."""
+    """Which rows of ``xy`` (n, k) have all k values, (n,)."""
     return np.asarray(~np.isnan(xy).any(axis=1), dtype=np.bool_)
+
+
+def _stacked(columns: Mapping[str, npt.NDArray[Any]], names: Sequence[str]) -> FloatArray | None:
+    """Columns ``names`` side by side, (n, k) float64; None where one is missing."""
+    if not names or any(name not in columns for name in names):
+        return None
+    return np.stack([columns[name] for name in names], axis=1).astype(np.float64)
+
+
+def _plant_robot(
+    reports: Sequence[PlantSample], scene: RecordingScene
+) -> tuple[FloatArray, FloatArray | None]:
+    """The reports' hand positions (n, 3) mm and joint positions (n, k) rad or m (NaN
+    rows where a report has another number of joints than the scene's robot)."""
+    hands_mm = np.array([r.hand_mm for r in reports], dtype=np.float64).reshape(-1, 3)
+    robot = scene.robot
+    if robot is None:
+        return hands_mm, None
+    k = len(robot.joints)
+    joints = np.array(
+        [r.joints if len(r.joints) == k else (np.nan,) * k for r in reports], dtype=np.float64
+    ).reshape(-1, k)
+    return hands_mm, joints
 
 
 def _xy(points: Sequence[tuple[float, float] | None]) -> tuple[FloatArray, FloatArray]:
@@ -265,9 +285,15 @@ class RerunSink:
         self._send(batches)
 
     def _add_log(self, batches: ComponentBatches, columns: Mapping[str, npt.NDArray[Any]]) -> None:
-        """The series of run-log columns, the image points, the target on the work plane."""
+        """The series of run-log columns, the image points, the target on the work plane,
+        the hand in 3D and the robot's joints (``hand_*_mm``, ``q_<joint>_<unit>``)."""
         self._add_series(batches, columns, column_entity)
         self._add_image_points(batches, columns)
+        hands_mm = _stacked(columns, HAND_COLUMNS)
+        robot = self.scene.robot
+        joints = None if robot is None else _stacked(columns, joint_columns(robot))
+        if hands_mm is not None:
+            self._add_robot(batches, hands_mm, joints)
 
     @staticmethod
     def _add_series(
@@ -291,16 +317,16 @@ class RerunSink:
         camera = self.scene.camera
         half_w, half_h = camera.width_px / 2.0, camera.height_px / 2.0
         for entity, (x_col, y_col, _, _) in IMAGE_POINTS.items():
-            xy = _pairs(columns, x_col, y_col)
+            xy = _stacked(columns, (x_col, y_col))
             if xy is None:
                 continue
             both = _both_numbers(xy)
             if both.any():
                 image_xy = np.stack([xy[both, 0] + half_w, half_h - xy[both, 1]], axis=1)
                 batches.points(both, entity, image_xy)
-        target = _pairs(columns, "true_ref_x_px", "true_ref_y_px")
+        target = _stacked(columns, ("true_ref_x_px", "true_ref_y_px"))
         if target is None:
-            target = _pairs(columns, "ref_x_px", "ref_y_px")
+            target = _stacked(columns, ("ref_x_px", "ref_y_px"))
         if target is not None:
             both = _both_numbers(target)
             if both.any():
@@ -346,7 +372,6 @@ class RerunSink:
             return
         batches = ComponentBatches(*_timelines(columns))
         self._add_log(batches, columns)
-        self._add_robot(batches, batch.hands_mm, batch.joints)
         self._send(batches)
         if batch.frames:
             self.send_frames(
@@ -356,17 +381,18 @@ class RerunSink:
             )
 
     def _add_robot(
-        self,
-        batches: ComponentBatches,
-        hands_mm: Sequence[Vector3 | None],
-        joints: Sequence[tuple[float, ...] | None],
+        self, batches: ComponentBatches, hands_mm: FloatArray, joints: FloatArray | None
     ) -> None:
-        """The hand in 3D (``world/hand``) and the joint transforms, where the robot reported."""
-        mask = np.array([hand is not None for hand in hands_mm], dtype=np.bool_)
-        if mask.any():
-            hands_m = np.array([h for h in hands_mm if h is not None], dtype=np.float64) / 1e3
-            batches.points(mask, "world/hand", hands_m)
-            self._add_joints(batches, mask, [q for q in joints if q is not None])
+        """The hand in 3D (``world/hand``) at the rows of ``hands_mm`` (n, 3) mm that hold
+        it, and the joint transforms at the rows of ``joints`` (n, k) rad or m that hold
+        all k (NaN: not reported)."""
+        hand_rows = _both_numbers(hands_mm)
+        if hand_rows.any():
+            batches.points(hand_rows, "world/hand", hands_mm[hand_rows] / 1e3)
+        if joints is not None:
+            joint_rows = _both_numbers(joints)
+            if joint_rows.any():
+                self._add_joints(batches, joint_rows, joints[joint_rows])
 
     def send_plant(self, batch: PlantBatch) -> None:
         """Send a batch of the plant side (``hil-bench plant --record``): its state reports
@@ -382,7 +408,7 @@ class RerunSink:
             self._add_image_points(batches, _plant_points(reports))
             state = _plant_state(reports, batch.refused, offsets_s, t_s)
             self._add_series(batches, state, lambda name: f"plant/state/{name}")
-            self._add_robot(batches, [r.hand_mm for r in reports], [r.joints for r in reports])
+            self._add_robot(batches, *_plant_robot(reports, self.scene))
             self._send(batches)
         if batch.commands:
             sample = np.array([c[0] for c in batch.commands], dtype=np.int64)
@@ -397,19 +423,17 @@ class RerunSink:
         for sample_k, t_k, text, level in batch.events:
             self.send_event(sample_k, t_k, text, level)
 
-    def _add_joints(
-        self, batches: ComponentBatches, mask: BoolArray, joints: list[tuple[float, ...]]
-    ) -> None:
-        """The robot's joint transforms at ``mask``'s rows (``joints`` (m, n) rad or m)."""
+    def _add_joints(self, batches: ComponentBatches, mask: BoolArray, joints: FloatArray) -> None:
+        """The robot's joint transforms at ``mask``'s rows (``joints`` (m, k) rad or m)."""
         robot = self.scene.robot
-        if robot is None or not self._joints or any(len(q) != len(robot.joints) for q in joints):
+        if robot is None or not self._joints or joints.shape[1] != len(robot.joints):
             return
         n = len(joints)
         for k, name in enumerate(robot.joints):
             joint = self._joints.get(name)
             if joint is None:
                 continue
-            translation, rotation = joint_motion(joint, [q[k] for q in joints])
+            translation, rotation = joint_motion(joint, joints[:, k])
             entity = f"world/joints/{name}"
             columns = [
                 ("translation", "Translation3D", positions(translation)),

@@ -24,7 +24,23 @@ from drivers.types import Observation
 from hil_bench.controllers.law import TRUE_JACOBIAN_COLUMNS
 from hil_bench.runner.controller import EyeHandController
 from hil_bench.runtime.loop import TickOutcome
-from hil_bench.telemetry import Cell
+from hil_bench.telemetry import RUN_LOG_COLUMNS, Cell
+from robots import RobotDescription
+
+__all__ = ["RowBuilder", "joint_columns", "run_log_columns"]
+
+
+def joint_columns(robot: RobotDescription) -> tuple[str, ...]:
+    """The run-log columns of ``robot``'s driven joints, in its order: ``q_<joint>_rad``
+    (revolute) or ``q_<joint>_m`` (prismatic)."""
+    return tuple(
+        f"q_{name}_{unit}" for name, unit in zip(robot.joints, robot.joint_units, strict=True)
+    )
+
+
+def run_log_columns(robot: RobotDescription) -> tuple[str, ...]:
+    """A run's log columns: the standard ones, then ``robot``'s joints."""
+    return RUN_LOG_COLUMNS + joint_columns(robot)
 
 
 class RowBuilder:
@@ -36,6 +52,8 @@ class RowBuilder:
         approach_start: the tick at which the approach begins, after the probe: the log's
             ``sample`` and ``t_s`` count from there, so the probe's rows are negative.
         period_s: the sampling period, s (for ``t_s``).
+        joint_columns: the log columns of the robot's joints (:func:`joint_columns`);
+            a report with another number of joints leaves them blank.
     """
 
     def __init__(
@@ -45,8 +63,10 @@ class RowBuilder:
         *,
         approach_start: int = 0,
         period_s: float = 0.0,
+        joint_columns: tuple[str, ...] = (),
     ) -> None:
         self.controller = controller
+        self._joint_columns = joint_columns
         self.driver = driver
         self._approach_start = approach_start
         self._approach_start_s = approach_start * period_s
@@ -110,10 +130,14 @@ class RowBuilder:
             "capture_s": obs.stamp_s,
         }
         state = obs.robot_state
-        if state is not None:  # the frame's age at use, on the plant's clock
-            age_s = state.time_s - obs.stamp_s
+        if state is not None:
+            age_s = state.time_s - obs.stamp_s  # the frame's age at use, on the plant's clock
             if age_s == age_s:  # (NaN where the robot does not report its clock)
                 row["frame_age_s"] = age_s
+            row["hand_x_mm"], row["hand_y_mm"], row["hand_z_mm"] = state.hand_mm
+            joints = state.joints_rad
+            if joints and len(joints) == len(self._joint_columns):
+                row.update(zip(self._joint_columns, joints, strict=True))
         truth = obs.truth
         if truth is not None:
             row["true_hand_x_px"], row["true_hand_y_px"] = truth.hand_px_true

@@ -36,7 +36,7 @@ from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.markers import marker_features
 from hil_bench.runner.outdir import claim_run_dir, new_run_dir
 from hil_bench.runner.result import RunResult, finish_run
-from hil_bench.runner.rows import RowBuilder
+from hil_bench.runner.rows import RowBuilder, joint_columns, run_log_columns
 from hil_bench.runner.supervisor import Supervisor, link_stop, stop_robot
 from hil_bench.runtime.loop import (
     FixedPeriodLoop,
@@ -56,6 +56,7 @@ from hil_bench.telemetry import (
     write_run_meta,
 )
 from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
+from robots import robot_description
 
 if TYPE_CHECKING:
     from hil_bench.runner.recording import RunRecorder
@@ -217,7 +218,14 @@ def run_scenario(
     duration_s = run.duration_s + scenario.approach_start_s  # the probe counts in the run
     total_ticks = round(duration_s / spec.period_s)
     bar = _progress_bar(total_ticks, scenario.name) if progress else None
-    rows = RowBuilder(controller, driver, approach_start=approach_start, period_s=spec.period_s)
+    robot = robot_description(scenario.plant.robot)
+    rows = RowBuilder(
+        controller,
+        driver,
+        approach_start=approach_start,
+        period_s=spec.period_s,
+        joint_columns=joint_columns(robot),
+    )
     loop_result: LoopResult | None = None
     stop: RunStopped | None = None
     reason = "error"
@@ -225,7 +233,7 @@ def run_scenario(
     # lockstep: rows go to the OS together, at least every LOCKSTEP_FLUSH_S of wall
     # time (the writer's flusher thread) and at the end; real time: each row at once
     flush_s = LOCKSTEP_FLUSH_S if mode is TimeMode.LOCKSTEP else 0.0
-    with RunLogWriter(log_path, flush_interval_s=flush_s) as writer:
+    with RunLogWriter(log_path, run_log_columns(robot), flush_interval_s=flush_s) as writer:
 
         def on_tick(outcome: TickOutcome) -> None:
             row = rows.row(outcome)

@@ -4,9 +4,8 @@ It reads the run's ``run.csv`` (a last line cut short by a kill is dropped) and 
 ``meta.json`` (the scenario: camera and robot; the stop and the verdicts), and writes
 the same entities as a live ``--record`` (:mod:`.rerun_sink`): every column's series,
 the image points, the target on the work plane, and the frames where the run kept
-them (``--save-frames``: ``frames/NNNNNN.jpg``). The robot's joints and the hand's 3D
-position are not in the run log, so a rebuilt recording shows the camera and the
-target in 3D but not the robot.
+them (``--save-frames``: ``frames/NNNNNN.jpg``), and the robot: its URDF moved by the
+log's joint columns (``q_<joint>_rad``, ``q_<joint>_m``) and the hand at ``hand_*_mm``.
 """
 
 from __future__ import annotations

@@ -98,6 +98,10 @@ RUN_LOG_COLUMNS: Final[tuple[str, ...]] = (
     "applied_s",
     "e2e_latency_s",
     "lost_commands",
+    # the hand's position the robot reported, base frame (its joints: run_log_columns)
+    "hand_x_mm",
+    "hand_y_mm",
+    "hand_z_mm",
     # a law's image-Jacobian estimate and the plant's true one (docs/baselines.md)
     *(f"jhat_{i}{r}_px_per_mm" for i in "xy" for r in "xyz"),
     *(f"true_j_{i}{r}_px_per_mm" for i in "xy" for r in "xyz"),

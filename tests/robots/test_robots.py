@@ -10,6 +10,7 @@ import pybullet as p
 import pytest
 from numpy.testing import assert_allclose
 
+import robots
 from hil_bench.errors import ConfigError
 from hil_bench.plant import Plant, PlantConfig
 from hil_bench.plant.world import RobotWorld
@@ -83,3 +84,27 @@ def test_a_joint_without_limits_is_unbounded_not_pinned(tmp_path: Path) -> None:
         assert np.all(np.isfinite(world.joints.lower[:3]))
     finally:
         world.close()
+
+
+def test_each_joint_s_unit_comes_from_its_urdf_type() -> None:
+    assert robot_description("scara_604s").joint_units == ("rad", "rad", "m", "rad")
+    assert set(robot_description("kuka_iiwa").joint_units) == {"rad"}
+
+
+def test_a_driven_joint_that_the_urdf_fixes_is_refused_by_name(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scara = robot_description("scara_604s")
+    (tmp_path / "scara_604s.toml").write_text(
+        (robots.ROBOTS_DIR / "scara_604s.toml").read_text(encoding="utf-8"), encoding="utf-8"
+    )
+    (tmp_path / "scara_604s.urdf").write_text(
+        scara.urdf_path.read_text(encoding="utf-8").replace(
+            '<joint name="joint3_quill" type="prismatic">',
+            '<joint name="joint3_quill" type="fixed">',
+        ),
+        encoding="utf-8",
+    )
+    monkeypatch.setattr(robots, "ROBOTS_DIR", tmp_path)
+    with pytest.raises(ConfigError, match="joint 'joint3_quill' is not a revolute, continuous"):
+        robot_description("scara_604s")

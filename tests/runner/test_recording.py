@@ -46,6 +46,7 @@ RENDERED = (
     "--no-progress",
 )
 ROOT = Path(__file__).resolve().parents[2]
+JOINTS = ("joint1_shoulder", "joint2_elbow", "joint3_quill", "joint4_roll")  # the SCARA's
 
 
 def _entities(path: Path) -> dict[str, list[Any]]:
@@ -124,7 +125,7 @@ def test_a_recording_holds_a_series_per_logged_column_with_its_samples(recorded:
     for entity, column in [("hand", "hand_x_px"), ("target", "ref_x_px")]:
         got, _ = _by_sample(entities[f"/world/camera/image/{entity}"], "Points2D:positions")
         assert_array_equal(got, log["sample"][~np.isnan(log[column])])
-    for joint in ("joint1_shoulder", "joint2_elbow", "joint3_quill", "joint4_roll"):
+    for joint in JOINTS:
         assert len(_column(entities[f"/world/joints/{joint}"], "sample")) == n
     assert len(_column(entities["/world/hand"], "sample")) == n
     meta = read_run_meta(recorded)
@@ -163,6 +164,27 @@ def test_view_of_a_run_folder_records_the_run_logs_values(recorded: Path, tmp_pa
     # (positions are float32 in rerun: 1e-4 px is their rounding across a 582 px image)
     assert_allclose(image_xy[:, 0] - camera.width_px / 2, log["hand_x_px"], rtol=0, atol=1e-4)
     assert_allclose(camera.height_px / 2 - image_xy[:, 1], log["hand_y_px"], rtol=0, atol=1e-4)
+
+
+@needs_rerun
+def test_view_of_a_run_folder_moves_the_robot_as_the_live_recording_did(
+    recorded: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "replay.rrd"
+    assert main(["view", str(recorded), "--out", str(out)]) == 0
+    rebuilt, live = _entities(out), _entities(recorded / "recording.rrd")
+    n = len(read_run_log(recorded / RUN_LOG_FILENAME)["sample"])
+    parts = [("/world/hand", "Points3D:positions")] + [
+        (f"/world/joints/{joint}", component)
+        for joint in JOINTS
+        for component in ("Transform3D:translation", "Transform3D:quaternion")
+    ]
+    for entity, component in parts:
+        samples, values = _by_sample(rebuilt[entity], component)
+        live_samples, live_values = _by_sample(live[entity], component)
+        assert len(samples) == n, entity  # the robot at every sample of the log
+        assert_array_equal(samples, live_samples, err_msg=entity)
+        assert values == live_values, f"{entity} {component}"
 
 
 @needs_rerun
