@@ -1,6 +1,7 @@
 """What ``--record`` costs a lockstep analytic run: the same run with and without it.
 
-``paper-static`` (12 s simulated, 665 ticks with the probe) on the in-process sim
+``paper-static`` (12 s simulated, 665 ticks with the probe; ``--duration-s`` for
+another length) on the in-process sim
 driver, lockstep, analytic, no figures, run in this process in interleaved pairs
 (unrecorded, recorded), after one recorded warm-up run (rerun's import and first
 stream are not counted). Two figures per run:
@@ -17,7 +18,7 @@ Medians over the pairs, and the slowdown of each (recorded / unrecorded - 1). Ta
 (issue 19): the loop's slowdown within 25 %; exits 1 when it is not. The load average
 is printed before and after: the machine is shared, and a busy one moves both arms.
 
-    .venv/bin/python benchmarks/bench_record_cost.py [--pairs N]
+    .venv/bin/python benchmarks/bench_record_cost.py [--pairs N] [--duration-s S]
 
 ``--realtime`` instead runs ``paper-static`` in real time at 50 Hz on the sim driver
 (analytic, ``--duration-s`` each, default 15 s), in interleaved pairs, and compares
@@ -50,20 +51,24 @@ class _TimedRecorder(TickRecorder):
 
     open_s = 0.0
 
-    def open(self, run_dir: Path) -> dict[str, Any]:
+    def open(self, run_dir: Path, *, lockstep: bool = False) -> dict[str, Any]:
         started = time.perf_counter()
-        info = super().open(run_dir)
+        info = super().open(run_dir, lockstep=lockstep)
         self.open_s = time.perf_counter() - started
         return info
 
 
-OVERRIDES = ["run.mode=analytic", 'run.time_mode="lockstep"', "run.duration_s=12.0"]
+LOCKSTEP_DURATION_S = 12.0
+"""The lockstep runs' simulated length, s, unless ``--duration-s`` says otherwise."""
 
 
-def _run(out: Path, record: bool) -> tuple[float, float, float, int, float, float]:
+def _run(
+    out: Path, record: bool, duration_s: float = LOCKSTEP_DURATION_S
+) -> tuple[float, float, float, int, float, float]:
     """(loop wall s, whole run wall s, whole run CPU s, ticks, recorder open s, close s)
-    of one run in ``out``."""
-    scenario, path = load_scenario("paper-static", OVERRIDES)
+    of one ``duration_s`` s lockstep run in ``out``."""
+    overrides = ["run.mode=analytic", 'run.time_mode="lockstep"', f"run.duration_s={duration_s}"]
+    scenario, path = load_scenario("paper-static", overrides)
     started, cpu_started = time.perf_counter(), time.process_time()
     recorder = None
     if record:
@@ -135,21 +140,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=5, help="interleaved pairs of runs")
     parser.add_argument("--realtime", action="store_true", help="the real-time comparison")
-    parser.add_argument("--duration-s", type=float, default=15.0, help="--realtime: per run")
+    parser.add_argument(
+        "--duration-s", type=float, help="simulated s per run (default 12; --realtime: 15)"
+    )
     args = parser.parse_args()
     require_rerun("bench_record_cost")
     if args.realtime:
-        realtime(args.pairs, args.duration_s)
+        realtime(args.pairs, 15.0 if args.duration_s is None else args.duration_s)
+    duration_s = LOCKSTEP_DURATION_S if args.duration_s is None else args.duration_s
     print(f"load average before: {_load()}")
     tables: dict[str, dict[bool, list[float]]] = {
         name: {False: [], True: []} for name in ("loop", "whole run", "whole CPU")
     }
     opens, closes = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        ticks = _run(Path(tmp) / "warm-up", record=True)[3]
+        ticks = _run(Path(tmp) / "warm-up", True, duration_s)[3]
         for k in range(args.pairs):
             for record in (False, True):
-                measured = _run(Path(tmp) / f"{k}-{record}", record)
+                measured = _run(Path(tmp) / f"{k}-{record}", record, duration_s)
                 for table, value in zip(tables.values(), measured[:3], strict=True):
                     table[record].append(value)
                 if record:
@@ -158,7 +166,7 @@ def main() -> None:
         rrd_bytes = (Path(tmp) / "0-True" / "run.rrd").stat().st_size
     print(f"load average after:  {_load()}")
     print(
-        f"paper-static, sim, lockstep, analytic, {ticks} ticks (12 s simulated), "
+        f"paper-static, sim, lockstep, analytic, {ticks} ticks ({duration_s:g} s simulated), "
         f"{args.pairs} interleaved pairs, medians; recording {rrd_bytes / 1e6:.2f} MB"
     )
     slowdowns = {}

@@ -5,10 +5,13 @@ tick to (its ``recorder``). Per tick it only appends the log row and the observa
 to a list; every :data:`BATCH_S` of wall time (or :data:`BATCH_ROWS` rows) it hands
 the list to one worker thread, which encodes the frames (JPEG) and sends the batch as
 columns to rerun (:mod:`.rerun_sink`) and/or writes the frames into the run folder
-(``frames/NNNNNN.jpg``, numbered by the row of ``run.csv``). The loop never waits for
-the recording: the queue is unbounded, and a worker that fails stops recording and
-says why at :meth:`TickRecorder.close`. The run log is the same with or without a
-recording (``tests/runner/test_recording.py``); only the timing columns differ.
+(``frames/NNNNNN.jpg``, numbered by the row of ``run.csv``). A real-time loop never
+waits for the recording: the queue is unbounded, and a worker that fails stops
+recording and says why at :meth:`TickRecorder.close`. A lockstep loop, which never
+waits for anything, records each :data:`BATCH_ROWS` ticks itself, batched (a thread
+beside it would only take turns at the GIL with it: :class:`InlineBatches`). The run
+log is the same with or without a recording (``tests/runner/test_recording.py``);
+only the timing columns differ.
 
 rerun (the optional ``view`` extra, ``docs/viewing.md``) is imported only by
 :mod:`.rerun_sink` and :mod:`.rerun_layout`; this module checks that it is there
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import math
 import os
 import queue
 import threading
@@ -52,6 +56,7 @@ __all__ = [
     "SIGNAL_SUFFIXES",
     "VIEW_INSTALL",
     "BatchThread",
+    "InlineBatches",
     "RecordingScene",
     "RunRecorder",
     "TickRecorder",
@@ -188,6 +193,34 @@ class BatchThread(Generic[B]):
                 self.failure = f"{type(exc).__name__}: {exc}"
 
 
+class InlineBatches(Generic[B]):
+    """:class:`BatchThread`'s contract on the caller's thread: each batch put is recorded
+    at once, a ``record`` that raises stops the recording (:attr:`failure` says why).
+
+    A lockstep run records this way, every ``batch_rows`` ticks: its loop never waits,
+    so a thread would only take the GIL from it (on this machine a worker thread beside
+    a lockstep loop cost the loop 14-21 % and the whole run 23-29 % over 60 s
+    simulated, recording per batch on the loop's own thread 2-4 % and 13-16 %).
+    """
+
+    def __init__(self, record: Callable[[B], None]) -> None:
+        self._record = record
+        #: why the recording stopped early, or None
+        self.failure: str | None = None
+
+    def put(self, batch: B) -> None:
+        """Record ``batch`` now (dropped once the recording has failed)."""
+        if self.failure is not None:
+            return
+        try:
+            self._record(batch)
+        except Exception as exc:  # a recording must never take the run down: say why at close
+            self.failure = f"{type(exc).__name__}: {exc}"
+
+    def close(self) -> None:
+        """Nothing is pending (for :class:`BatchThread`'s contract)."""
+
+
 @dataclass(frozen=True)
 class RecordingScene:
     """What a recording shows that does not change over a run.
@@ -222,8 +255,9 @@ class RecordingScene:
 class RunRecorder(Protocol):
     """What :func:`~hil_bench.runner.run.run_scenario` calls on its ``recorder``."""
 
-    def open(self, run_dir: Path) -> dict[str, Any]:
-        """Start recording the run in ``run_dir``; what to add to meta.json's ``recording``."""
+    def open(self, run_dir: Path, *, lockstep: bool = False) -> dict[str, Any]:
+        """Start recording the run in ``run_dir`` (a lockstep run's if ``lockstep``); what
+        to add to meta.json's ``recording``."""
         ...
 
     def tick(self, outcome: TickOutcome, row: Mapping[str, Cell]) -> None:
@@ -303,7 +337,7 @@ class TickRecorder:
         self._batch_rows = batch_rows
         self._new_batch(0)
         self._handed_s = time.monotonic()
-        self._worker: BatchThread[TickBatch] | None = None
+        self._worker: BatchThread[TickBatch] | InlineBatches[TickBatch] | None = None
         self._sink: RerunSink | None = None
         self._run_dir: Path | None = None
         self._last_sample: int | None = None
@@ -317,8 +351,11 @@ class TickRecorder:
         self._batch = TickBatch(first_row, [], [])
 
     # ----- the hook ---------------------------------------------------------------
-    def open(self, run_dir: Path) -> dict[str, Any]:
+    def open(self, run_dir: Path, *, lockstep: bool = False) -> dict[str, Any]:
         """Open the file and the viewer, start the thread; what meta.json records.
+
+        ``lockstep``: record each batch on the loop's thread as it is handed over
+        (:class:`InlineBatches`, every ``batch_rows`` ticks) instead of on a thread.
 
         The stream, the blueprint and the static scene are made here, before the loop
         starts, not on the thread: the thread's Python work holds the GIL, and the
@@ -342,7 +379,11 @@ class TickRecorder:
         if self._save_frames:
             (run_dir / FRAMES_DIRNAME).mkdir(exist_ok=True)
             info["frames"] = FRAMES_DIRNAME
-        self._worker = BatchThread(self._record, "hil-bench-recorder")
+        if lockstep:
+            self._batch_s = math.inf  # hand over every batch_rows ticks, and at the end
+            self._worker = InlineBatches(self._record)
+        else:
+            self._worker = BatchThread(self._record, "hil-bench-recorder")
         return info
 
     @property

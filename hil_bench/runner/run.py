@@ -208,7 +208,7 @@ def run_scenario(
     }
     if recorder is not None:
         try:
-            meta["recording"] = recorder.open(out)
+            meta["recording"] = recorder.open(out, lockstep=mode is TimeMode.LOCKSTEP)
         except BaseException:
             driver.close()
             raise

@@ -9,6 +9,7 @@ import re
 import shutil
 import subprocess
 import sys
+import threading
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from drivers.types import Observation
 from hil_bench.cli import main
+from hil_bench.runner import recording as recording_module
 from hil_bench.runner.recording import RecordingScene, TickRecorder, column_entity, frame_path
 from hil_bench.runtime.loop import Tick, TickOutcome
 from hil_bench.runtime.timing import TickTiming
@@ -226,6 +228,47 @@ def test_frames_asked_for_the_recording_stay_off_the_loop_and_are_saved(tmp_path
     saved = cv2.imdecode(np.frombuffer(frame_path(tmp_path, 0).read_bytes(), np.uint8), 1)
     assert saved.shape == frame.shape
     assert saved[15, 15, 2] > 200  # red (BGR as OpenCV decodes it)
+
+
+def _frame_tick(recorder: TickRecorder, sample: int) -> None:
+    """Hand ``recorder`` one tick whose observation carries a 48 x 64 frame."""
+    frame = np.zeros((48, 64, 3), dtype=np.uint8)
+    tick = Tick(sample, sample, 0.02 * sample, 0.02, 0.02)
+    obs = Observation(sample, 0.0, (1.0, 2.0), (3.0, 4.0), frame)
+    timing = TickTiming(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
+    recorder.tick(TickOutcome(tick, obs, None, timing), {"sample": sample, "t_s": 0.02 * sample})
+
+
+def test_a_lockstep_recording_records_each_batch_on_the_loop_s_thread(tmp_path: Path) -> None:
+    scenario, _ = load_scenario("paper-static")
+    recorder = TickRecorder(RecordingScene.of(scenario), save_frames=True, batch_rows=2)
+    recorder.open(tmp_path, lockstep=True)
+    _frame_tick(recorder, 0)
+    assert not frame_path(tmp_path, 0).exists()  # kept until the batch is full
+    _frame_tick(recorder, 1)
+    # recorded as the tick returned, by this thread: no thread of the recorder's runs
+    assert frame_path(tmp_path, 0).exists()
+    assert frame_path(tmp_path, 1).exists()
+    assert not any(t.name == "hil-bench-recorder" for t in threading.enumerate())
+    _frame_tick(recorder, 2)
+    recorder.close()
+    assert frame_path(tmp_path, 2).exists()
+    assert recorder.failure is None
+
+
+def test_a_lockstep_recording_that_fails_stops_and_says_why_without_failing_the_loop(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scenario, _ = load_scenario("paper-static")
+    recorder = TickRecorder(RecordingScene.of(scenario), save_frames=True, batch_rows=1)
+    recorder.open(tmp_path, lockstep=True)
+    monkeypatch.setattr(recording_module, "encode_jpeg", lambda image: 1 / 0)
+    _frame_tick(recorder, 0)  # (does not raise)
+    monkeypatch.undo()
+    _frame_tick(recorder, 1)  # dropped: the recording stopped at the failure
+    recorder.close()
+    assert recorder.failure == "ZeroDivisionError: division by zero"
+    assert not frame_path(tmp_path, 1).exists()
 
 
 @pytest.mark.parametrize(
