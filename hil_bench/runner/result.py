@@ -10,13 +10,14 @@ from typing import Any
 from hil_bench.runtime.loop import LoopResult, RunStopped
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.telemetry import (
+    SUMMARY_COLUMNS,
     RunSummary,
     read_run_log,
     summarize_run,
     summary_to_dict,
     write_run_meta,
 )
-from hil_bench.telemetry.verdicts import Verdict, exit_code, judge
+from hil_bench.telemetry.verdicts import VERDICT_COLUMNS, Verdict, exit_code, judge
 
 __all__ = ["RunResult", "finish_run"]
 
@@ -61,7 +62,12 @@ def finish_run(
     killed (its log and ``meta.json`` are there; the summary, verdicts and figures
     are not).
     """
-    columns = read_run_log(log_path)
+    needed = SUMMARY_COLUMNS | VERDICT_COLUMNS
+    if figures:
+        from hil_bench.telemetry.figures import FIGURE_COLUMNS
+
+        needed |= FIGURE_COLUMNS
+    columns = read_run_log(log_path, needed)  # (the rest of a 60-column log is not kept)
     summary = summarize_run(
         columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
     )

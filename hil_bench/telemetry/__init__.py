@@ -31,6 +31,7 @@ from hil_bench.telemetry.runlog import (
     read_run_log,
 )
 from hil_bench.telemetry.summary import (
+    SUMMARY_COLUMNS,
     RunSummary,
     format_summary,
     summarize_run,
@@ -45,6 +46,7 @@ __all__ = [
     "META_FILENAME",
     "RUN_LOG_COLUMNS",
     "RUN_LOG_FILENAME",
+    "SUMMARY_COLUMNS",
     "Cell",
     "FigureKind",
     "RunLogWriter",

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from hil_bench.errors import ConfigError
 from hil_bench.types import FloatArray
 
-__all__ = ["FIGURE_KINDS", "FigureKind", "write_figures"]
+__all__ = ["FIGURE_COLUMNS", "FIGURE_KINDS", "FigureKind", "write_figures", "write_probe_figure"]
 
 FigureKind = Literal["static", "circle", "experiment"]
 
@@ -43,6 +43,20 @@ FIGURE_KINDS: Final[dict[str, tuple[str, ...]]] = {
     "circle": ("fig5_tracking",),
     "experiment": ("fig6_input_output", "fig7_control", "fig8_trajectory"),
 }
+
+#: the run-log columns :func:`write_figures` and :func:`write_probe_figure` read
+#: (``read_run_log(path, columns)``)
+FIGURE_COLUMNS: Final = frozenset(
+    {
+        "sample", "t_s",
+        "hand_x_px", "hand_y_px", "ref_x_px", "ref_y_px",
+        "true_hand_x_px", "true_hand_y_px", "true_ref_x_px", "true_ref_y_px",
+        "td_x1_x_px", "td_x1_y_px", "eso_z1_x_px", "eso_z1_y_px",
+        "eso_z2_x_px_s", "eso_z2_y_px_s", "dist_true_x_px_s", "dist_true_y_px_s",
+        "u_x_mm_s", "u_y_mm_s",
+        "period_s", "t_acquire_s", "t_detect_s", "t_control_s", "t_send_s",
+    }
+)  # fmt: skip
 
 _ANNOTATE_MAX_SAMPLES: Final = 40
 

@@ -32,7 +32,7 @@ import os
 import re
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Final, TextIO
@@ -369,30 +369,49 @@ def _complete_lines(handle: TextIO) -> Iterable[str]:
         yield previous
 
 
-def read_run_log(path: str | os.PathLike[str]) -> dict[str, NDArray[np.generic]]:
+def _count_rows(path: Path) -> int:
+    """The data rows of a log: its newlines less the header's (a last line without its
+    newline is not counted, as :func:`read_run_log` drops it)."""
+    newlines = 0
+    with path.open("rb") as handle:
+        while block := handle.read(1 << 20):
+            newlines += block.count(b"\n")
+    return max(newlines - 1, 0)
+
+
+def read_run_log(
+    path: str | os.PathLike[str], columns: Collection[str] | None = None
+) -> dict[str, NDArray[np.generic]]:
     """Read a run log into one array per column, in file order.
 
-    Returns ``{column: array of shape (n_rows,)}``. A column is ``int64`` when
+    Returns ``{column: array of shape (n_rows,)}``: every column, or those of
+    ``columns`` the file has (a consumer's, e.g. :data:`~hil_bench.telemetry.summary.
+    SUMMARY_COLUMNS`: the others are not parsed nor kept). A column is ``int64`` when
     every cell is an integer literal (``sample``, ``overrun``), ``float64`` when
     every cell is a number or empty (empty -> NaN; a column with no rows is
     float64), else ``str``.
 
     A last line without its newline (the run was killed while writing it) is
     dropped. Any other line whose cell count differs from the header raises
-    :class:`ProtocolError` naming the line; so does a file with no header. The file
-    is read :data:`READ_CHUNK_ROWS` rows at a time (a 1200 s run's log is 60 000
-    rows), and a column is kept as text only if some cell is not a number.
+    :class:`ProtocolError` naming the line; so does a file with no header. The rows
+    are counted first and each column is allocated once; the file is then parsed
+    :data:`READ_CHUNK_ROWS` rows at a time into those arrays (a 1200 s run's log is
+    60 000 rows: its memory is the columns, 8 bytes a cell, and one chunk's text). A
+    column is kept as text only if some cell is not a number.
     """
     path = Path(path)
+    n_rows = _count_rows(path)
     with path.open(encoding="utf-8", newline="") as handle:
         reader = csv.reader(_complete_lines(handle))
         header = next(reader, None)
         if header is None:
             raise ProtocolError(f"run log {path}: no complete header line")
         width = len(header)
-        chunks: list[list[NDArray[np.generic]]] = [[] for _ in header]
+        wanted = [k for k, name in enumerate(header) if columns is None or name in columns]
+        arrays: list[NDArray[np.generic] | None] = [None] * width
         text_columns: set[int] = set()
         line = 1
+        filled = 0
         while True:
             rows = list(itertools.islice(reader, READ_CHUNK_ROWS))
             if not rows:
@@ -405,40 +424,44 @@ def read_run_log(path: str | os.PathLike[str]) -> dict[str, NDArray[np.generic]]
                     raise ProtocolError(
                         f"run log {path}, line {line}: {len(row)} cells, header has {width}"
                     )
-            for k, cells in enumerate(zip(*rows, strict=True)):
+            end = filled + len(rows)
+            if end > n_rows:  # (the file grew since it was counted: read what was counted)
+                rows, end = rows[: n_rows - filled], n_rows
+            for k in wanted:
                 if k in text_columns:
-                    chunks[k].append(np.array(cells, dtype=np.str_))
-                    continue
-                array = _column_array(list(cells))
-                if array.dtype.kind == "U":
+                    continue  # (read again as text below)
+                chunk = _column_array([row[k] for row in rows])
+                if chunk.dtype.kind == "U":
                     text_columns.add(k)
-                chunks[k].append(array)
-    mixed = sorted(k for k in text_columns if any(c.dtype.kind != "U" for c in chunks[k]))
-    if mixed:  # numbers in some chunks, text in others: the column is text, as written
-        text = _text_columns(path, mixed)
-        for k in mixed:
-            chunks[k] = [text[k]]
-    columns: dict[str, NDArray[np.generic]] = {}
-    for k, name in enumerate(header):
-        parts, chunks[k] = chunks[k], []
-        if not parts:
-            columns[name] = np.array([], dtype=np.float64)
-        elif len(parts) == 1:
-            columns[name] = parts[0]
-        elif k in text_columns or all(p.dtype == np.int64 for p in parts):
-            columns[name] = np.concatenate(parts)
-        else:
-            columns[name] = np.concatenate([p.astype(np.float64) for p in parts])
-    return columns
+                    arrays[k] = None
+                    continue
+                column = arrays[k]
+                if column is None:  # the first chunk sets the type: int64 or float64
+                    column = arrays[k] = np.empty(n_rows, dtype=chunk.dtype)
+                elif column.dtype != chunk.dtype and column.dtype == np.int64:
+                    column = arrays[k] = column.astype(np.float64)  # ints, then a float
+                column[filled:end] = chunk
+            filled = end
+            if filled == n_rows:
+                break
+    text = _text_columns(path, sorted(text_columns), filled) if text_columns else {}
+    read: dict[str, NDArray[np.generic]] = {}
+    for k in wanted:
+        column = text.get(k, arrays[k])
+        read[header[k]] = np.array([], dtype=np.float64) if column is None else column[:filled]
+    return read
 
 
-def _text_columns(path: Path, indices: Sequence[int]) -> dict[int, NDArray[np.generic]]:
-    """Columns ``indices`` of the log as text (for a column with a cell that is no number)."""
+def _text_columns(
+    path: Path, indices: Sequence[int], n_rows: int
+) -> dict[int, NDArray[np.generic]]:
+    """Columns ``indices`` of the log's first ``n_rows`` rows as text (for a column with a
+    cell that is no number)."""
     with path.open(encoding="utf-8", newline="") as handle:
         reader = csv.reader(_complete_lines(handle))
         next(reader)
         cells: dict[int, list[str]] = {k: [] for k in indices}
-        for row in reader:
+        for row in itertools.islice(reader, n_rows):
             for k in indices:
                 cells[k].append(row[k] if row else "")
     return {k: np.array(v, dtype=np.str_) for k, v in cells.items()}

@@ -32,7 +32,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,11 +40,23 @@ from numpy.typing import ArrayLike, NDArray
 from hil_bench.errors import ConfigError
 from hil_bench.types import FloatArray
 
-__all__ = ["RunSummary", "format_summary", "summarize_run", "summary_to_dict"]
+__all__ = ["SUMMARY_COLUMNS", "RunSummary", "format_summary", "summarize_run", "summary_to_dict"]
 
 Columns = Mapping[str, ArrayLike]
 
 _STAGES = ("acquire", "detect", "control", "send")
+
+#: the run-log columns :func:`summarize_run` reads (``read_run_log(path, columns)``)
+SUMMARY_COLUMNS: Final = frozenset(
+    {
+        "sample", "t_s", "error_px", "true_error_px",
+        "hand_x_px", "hand_y_px", "ref_x_px", "ref_y_px",
+        "true_hand_x_px", "true_hand_y_px", "true_ref_x_px", "true_ref_y_px",
+        "u_x_mm_s", "u_y_mm_s", "cmd_vx_mm_s", "cmd_vy_mm_s", "cmd_vz_mm_s",
+        "period_s", "period_error_s", "overrun",
+        "t_acquire_s", "t_detect_s", "t_control_s", "t_send_s", "latency_s",
+    }
+)  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,11 +35,17 @@ __all__ = [
     "EXIT_INTERRUPTED",
     "EXIT_PASS",
     "EXIT_SUPERVISOR",
+    "VERDICT_COLUMNS",
     "Verdict",
     "exit_code",
     "format_verdicts",
     "judge",
 ]
+
+#: the run-log columns :func:`judge` reads (``read_run_log(path, columns)``)
+VERDICT_COLUMNS: Final = frozenset(
+    {"sample", "t_s", "error_px", "true_error_px", "e2e_latency_s", "stale"}
+)
 
 EXIT_PASS = 0
 EXIT_EXPECTATION = 1
