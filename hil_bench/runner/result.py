@@ -62,12 +62,14 @@ def finish_run(
     killed (its log and ``meta.json`` are there; the summary, verdicts and figures
     are not).
     """
-    needed = SUMMARY_COLUMNS | VERDICT_COLUMNS
+    figure_columns: frozenset[str] = frozenset()
     if figures:
         from hil_bench.telemetry.figures import FIGURE_COLUMNS
 
-        needed |= FIGURE_COLUMNS
-    columns = read_run_log(log_path, needed)  # (the rest of a 60-column log is not kept)
+        figure_columns = FIGURE_COLUMNS
+    # (the rest of a 60-column log is not kept; what only the summary and the verdicts
+    # read is dropped before the figures are drawn)
+    columns = read_run_log(log_path, SUMMARY_COLUMNS | VERDICT_COLUMNS | figure_columns)
     summary = summarize_run(
         columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
     )
@@ -87,6 +89,7 @@ def finish_run(
     )
     write_run_meta(out, meta)
     written: list[Path] = []
+    columns = {name: values for name, values in columns.items() if name in figure_columns}
     if figures and len(columns.get("sample", ())) > 1:
         from hil_bench.telemetry.figures import write_figures
 

@@ -20,6 +20,7 @@ missing or blank (ground truth on a real robot) only removes its trace.
 
 from __future__ import annotations
 
+import gc
 import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -369,12 +370,23 @@ def write_figures(
         path = folder / f"{name}.png"
         _build(name, run, dpi).savefig(path, format="png")
         written.append(path)
+        _free_figures(run.n)
     timing = _new_figure(10, 3.5, dpi)
     if _timing(timing.add_subplot(1, 1, 1), run):
         path = folder / "timing.png"
         timing.savefig(path, format="png")
         written.append(path)
     return written
+
+
+def _free_figures(n_samples: int) -> None:
+    """Free the figures drawn so far, for a long run (``n_samples`` above
+    :data:`MAX_LINE_POINTS`). A figure's artists hold one another in reference cycles,
+    so only the cyclic collector frees them; left to it, a 1200 s run's figures piled
+    up to 1.3 x a 60 s run's memory (docs/benchmarks.md). A collection takes about
+    50 ms here: a short run's few figures are left to the collector."""
+    if n_samples > MAX_LINE_POINTS:
+        gc.collect()
 
 
 def write_probe_figure(
