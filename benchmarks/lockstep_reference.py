@@ -37,7 +37,7 @@ from hil_bench.adrc import ImageSpaceADRC
 from hil_bench.adrc.presets import controller_preset
 from hil_bench.plant import Plant
 from hil_bench.plant.motion import dls_rates
-from hil_bench.runner.rows import run_log_columns
+from hil_bench.runner.rows import joint_columns, run_log_columns
 from hil_bench.runner.run import scenario_pairing
 from hil_bench.scenarios import load_scenario
 from hil_bench.scenarios.plant import plant_config_from_scenario
@@ -72,7 +72,7 @@ def run_reference(duration_s: float, out: Path) -> float:
     q = list(world.joint_position_tuple())
     u_prev = (0.0, 0.0)
     ticks = round(duration_s / h)
-    log_columns = run_log_columns(robot_description(scenario.plant.robot))
+    log_columns = run_log_columns(joint_columns(robot_description(scenario.plant.robot)))
     width = len(log_columns)
     first_joint = width - len(q)  # the joints' columns end the row
     row: list[float] = [math.nan] * width

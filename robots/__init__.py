@@ -131,7 +131,8 @@ def _joint_units(urdf_path: Path, joints: tuple[str, ...], source: Path) -> tupl
         root = ET.parse(urdf_path).getroot()
     except (ET.ParseError, OSError) as exc:
         raise ConfigError(f"{source}: URDF {urdf_path} unreadable: {exc}") from None
-    types = {j.get("name"): j.get("type") for j in root.iter("joint")}
+    # (the robot's own joints only: a <transmission> names joints too, without a type)
+    types = {j.get("name"): j.get("type") for j in root.findall("joint")}
     units = []
     for name in joints:
         unit = _UNIT_OF_JOINT_TYPE.get(str(types.get(name)))

@@ -8,8 +8,8 @@ columns to rerun (:mod:`.rerun_sink`) and/or writes the frames into the run fold
 (``frames/NNNNNN.jpg``, numbered by the row of ``run.csv``). A real-time loop never
 waits for the recording: the queue is unbounded, and a worker that fails stops
 recording and says why at :meth:`TickRecorder.close`. A lockstep loop, which never
-waits for anything, records each :data:`BATCH_ROWS` ticks itself, batched (a thread
-beside it would only take turns at the GIL with it: :class:`InlineBatches`). The run
+waits for anything, records each batch itself as it hands it over (a thread beside it
+would only take turns at the GIL with it: :class:`InlineBatches`). The run
 log is the same with or without a recording (``tests/runner/test_recording.py``);
 only the timing columns differ.
 
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
-import math
 import os
 import queue
 import threading
@@ -197,7 +196,7 @@ class InlineBatches(Generic[B]):
     """:class:`BatchThread`'s contract on the caller's thread: each batch put is recorded
     at once, a ``record`` that raises stops the recording (:attr:`failure` says why).
 
-    A lockstep run records this way, every ``batch_rows`` ticks: its loop never waits,
+    A lockstep run records this way, a batch every 0.25 s: its loop never waits,
     so a thread would only take the GIL from it (on this machine a worker thread beside
     a lockstep loop cost the loop 14-21 % and the whole run 23-29 % over 60 s
     simulated, recording per batch on the loop's own thread 2-4 % and 13-16 %).
@@ -355,7 +354,7 @@ class TickRecorder:
         """Open the file and the viewer, start the thread; what meta.json records.
 
         ``lockstep``: record each batch on the loop's thread as it is handed over
-        (:class:`InlineBatches`, every ``batch_rows`` ticks) instead of on a thread.
+        (:class:`InlineBatches`) instead of on a thread.
 
         The stream, the blueprint and the static scene are made here, before the loop
         starts, not on the thread: the thread's Python work holds the GIL, and the
@@ -380,7 +379,6 @@ class TickRecorder:
             (run_dir / FRAMES_DIRNAME).mkdir(exist_ok=True)
             info["frames"] = FRAMES_DIRNAME
         if lockstep:
-            self._batch_s = math.inf  # hand over every batch_rows ticks, and at the end
             self._worker = InlineBatches(self._record)
         else:
             self._worker = BatchThread(self._record, "hil-bench-recorder")

@@ -18,6 +18,7 @@ earlier command never reported applied counts as lost.
 from __future__ import annotations
 
 import math
+import re
 
 from drivers.base import Driver
 from drivers.types import Observation
@@ -32,15 +33,17 @@ __all__ = ["RowBuilder", "joint_columns", "run_log_columns"]
 
 def joint_columns(robot: RobotDescription) -> tuple[str, ...]:
     """The run-log columns of ``robot``'s driven joints, in its order: ``q_<joint>_rad``
-    (revolute) or ``q_<joint>_m`` (prismatic)."""
+    (revolute) or ``q_<joint>_m`` (prismatic), with any character of the joint's name
+    that a column name cannot hold (not a letter, digit or ``_``) as ``_``."""
     return tuple(
-        f"q_{name}_{unit}" for name, unit in zip(robot.joints, robot.joint_units, strict=True)
+        f"q_{re.sub(r'[^A-Za-z0-9_]', '_', name)}_{unit}"
+        for name, unit in zip(robot.joints, robot.joint_units, strict=True)
     )
 
 
-def run_log_columns(robot: RobotDescription) -> tuple[str, ...]:
-    """A run's log columns: the standard ones, then ``robot``'s joints."""
-    return RUN_LOG_COLUMNS + joint_columns(robot)
+def run_log_columns(joints: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """A run's log columns: the standard ones, then the robot's joints' (:func:`joint_columns`)."""
+    return RUN_LOG_COLUMNS + joints
 
 
 class RowBuilder:

@@ -218,13 +218,13 @@ def run_scenario(
     duration_s = run.duration_s + scenario.approach_start_s  # the probe counts in the run
     total_ticks = round(duration_s / spec.period_s)
     bar = _progress_bar(total_ticks, scenario.name) if progress else None
-    robot = robot_description(scenario.plant.robot)
+    robot_joints = _robot_joint_columns(scenario)
     rows = RowBuilder(
         controller,
         driver,
         approach_start=approach_start,
         period_s=spec.period_s,
-        joint_columns=joint_columns(robot),
+        joint_columns=robot_joints,
     )
     loop_result: LoopResult | None = None
     stop: RunStopped | None = None
@@ -233,7 +233,7 @@ def run_scenario(
     # lockstep: rows go to the OS together, at least every LOCKSTEP_FLUSH_S of wall
     # time (the writer's flusher thread) and at the end; real time: each row at once
     flush_s = LOCKSTEP_FLUSH_S if mode is TimeMode.LOCKSTEP else 0.0
-    with RunLogWriter(log_path, run_log_columns(robot), flush_interval_s=flush_s) as writer:
+    with RunLogWriter(log_path, run_log_columns(robot_joints), flush_interval_s=flush_s) as writer:
 
         def on_tick(outcome: TickOutcome) -> None:
             row = rows.row(outcome)
@@ -352,6 +352,16 @@ def _camera_mode(driver: Driver, observation_mode: str) -> str:
     if mode is not None:
         return mode
     return "in-process render" if observation_mode == "rendered" else "analytic projection"
+
+
+def _robot_joint_columns(scenario: Scenario) -> tuple[str, ...]:
+    """The log's joint columns of the scenario's robot; none for a robot this bench has
+    no description of (a real cell's arm behind a socket or CAN driver: it may still
+    report its joints, which are then not logged)."""
+    try:
+        return joint_columns(robot_description(scenario.plant.robot))
+    except ConfigError:
+        return ()
 
 
 def _counts(driver: Driver, controller: EyeHandController, rows: RowBuilder) -> dict[str, Any]:

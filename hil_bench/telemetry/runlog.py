@@ -386,7 +386,8 @@ def read_run_log(
 
     Returns ``{column: array of shape (n_rows,)}``: every column, or those of
     ``columns`` the file has (a consumer's, e.g. :data:`~hil_bench.telemetry.summary.
-    SUMMARY_COLUMNS`: the others are not parsed nor kept). A column is ``int64`` when
+    SUMMARY_COLUMNS`: every line is still split and its cells counted, but the other
+    columns' cells are not converted nor kept). A column is ``int64`` when
     every cell is an integer literal (``sample``, ``overrun``), ``float64`` when
     every cell is a number or empty (empty -> NaN; a column with no rows is
     float64), else ``str``.
@@ -400,12 +401,16 @@ def read_run_log(
     column is kept as text only if some cell is not a number.
     """
     path = Path(path)
+    if isinstance(columns, str):
+        raise ConfigError(f"read_run_log columns={columns!r}: give a collection of names")
     n_rows = _count_rows(path)
     with path.open(encoding="utf-8", newline="") as handle:
-        reader = csv.reader(_complete_lines(handle))
-        header = next(reader, None)
+        lines = csv.reader(_complete_lines(handle))
+        header = next(lines, None)
         if header is None:
             raise ProtocolError(f"run log {path}: no complete header line")
+        # (no more rows than were counted: a file still being written is read as it was)
+        reader = itertools.islice(lines, n_rows)
         width = len(header)
         wanted = [k for k, name in enumerate(header) if columns is None or name in columns]
         arrays: list[NDArray[np.generic] | None] = [None] * width
@@ -425,8 +430,6 @@ def read_run_log(
                         f"run log {path}, line {line}: {len(row)} cells, header has {width}"
                     )
             end = filled + len(rows)
-            if end > n_rows:  # (the file grew since it was counted: read what was counted)
-                rows, end = rows[: n_rows - filled], n_rows
             for k in wanted:
                 if k in text_columns:
                     continue  # (read again as text below)
@@ -442,8 +445,6 @@ def read_run_log(
                     column = arrays[k] = column.astype(np.float64)  # ints, then a float
                 column[filled:end] = chunk
             filled = end
-            if filled == n_rows:
-                break
     text = _text_columns(path, sorted(text_columns), filled) if text_columns else {}
     read: dict[str, NDArray[np.generic]] = {}
     for k in wanted:

@@ -108,3 +108,23 @@ def test_a_driven_joint_that_the_urdf_fixes_is_refused_by_name(
     monkeypatch.setattr(robots, "ROBOTS_DIR", tmp_path)
     with pytest.raises(ConfigError, match="joint 'joint3_quill' is not a revolute, continuous"):
         robot_description("scara_604s")
+
+
+def test_a_transmission_naming_a_joint_does_not_hide_its_type(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scara = robot_description("scara_604s")
+    transmission = (
+        '<transmission name="t3"><type>transmission_interface/SimpleTransmission</type>'
+        '<joint name="joint3_quill"><hardwareInterface>x</hardwareInterface></joint>'
+        "</transmission></robot>"
+    )
+    (tmp_path / "scara_604s.toml").write_text(
+        (robots.ROBOTS_DIR / "scara_604s.toml").read_text(encoding="utf-8"), encoding="utf-8"
+    )
+    (tmp_path / "scara_604s.urdf").write_text(
+        scara.urdf_path.read_text(encoding="utf-8").replace("</robot>", transmission),
+        encoding="utf-8",
+    )
+    monkeypatch.setattr(robots, "ROBOTS_DIR", tmp_path)
+    assert robot_description("scara_604s").joint_units == ("rad", "rad", "m", "rad")

@@ -91,3 +91,26 @@ def test_a_log_read_for_some_columns_holds_those_columns_as_a_whole_read_does(
     for name, values in some.items():
         np.testing.assert_array_equal(values, whole[name], err_msg=name)
         assert values.dtype == whole[name].dtype
+
+
+def test_the_declared_columns_give_the_same_summary_verdicts_and_figures_as_all(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    whole = read_run_log(run_dir / RUN_LOG_FILENAME)
+    declared = read_run_log(
+        run_dir / RUN_LOG_FILENAME, SUMMARY_COLUMNS | VERDICT_COLUMNS | FIGURE_COLUMNS
+    )
+    assert len(declared) < len(whole)
+    summary = summarize_run(whole, threshold_px=2.0, tail_s=0.5)
+    assert summarize_run(declared, threshold_px=2.0, tail_s=0.5) == summary
+    limits = {name: 1.0 for name in UNITS}
+    assert judge(limits, summary, declared, {}, None) == judge(limits, summary, whole, {}, None)
+    probe = read_run_meta(run_dir)["probe"]
+    for kind in sorted(FIGURE_KINDS):
+        written = {}
+        for name, columns in (("whole", whole), ("declared", declared)):
+            folder = tmp_path / kind / name
+            paths = write_figures(columns, folder, kind)
+            paths.append(write_probe_figure(columns, probe, folder))
+            written[name] = {p.name: p.read_bytes() for p in paths}
+        assert written["declared"] == written["whole"], kind  # the same pixels

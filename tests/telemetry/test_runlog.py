@@ -288,3 +288,28 @@ def test_kept_rows_reach_the_os_while_no_row_is_written(tmp_path: Path) -> None:
         assert flushed.wait(30.0)  # bounded; 0.01 s when the machine is idle
     finally:
         log.close()
+
+
+def test_a_log_still_being_written_is_read_as_it_was_counted(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hil_bench.telemetry.runlog as runlog
+
+    path = tmp_path / "run.csv"
+    with RunLogWriter(path, ("sample", "t_s")) as log:
+        for k in range(5):
+            log.write({"sample": k, "t_s": 0.02 * k})
+    counted = runlog._count_rows(path)
+    with path.open("a", encoding="utf-8") as handle:
+        handle.write("5,0.1,extra\n")  # a row written after the count (here: malformed)
+    monkeypatch.setattr(runlog, "_count_rows", lambda _: counted)
+    columns = read_run_log(path)
+    assert columns["sample"].tolist() == [0, 1, 2, 3, 4]
+
+
+def test_columns_given_as_one_string_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    with RunLogWriter(path, ("sample", "t_s")) as log:
+        log.write({"sample": 0, "t_s": 0.0})
+    with pytest.raises(ConfigError, match="give a collection of names"):
+        read_run_log(path, "sample")
