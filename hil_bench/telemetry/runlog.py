@@ -111,7 +111,7 @@ RUN_LOG_COLUMNS: Final[tuple[str, ...]] = (
 Cell = float | int | str | None
 
 _NAME_RE: Final = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_INT_RE: Final = re.compile(r"^[+-]?[0-9]+$")
+_NOT_INTEGER_TEXT: Final = re.compile(r"[^0-9+\-,]")
 _NEEDS_QUOTES: Final = re.compile(r'[",\r\n]')
 
 
@@ -340,12 +340,23 @@ class RunLogWriter:
 
 def _column_array(cells: list[str]) -> NDArray[np.generic]:
     """Typed array of one column: int64 if every cell is an integer literal,
-    float64 (empty cell -> NaN) if every cell parses as a float, else str."""
-    if cells and all(_INT_RE.match(c) for c in cells):
+    float64 (empty cell -> NaN) if every cell parses as a float, else str.
+
+    numpy parses the cells (``int()`` / ``float()`` on each, in C); a column it reads
+    as integers is kept as such only if its text holds nothing but digits and signs
+    (``int()`` also takes ``1_000`` and spaces, which are no integer literal here)."""
+    if cells:
         try:
-            return np.array([int(c) for c in cells], dtype=np.int64)
-        except OverflowError:  # beyond int64: a float column, as a whole file's read
+            ints = np.array(cells, dtype=np.int64)
+        except (ValueError, OverflowError):  # (beyond int64: a float column, as ever)
             pass
+        else:
+            if not _NOT_INTEGER_TEXT.search(",".join(cells)):
+                return ints
+    try:
+        return np.array(cells, dtype=np.float64)
+    except ValueError:  # an empty cell (NaN here), or text
+        pass
     try:
         return np.array([float(c) if c else np.nan for c in cells], dtype=np.float64)
     except ValueError:

@@ -313,3 +313,18 @@ def test_columns_given_as_one_string_are_refused(tmp_path: Path) -> None:
         log.write({"sample": 0, "t_s": 0.0})
     with pytest.raises(ConfigError, match="give a collection of names"):
         read_run_log(path, "sample")
+
+
+def test_only_integer_literals_make_an_integer_column(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    path.write_text("a,b,c,d\n1,+2,1_000,7\n-3,4, 5,\n", encoding="utf-8")
+    columns = read_run_log(path)
+    assert columns["a"].dtype == np.int64
+    assert columns["a"].tolist() == [1, -3]
+    assert columns["b"].dtype == np.int64
+    assert columns["b"].tolist() == [2, 4]
+    # int() would take these; they are no integer literal: float columns, as written
+    assert columns["c"].dtype == np.float64
+    assert columns["c"].tolist() == [1000.0, 5.0]
+    assert columns["d"].dtype == np.float64
+    assert np.isnan(columns["d"][1])
