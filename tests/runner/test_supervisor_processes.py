@@ -7,19 +7,48 @@ from __future__ import annotations
 import os
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from hil_bench.runner import RunResult, run_scenario
+from hil_bench.runtime.loop import DetectFn, TickOutcome
 from hil_bench.scenarios import load_scenario
-from hil_bench.telemetry import read_run_log
+from hil_bench.telemetry import Cell, read_run_log
 from hil_bench.telemetry.verdicts import EXIT_SUPERVISOR
 from tests.drivers.socket.test_plant_process import PlantProcess
 
 FAULT_AFTER_S = 1.0
+FAULT_AT_TICK = round(FAULT_AFTER_S / 0.02)
+
+
+class _FaultAtTick:
+    """A run hook (the recorder's) that sets off ``fault`` on a thread when the loop has
+    taken :data:`FAULT_AT_TICK` ticks: a second into the loop, however long the run's
+    start took on a loaded machine."""
+
+    def __init__(self, fault: Callable[[], None]) -> None:
+        self._fault = fault
+        self._ticks = 0
+        self.thread: threading.Thread | None = None
+
+    def open(self, run_dir: Path, *, lockstep: bool = False) -> dict[str, Any]:
+        return {}
+
+    def tick(self, outcome: TickOutcome, row: Mapping[str, Cell]) -> None:
+        self._ticks += 1
+        if self._ticks == FAULT_AT_TICK:
+            self.thread = threading.Thread(target=self._fault, daemon=True)
+            self.thread.start()
+
+    def detect_stage(self, detect: DetectFn) -> DetectFn:
+        return detect
+
+    def stopped(self, reason: str, message: str) -> None:
+        pass
 
 
 def _run_with_fault(uri: str, fault: Callable[[], None], tmp_path: Path) -> RunResult:
@@ -32,12 +61,10 @@ def _run_with_fault(uri: str, fault: Callable[[], None], tmp_path: Path) -> RunR
             "expect={}",
         ],
     )
-    timer = threading.Timer(FAULT_AFTER_S, fault)
-    timer.start()
-    try:
-        result = run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False)
-    finally:
-        timer.cancel()
+    hook = _FaultAtTick(fault)
+    result = run_scenario(scenario, tmp_path, base_dir=path.parent, figures=False, recorder=hook)
+    assert hook.thread is not None
+    hook.thread.join(timeout=5.0)
     assert result.reason == "supervisor"
     assert result.exit_code == EXIT_SUPERVISOR
     assert result.stop is not None
@@ -46,7 +73,7 @@ def _run_with_fault(uri: str, fault: Callable[[], None], tmp_path: Path) -> RunR
     # complete to the stop, numbered on from the probe's first (the approach's is 0)
     np.testing.assert_array_equal(samples, samples[0] + np.arange(len(samples)))
     # stopped within about a second of the fault (50 periods), long before the 20 s end
-    assert FAULT_AFTER_S / 0.02 * 0.5 < len(samples) < (FAULT_AFTER_S + 1.5) / 0.02
+    assert FAULT_AT_TICK <= len(samples) < FAULT_AT_TICK + 1.5 / 0.02
     return result
 
 
