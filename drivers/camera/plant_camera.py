@@ -19,6 +19,7 @@ by it (the stream carries the newest state; :attr:`PlantCamera.replaced`).
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from contextlib import AbstractContextManager
@@ -68,6 +69,8 @@ class PlantCamera:
             )
         if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ConfigError(f"camera rate {rate_hz!r} Hz: must be > 0")
+        if encoding == "png":  # loaded now, not by the first frame's encoding (70 ms)
+            importlib.import_module("cv2")
         self._current = current
         self._lock = lock
         self._announce = announce

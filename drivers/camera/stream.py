@@ -27,7 +27,6 @@ import struct
 import zlib
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from hil_bench.errors import ProtocolError
@@ -171,6 +170,8 @@ def encode_frame(seq: int, capture_s: float, frame: FrameU8, encoding: int = RAW
         )
     height, width = int(frame.shape[0]), int(frame.shape[1])
     if encoding == PNG:
+        import cv2  # (on first use: a raw stream, or an analytic run, never loads OpenCV)
+
         ok, buffer = cv2.imencode(".png", np.ascontiguousarray(frame[:, :, ::-1]))
         if not ok:
             raise ProtocolError(f"camera frame seq {seq}: PNG encoding failed")
@@ -197,6 +198,8 @@ def decode_payload(header: FrameHeader, payload: bytes | memoryview) -> FrameU8:
         return raw
     data = payload if isinstance(payload, bytes) else bytes(payload)
     _check_png(header, data, where)
+    import cv2
+
     decoded = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
     if decoded is None:
         raise _bad_payload(f"camera frame {where}: the PNG payload does not decode")

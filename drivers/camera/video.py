@@ -17,7 +17,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-import cv2
 import numpy as np
 
 from hil_bench.errors import ConfigError
@@ -49,6 +48,8 @@ class VideoCaptureSource:
         height_px: int | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
+        import cv2  # (when a camera is opened: an analytic run never loads OpenCV)
+
         self.target = target
         self._clock = clock
         self._capture = cv2.VideoCapture(target)

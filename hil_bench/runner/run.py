@@ -12,6 +12,7 @@ first tick and completed with the summary (in its ``summary`` key) at the end.
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 from collections.abc import Callable
@@ -252,8 +253,11 @@ def run_scenario(
         )
         clock = MonotonicClock(spin_s=realtime.spin_s)
         # built before the driver enables the robot: from then on its watchdog counts
-        # (a first numpy generator alone takes ~14 ms here)
+        # (a first numpy generator alone takes ~14 ms here); so is OpenCV loaded, where
+        # frames are drawn, sent or captured (70 ms: an analytic run never loads it)
         detect = frame_detector(scenario, meta["camera_mode"])
+        if meta["camera_mode"] != "analytic projection":
+            importlib.import_module("cv2")
         try:
             with driver:
                 loop = FixedPeriodLoop(

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -42,6 +41,8 @@ TARGET = ColourFeature("target", (0, 200, 0))
 
 
 def _mask(frame: Frame, feature: ColourFeature) -> Frame:
+    import cv2  # (on first use: an analytic run never loads OpenCV)
+
     lo = np.array([max(0, c - feature.tolerance) for c in feature.rgb], dtype=np.uint8)
     hi = np.array([min(255, c + feature.tolerance) for c in feature.rgb], dtype=np.uint8)
     return np.asarray(cv2.inRange(frame, lo, hi), dtype=np.uint8)
@@ -54,6 +55,8 @@ def detect_feature_px(
 
     ``occluder``: a feature that may lie on top of this one (see the module docstring).
     """
+    import cv2
+
     height, width = frame.shape[:2]
     mask = _mask(frame, feature)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)

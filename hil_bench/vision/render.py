@@ -6,7 +6,6 @@ its exact URDF colour; that makes colour segmentation exact and costs nothing.
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 import pybullet as p
@@ -35,6 +34,8 @@ class Renderer:
 
     def render(self) -> npt.NDArray[np.uint8]:
         """One frame, (height_px, width_px, 3) uint8 RGB, row 0 at the top."""
+        import cv2  # (on first use: an analytic run never loads OpenCV)
+
         width, height = self.camera.width_px, self.camera.height_px
         _, _, rgba, _, _ = p.getCameraImage(
             width,
