@@ -32,7 +32,7 @@ import os
 import re
 import threading
 import time
-from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Final, TextIO
@@ -380,14 +380,27 @@ def _complete_lines(handle: TextIO) -> Iterable[str]:
         yield previous
 
 
-def _count_rows(path: Path) -> int:
-    """The data rows of a log: its newlines less the header's (a last line without its
-    newline is not counted, as :func:`read_run_log` drops it)."""
+def _count_rows(path: Path) -> tuple[int, bool]:
+    """The data rows of a log, its newlines less the header's (a last line without its
+    newline is not counted, as :func:`read_run_log` drops it), and whether any cell is
+    quoted (a ``"`` anywhere: then the lines are parsed as CSV, not split)."""
     newlines = 0
+    quoted = False
     with path.open("rb") as handle:
         while block := handle.read(1 << 20):
             newlines += block.count(b"\n")
-    return max(newlines - 1, 0)
+            quoted = quoted or b'"' in block
+    return max(newlines - 1, 0), quoted
+
+
+def _split_rows(lines: list[str], width: int, cells: int) -> list[list[str]] | int:
+    """Unquoted lines split at their commas into their first ``cells`` cells (and the rest
+    of each line, unsplit, after them), or the index of the first line that has not
+    ``width`` cells."""
+    for k, text in enumerate(lines):
+        if text.count(",") != width - 1:
+            return k
+    return [text.rstrip("\r\n").split(",", cells) for text in lines]
 
 
 def read_run_log(
@@ -414,32 +427,52 @@ def read_run_log(
     path = Path(path)
     if isinstance(columns, str):
         raise ConfigError(f"read_run_log columns={columns!r}: give a collection of names")
-    n_rows = _count_rows(path)
+    n_rows, quoted = _count_rows(path)
     with path.open(encoding="utf-8", newline="") as handle:
-        lines = csv.reader(_complete_lines(handle))
-        header = next(lines, None)
+        text_lines = iter(_complete_lines(handle))
+        # (no more rows than were counted: a file still being written is read as it was)
+        if quoted:  # a quoted cell may hold a comma or a newline: the csv module's rules
+            lines: Iterator[list[str]] = csv.reader(text_lines)
+            header = next(lines, None)
+            reader: Iterator[list[str]] | None = itertools.islice(lines, n_rows)
+        else:  # the writer's own files: no quotes, so a line is its cells split at commas
+            first = next(text_lines, None)
+            header = None if first is None else first.rstrip("\r\n").split(",")
+            unquoted = itertools.islice(text_lines, n_rows)
+            reader = None
         if header is None:
             raise ProtocolError(f"run log {path}: no complete header line")
-        # (no more rows than were counted: a file still being written is read as it was)
-        reader = itertools.islice(lines, n_rows)
         width = len(header)
         wanted = [k for k, name in enumerate(header) if columns is None or name in columns]
+        cells = max(wanted) + 1 if wanted else 1  # (the cells a row is split into)
         arrays: list[NDArray[np.generic] | None] = [None] * width
         text_columns: set[int] = set()
         line = 1
         filled = 0
         while True:
-            rows = list(itertools.islice(reader, READ_CHUNK_ROWS))
+            if reader is not None:
+                rows = list(itertools.islice(reader, READ_CHUNK_ROWS))
+                for k, row in enumerate(rows):
+                    if not row and width == 1:
+                        row.append("")  # a one-column row with an empty cell is an empty line
+                    if len(row) != width:
+                        raise ProtocolError(
+                            f"run log {path}, line {line + k + 1}: {len(row)} cells, "
+                            f"header has {width}"
+                        )
+            else:
+                block = list(itertools.islice(unquoted, READ_CHUNK_ROWS))
+                split = _split_rows(block, width, cells)
+                if isinstance(split, int):
+                    found = block[split].count(",") + 1
+                    raise ProtocolError(
+                        f"run log {path}, line {line + split + 1}: {found} cells, "
+                        f"header has {width}"
+                    )
+                rows = split
             if not rows:
                 break
-            for row in rows:
-                line += 1
-                if not row and width == 1:
-                    row.append("")  # a one-column row with an empty cell is an empty line
-                if len(row) != width:
-                    raise ProtocolError(
-                        f"run log {path}, line {line}: {len(row)} cells, header has {width}"
-                    )
+            line += len(rows)
             end = filled + len(rows)
             for k in wanted:
                 if k in text_columns:

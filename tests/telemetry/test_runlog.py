@@ -328,3 +328,24 @@ def test_only_integer_literals_make_an_integer_column(tmp_path: Path) -> None:
     assert columns["c"].tolist() == [1000.0, 5.0]
     assert columns["d"].dtype == np.float64
     assert np.isnan(columns["d"][1])
+
+
+@pytest.mark.parametrize(
+    "text", ["0,0.0\n1,0.02,9\n", '0,"x"\n1,0.02,9\n'], ids=["plain", "quoted"]
+)
+def test_reader_refuses_a_long_line_naming_it(tmp_path: Path, text: str) -> None:
+    path = tmp_path / "run.csv"
+    path.write_text("sample,t_s\n" + text)
+    with pytest.raises(ProtocolError, match="line 3: 3 cells, header has 2"):
+        read_run_log(path)
+
+
+def test_a_quoted_cell_with_commas_and_quotes_reads_back_as_written(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    with RunLogWriter(path, ("sample", "note", "t_s")) as log:
+        log.write({"sample": 0, "note": 'a "b", c', "t_s": 0.0})
+        log.write({"sample": 1, "note": "plain", "t_s": 0.02})
+    columns = read_run_log(path, {"note", "t_s"})
+    assert list(columns) == ["note", "t_s"]
+    assert columns["note"].tolist() == ['a "b", c', "plain"]
+    assert columns["t_s"].tolist() == [0.0, 0.02]
