@@ -464,7 +464,8 @@ def read_run_log(
                 block = list(itertools.islice(unquoted, READ_CHUNK_ROWS))
                 split = _split_rows(block, width, cells)
                 if isinstance(split, int):
-                    found = block[split].count(",") + 1
+                    bad_line = block[split]
+                    found = bad_line.count(",") + 1 if bad_line.strip() else 0
                     raise ProtocolError(
                         f"run log {path}, line {line + split + 1}: {found} cells, "
                         f"header has {width}"

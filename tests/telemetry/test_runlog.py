@@ -349,3 +349,10 @@ def test_a_quoted_cell_with_commas_and_quotes_reads_back_as_written(tmp_path: Pa
     assert list(columns) == ["note", "t_s"]
     assert columns["note"].tolist() == ['a "b", c', "plain"]
     assert columns["t_s"].tolist() == [0.0, 0.02]
+
+
+def test_reader_refuses_a_blank_line_in_the_middle(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    path.write_text("sample,t_s\n0,0.0\n\n2,0.04\n")
+    with pytest.raises(ProtocolError, match="line 3: 0 cells, header has 2"):
+        read_run_log(path)
