@@ -410,8 +410,10 @@ def read_run_log(
 
     Returns ``{column: array of shape (n_rows,)}``: every column, or those of
     ``columns`` the file has (a consumer's, e.g. :data:`~hil_bench.telemetry.summary.
-    SUMMARY_COLUMNS`: every line is still split and its cells counted, but the other
-    columns' cells are not converted nor kept). A column is ``int64`` when
+    SUMMARY_COLUMNS`: every line's cells are still counted, but the other columns' cells
+    are not converted nor kept). A log with no quoted cell (as :class:`RunLogWriter`
+    writes them) is split at its commas, up to the last wanted column; one with a
+    ``"`` anywhere is parsed by the csv module. A column is ``int64`` when
     every cell is an integer literal (``sample``, ``overrun``), ``float64`` when
     every cell is a number or empty (empty -> NaN; a column with no rows is
     float64), else ``str``.
