@@ -64,6 +64,8 @@ def _child(conn: Connection, config: PlantConfig) -> None:
         os.nice(RENDER_NICENESS)
 
     plant = Plant(config)
+    import cv2  # noqa: F401 (loaded before "ready": the first frame does not pay for it)
+
     try:
         conn.send(("ready", None))
         while True:

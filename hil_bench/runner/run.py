@@ -256,7 +256,7 @@ def run_scenario(
         # (a first numpy generator alone takes ~14 ms here); so is OpenCV loaded, where
         # frames are drawn, sent or captured (70 ms: an analytic run never loads it)
         detect = frame_detector(scenario, meta["camera_mode"])
-        if meta["camera_mode"] != "analytic projection":
+        if meta["camera_mode"] in _FRAME_MODES:
             importlib.import_module("cv2")
         try:
             with driver:
@@ -336,6 +336,10 @@ def _probe_meta(controller: EyeHandController) -> dict[str, Any]:
         **({"j_hat": list(law.j_hat)} if isinstance(law, AdrcLaw) else {}),
         **chosen,
     }
+
+
+#: the camera modes whose observations come from frames (drawn, streamed or captured)
+_FRAME_MODES = frozenset({"in-process render", CAMERA_MODES["stream"], CAMERA_MODES["video"]})
 
 
 def frame_detector(scenario: Scenario, camera_mode: str) -> FrameDetector:

@@ -439,7 +439,8 @@ def read_run_log(
             reader: Iterator[list[str]] | None = itertools.islice(lines, n_rows)
         else:  # the writer's own files: no quotes, so a line is its cells split at commas
             first = next(text_lines, None)
-            header = None if first is None else first.rstrip("\r\n").split(",")
+            names = None if first is None else first.rstrip("\r\n")
+            header = None if names is None else (names.split(",") if names else [])
             unquoted = itertools.islice(text_lines, n_rows)
             reader = None
         if header is None:
@@ -467,7 +468,7 @@ def read_run_log(
                 split = _split_rows(block, width, cells)
                 if isinstance(split, int):
                     bad_line = block[split]
-                    found = bad_line.count(",") + 1 if bad_line.strip() else 0
+                    found = bad_line.count(",") + 1 if bad_line.rstrip("\r\n") else 0
                     raise ProtocolError(
                         f"run log {path}, line {line + split + 1}: {found} cells, "
                         f"header has {width}"

@@ -356,3 +356,10 @@ def test_reader_refuses_a_blank_line_in_the_middle(tmp_path: Path) -> None:
     path.write_text("sample,t_s\n0,0.0\n\n2,0.04\n")
     with pytest.raises(ProtocolError, match="line 3: 0 cells, header has 2"):
         read_run_log(path)
+
+
+def test_a_blank_header_line_names_no_column_and_its_rows_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    path.write_text("\n1\n2\n")
+    with pytest.raises(ProtocolError, match="line 2: 1 cells, header has 0"):
+        read_run_log(path)
