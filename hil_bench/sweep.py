@@ -117,13 +117,15 @@ def run_point(scenario_name: str, overrides: list[str], out_dir: str) -> dict[st
     from hil_bench.runner import run_scenario
     from hil_bench.scenarios import load_scenario
     from hil_bench.telemetry import read_run_log
-    from hil_bench.telemetry.timing_report import timing_report
+    from hil_bench.telemetry.timing_report import TIMING_REPORT_COLUMNS, timing_report
 
     scenario, path = load_scenario(scenario_name, [*overrides, "run.time_mode=lockstep"])
     result = run_scenario(scenario, out_dir, base_dir=path.parent, figures=False)
     summary = result.summary
     report = timing_report(
-        read_run_log(result.log_path), scenario.controller.period_s, result.counts
+        read_run_log(result.log_path, TIMING_REPORT_COLUMNS),
+        scenario.controller.period_s,
+        result.counts,
     )
     return {
         "samples_to_threshold": summary.samples_to_threshold,

@@ -23,7 +23,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 
@@ -96,6 +96,16 @@ class TimingReport:
             "distributions": {k: vars(v) for k, v in self.distributions.items()},
             "counts": self.counts,
         }
+
+
+#: the run-log columns :func:`timing_report` reads (``read_run_log(path, columns)``)
+TIMING_REPORT_COLUMNS: Final = frozenset(
+    {
+        "sample", "e2e_latency_s", "latency_s", "period_s", "period_error_s",
+        "t_acquire_s", "t_detect_s", "t_control_s", "t_send_s",
+        "frame_age_s", "overrun", "stale", "capture_s", "lost_commands",
+    }
+)  # fmt: skip
 
 
 def _col(columns: Mapping[str, Any], name: str) -> FloatArray:

@@ -23,6 +23,11 @@ from hil_bench.telemetry.figures import (
     write_figures,
     write_probe_figure,
 )
+from hil_bench.telemetry.timing_report import (
+    TIMING_REPORT_COLUMNS,
+    format_timing_report,
+    timing_report,
+)
 from hil_bench.telemetry.verdicts import UNITS, VERDICT_COLUMNS, judge
 
 
@@ -114,3 +119,12 @@ def test_the_declared_columns_give_the_same_summary_verdicts_and_figures_as_all(
             paths.append(write_probe_figure(columns, probe, folder))
             written[name] = {p.name: p.read_bytes() for p in paths}
         assert written["declared"] == written["whole"], kind  # the same pixels
+
+
+def test_the_timing_report_reads_only_its_declared_columns(run_dir: Path) -> None:
+    whole = read_run_log(run_dir / RUN_LOG_FILENAME)
+    declared = read_run_log(run_dir / RUN_LOG_FILENAME, TIMING_REPORT_COLUMNS)
+    assert _asked(whole, lambda c: timing_report(c, 0.02, {})) <= TIMING_REPORT_COLUMNS
+    assert format_timing_report(timing_report(declared, 0.02, {})) == format_timing_report(
+        timing_report(whole, 0.02, {})
+    )
