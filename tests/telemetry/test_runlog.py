@@ -113,10 +113,23 @@ def test_reader_drops_a_truncated_last_line(tmp_path: Path) -> None:
     assert_array_equal(read_run_log(path)["sample"], np.arange(4))
 
 
-def test_reader_refuses_a_short_line_in_the_middle(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("sample,t_s\n0,0.0\n1\n2,0.04\n", "line 3: 1 cells, header has 2"),
+        ("sample,t_s\n0,0.0\n\n2,0.04\n", "line 3: 0 cells, header has 2"),
+        ("sample,t_s\n0,0.0\n1,0.02,9\n", "line 3: 3 cells, header has 2"),
+        ('sample,t_s\n0,"x"\n1,0.02,9\n', "line 3: 3 cells, header has 2"),
+        ("\n1\n2\n", "line 2: 1 cells, header has 0"),  # a blank header names no column
+    ],
+    ids=["short", "blank", "long", "long-quoted", "blank-header"],
+)
+def test_reader_refuses_a_line_whose_cells_differ_from_the_header_naming_it(
+    tmp_path: Path, text: str, message: str
+) -> None:
     path = tmp_path / "run.csv"
-    path.write_text("sample,t_s\n0,0.0\n1\n2,0.04\n")
-    with pytest.raises(ProtocolError, match="line 3"):
+    path.write_text(text)
+    with pytest.raises(ProtocolError, match=message):
         read_run_log(path)
 
 
@@ -330,16 +343,6 @@ def test_only_integer_literals_make_an_integer_column(tmp_path: Path) -> None:
     assert np.isnan(columns["d"][1])
 
 
-@pytest.mark.parametrize(
-    "text", ["0,0.0\n1,0.02,9\n", '0,"x"\n1,0.02,9\n'], ids=["plain", "quoted"]
-)
-def test_reader_refuses_a_long_line_naming_it(tmp_path: Path, text: str) -> None:
-    path = tmp_path / "run.csv"
-    path.write_text("sample,t_s\n" + text)
-    with pytest.raises(ProtocolError, match="line 3: 3 cells, header has 2"):
-        read_run_log(path)
-
-
 def test_a_quoted_cell_with_commas_and_quotes_reads_back_as_written(tmp_path: Path) -> None:
     path = tmp_path / "run.csv"
     with RunLogWriter(path, ("sample", "note", "t_s")) as log:
@@ -349,17 +352,3 @@ def test_a_quoted_cell_with_commas_and_quotes_reads_back_as_written(tmp_path: Pa
     assert list(columns) == ["note", "t_s"]
     assert columns["note"].tolist() == ['a "b", c', "plain"]
     assert columns["t_s"].tolist() == [0.0, 0.02]
-
-
-def test_reader_refuses_a_blank_line_in_the_middle(tmp_path: Path) -> None:
-    path = tmp_path / "run.csv"
-    path.write_text("sample,t_s\n0,0.0\n\n2,0.04\n")
-    with pytest.raises(ProtocolError, match="line 3: 0 cells, header has 2"):
-        read_run_log(path)
-
-
-def test_a_blank_header_line_names_no_column_and_its_rows_are_refused(tmp_path: Path) -> None:
-    path = tmp_path / "run.csv"
-    path.write_text("\n1\n2\n")
-    with pytest.raises(ProtocolError, match="line 2: 1 cells, header has 0"):
-        read_run_log(path)
