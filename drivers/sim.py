@@ -47,6 +47,7 @@ from hil_bench.server import (
 from hil_bench.types import PixelXY
 
 from .base import Driver
+from .camera.feed import ANALYTIC_PROJECTION, IN_PROCESS_RENDER
 from .context import DriverContext, check_timing
 from .types import Command, Observation, RobotState, Truth
 from .uri import DriverSpec
@@ -164,7 +165,7 @@ class SimDriver(Driver):
     def camera_mode(self) -> str:
         """ "in-process render" (rendered mode) or "analytic projection"."""
         rendered = self.plant_config.render_mode == "rendered"
-        return "in-process render" if rendered else "analytic projection"
+        return IN_PROCESS_RENDER if rendered else ANALYTIC_PROJECTION
 
     @property
     def session(self) -> ServoSession:

@@ -28,7 +28,15 @@ from hil_bench.errors import ConfigError
 from .source import CameraSource, FrameStreamSource, SourceFrame
 from .video import VideoCaptureSource, parse_video_target
 
-__all__ = ["CAMERA_MODES", "CameraFeed", "CameraOption", "parse_camera_option"]
+__all__ = [
+    "ANALYTIC_PROJECTION",
+    "CAMERA_MODES",
+    "FRAME_MODES",
+    "IN_PROCESS_RENDER",
+    "CameraFeed",
+    "CameraOption",
+    "parse_camera_option",
+]
 
 CAMERA_MODES = {
     None: "features (smart camera)",
@@ -36,6 +44,15 @@ CAMERA_MODES = {
     "video": "video capture",
 }
 """What a run log's ``camera_mode`` says, by camera option kind."""
+
+ANALYTIC_PROJECTION = "analytic projection"
+"""``camera_mode`` of a simulation that projects the markers through the camera model."""
+
+IN_PROCESS_RENDER = "in-process render"
+"""``camera_mode`` of a simulation that renders frames and detects the markers in them."""
+
+FRAME_MODES = frozenset({IN_PROCESS_RENDER, CAMERA_MODES["stream"], CAMERA_MODES["video"]})
+"""The camera modes whose observations come from frames (drawn, streamed or captured)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -20,7 +20,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from drivers.base import Driver
-from drivers.camera.feed import CAMERA_MODES
+from drivers.camera.feed import (
+    ANALYTIC_PROJECTION,
+    CAMERA_MODES,
+    FRAME_MODES,
+    IN_PROCESS_RENDER,
+)
 from drivers.registry import Registry
 from drivers.types import Observation
 from hil_bench.adrc import AxisParams, ControllerParams, load_presets
@@ -256,7 +261,7 @@ def run_scenario(
         # (a first numpy generator alone takes ~14 ms here); so is OpenCV loaded, where
         # frames are drawn, sent or captured (70 ms: an analytic run never loads it)
         detect = frame_detector(scenario, meta["camera_mode"])
-        if meta["camera_mode"] in _FRAME_MODES:
+        if meta["camera_mode"] in FRAME_MODES:
             importlib.import_module("cv2")
         try:
             with driver:
@@ -338,10 +343,6 @@ def _probe_meta(controller: EyeHandController) -> dict[str, Any]:
     }
 
 
-#: the camera modes whose observations come from frames (drawn, streamed or captured)
-_FRAME_MODES = frozenset({"in-process render", CAMERA_MODES["stream"], CAMERA_MODES["video"]})
-
-
 def frame_detector(scenario: Scenario, camera_mode: str) -> FrameDetector:
     """The loop's detect stage for ``scenario``: its markers, and its seeded image noise
     on the hand (the sequence the in-process plant draws for the hand it finds itself)
@@ -359,7 +360,7 @@ def _camera_mode(driver: Driver, observation_mode: str) -> str:
     mode = driver.camera_mode
     if mode is not None:
         return mode
-    return "in-process render" if observation_mode == "rendered" else "analytic projection"
+    return IN_PROCESS_RENDER if observation_mode == "rendered" else ANALYTIC_PROJECTION
 
 
 def _robot_joint_columns(scenario: Scenario) -> tuple[str, ...]:
