@@ -53,19 +53,18 @@ def run_recorder(args: argparse.Namespace, scenario: Scenario) -> TickRecorder |
     from hil_bench.runner.recording import (
         RecordingScene,
         TickRecorder,
+        require_record_file,
         require_rerun,
         require_viewer_display,
     )
 
     if args.record is not None:
         require_rerun("--record")
-        if args.record and not args.record.endswith(".rrd"):
-            raise ConfigError(
-                f"--record {args.record}: a recording's file name ends in .rrd (for the run "
-                "folder's recording.rrd, give --record after the scenario, or last)"
+        if args.record:
+            require_record_file(
+                args.record,
+                "for the run folder's recording.rrd, give --record after the scenario, or last",
             )
-        if args.record and not Path(args.record).resolve().parent.is_dir():
-            raise ConfigError(f"--record {args.record}: its folder does not exist")
     if args.view:
         require_rerun("--view")
         require_viewer_display()

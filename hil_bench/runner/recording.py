@@ -51,6 +51,8 @@ __all__ = [
     "BATCH_ROWS",
     "BATCH_S",
     "FRAMES_DIRNAME",
+    "IMAGE_ENTITY",
+    "IMAGE_POINT_NAMES",
     "RECORDING_FILENAME",
     "SIGNAL_SUFFIXES",
     "VIEW_INSTALL",
@@ -72,6 +74,12 @@ VIEW_INSTALL: Final = '.venv/bin/pip install -e ".[view]"'
 
 RECORDING_FILENAME: Final = "recording.rrd"
 """The recording's default file name in the run folder (``--record`` without a file)."""
+
+IMAGE_ENTITY: Final = "world/camera/image"
+"""The recording's camera image (the pinhole, the frames); its points are below it."""
+
+IMAGE_POINT_NAMES: Final = ("hand", "target", "hand_true", "target_true")
+"""The image points under :data:`IMAGE_ENTITY`: measured and true hand and target."""
 
 FRAMES_DIRNAME: Final = "frames"
 """The folder of saved frames in a run folder (``--save-frames``)."""
@@ -114,11 +122,12 @@ def require_rerun(option: str) -> None:
         )
 
 
-def require_record_file(path: str) -> None:
+def require_record_file(path: str, hint: str = "") -> None:
     """Raise :class:`ConfigError` (one line) unless ``path`` names a ``.rrd`` file in a folder
-    that exists (the file of ``--record FILE.rrd``)."""
+    that exists (the file of ``--record FILE.rrd``); ``hint`` is added to the first."""
     if not path.endswith(".rrd"):
-        raise ConfigError(f"--record {path}: a recording's file name ends in .rrd")
+        more = f" ({hint})" if hint else ""
+        raise ConfigError(f"--record {path}: a recording's file name ends in .rrd{more}")
     if not Path(path).resolve().parent.is_dir():
         raise ConfigError(f"--record {path}: its folder does not exist")
 

@@ -17,12 +17,23 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-from hil_bench.runner.recording import RecordingScene, column_entity
+from hil_bench.runner.recording import (
+    IMAGE_ENTITY,
+    IMAGE_POINT_NAMES,
+    RecordingScene,
+    column_entity,
+)
 
 __all__ = ["blueprint", "plant_blueprint"]
 
-_IMAGE = "world/camera/image"
-_POINTS = [f"{_IMAGE}/hand", f"{_IMAGE}/target", f"{_IMAGE}/hand_true", f"{_IMAGE}/target_true"]
+_POINTS = [f"{IMAGE_ENTITY}/{name}" for name in IMAGE_POINT_NAMES]
+
+
+def _camera(name: str) -> rrb.Spatial2DView:
+    """The camera panel: the frame and the image points over it."""
+    return rrb.Spatial2DView(
+        name=name, origin=IMAGE_ENTITY, contents=[f"/{IMAGE_ENTITY}", *(f"/{p}" for p in _POINTS)]
+    )
 
 
 def _series(name: str, *columns: str) -> rrb.TimeSeriesView:
@@ -64,11 +75,7 @@ def _spatial(robot_entity: str | None) -> rrb.Spatial3DView:
 
 def plant_blueprint(scene: RecordingScene, robot_entity: str | None = None) -> rrb.Blueprint:
     """The layout of a plant server's recording (``hil-bench plant --record``)."""
-    camera = rrb.Spatial2DView(
-        name="camera: measured (large) and true (small) hand and target",
-        origin=_IMAGE,
-        contents=[f"/{_IMAGE}", *(f"/{p}" for p in _POINTS)],
-    )
+    camera = _camera("camera: measured (large) and true (small) hand and target")
     velocity = [
         _plant_series(
             f"{axis}: command received, velocity applied (mm/s)",
@@ -98,14 +105,10 @@ def plant_blueprint(scene: RecordingScene, robot_entity: str | None = None) -> r
 def blueprint(scene: RecordingScene, robot_entity: str | None = None) -> rrb.Blueprint:
     """The layout of a recording of ``scene``'s run; ``robot_entity``: where the URDF is
     (its collision shapes are hidden: the visual ones are what the camera renders)."""
-    camera = rrb.Spatial2DView(
-        name="camera: detected (large) and true (small) hand and target",
-        origin=_IMAGE,
-        contents=[f"/{_IMAGE}", *(f"/{p}" for p in _POINTS)],
-    )
+    camera = _camera("camera: detected (large) and true (small) hand and target")
     trajectory = rrb.Spatial2DView(
         name="image trajectory so far",
-        origin=_IMAGE,
+        origin=IMAGE_ENTITY,
         contents=[f"/{p}" for p in _POINTS],
         time_ranges=[
             rrb.VisibleTimeRange(

@@ -40,6 +40,8 @@ import numpy.typing as npt
 import rerun as rr
 
 from hil_bench.runner.recording import (
+    IMAGE_ENTITY,
+    IMAGE_POINT_NAMES,
     TIMELINE_COLUMNS,
     RecordingScene,
     TickBatch,
@@ -64,14 +66,20 @@ if TYPE_CHECKING:
 __all__ = ["IMAGE_ENTITY", "IMAGE_POINTS", "RerunSink", "log_columns"]
 
 APPLICATION_ID: Final = "hil-bench"
-IMAGE_ENTITY: Final = "world/camera/image"
 
 #: image point entity -> the run-log columns of its centred px (x, y), colour, radius px
 IMAGE_POINTS: Final[dict[str, tuple[str, str, tuple[int, int, int], float]]] = {
-    f"{IMAGE_ENTITY}/hand": ("hand_x_px", "hand_y_px", (230, 60, 40), 4.0),
-    f"{IMAGE_ENTITY}/target": ("ref_x_px", "ref_y_px", (40, 90, 230), 4.0),
-    f"{IMAGE_ENTITY}/hand_true": ("true_hand_x_px", "true_hand_y_px", (255, 200, 0), 2.0),
-    f"{IMAGE_ENTITY}/target_true": ("true_ref_x_px", "true_ref_y_px", (0, 200, 230), 2.0),
+    f"{IMAGE_ENTITY}/{name}": style
+    for name, style in zip(
+        IMAGE_POINT_NAMES,
+        (
+            ("hand_x_px", "hand_y_px", (230, 60, 40), 4.0),
+            ("ref_x_px", "ref_y_px", (40, 90, 230), 4.0),
+            ("true_hand_x_px", "true_hand_y_px", (255, 200, 0), 2.0),
+            ("true_ref_x_px", "true_ref_y_px", (0, 200, 230), 2.0),
+        ),
+        strict=True,
+    )
 }
 _WORLD_POINT_STYLE: Final = {
     "world/hand": ((230, 60, 40), 0.012),
@@ -279,7 +287,7 @@ class RerunSink:
 
     def send_log(self, columns: Mapping[str, npt.NDArray[Any]]) -> None:
         """Send run-log columns (one array (n,) per column; NaN: no value): the series,
-        the image points and the target's 3D point."""
+        the image points, the target's 3D point and the robot (:meth:`_add_log`)."""
         batches = ComponentBatches(*_timelines(columns))
         self._add_log(batches, columns)
         self._send(batches)
@@ -370,9 +378,7 @@ class RerunSink:
         columns = log_columns(batch.rows)
         if "sample" not in columns or "t_s" not in columns:
             return
-        batches = ComponentBatches(*_timelines(columns))
-        self._add_log(batches, columns)
-        self._send(batches)
+        self.send_log(columns)
         if batch.frames:
             self.send_frames(
                 [row - batch.first_row for row, _ in batch.frames],
