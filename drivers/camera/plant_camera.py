@@ -74,8 +74,6 @@ class PlantCamera:
         self._current = current
         self._lock = lock
         self._announce = announce
-        #: why the camera stopped making frames (its render process ended), if it did
-        self.failure: str | None = None
         self.period_s = None if rate_hz is None else 1.0 / rate_hz
         self._next_due_s = -math.inf
         self.stream = FrameStreamServer(
@@ -140,7 +138,6 @@ class PlantCamera:
     def _render_failed(self, why: str) -> None:
         """The render process is gone: end the camera client's stream (it then reads a
         closed stream, not a frame that never comes), and say so."""
-        self.failure = why
         self.stream.drop_client()
         if self._announce is not None:
             self._announce(f"hil-bench plant: camera: {why}")

@@ -17,6 +17,7 @@ servo period in real time (:func:`hil_bench.plant.config.physics_step_for`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import threading
 from dataclasses import dataclass
@@ -132,23 +133,19 @@ class PlantServerCore:
             plant.reset_hand_px(self.hand_start_px)
             service = self.service
             observer = self.observer
-            if observer is None:
-                self._session = ServoSession(
-                    plant,
-                    servo_period_s=service.servo_period_s,
-                    watchdog_s=service.watchdog_s,
-                    max_accel_mm_s2=service.max_accel_mm_s2,
-                    features=options.features,
-                )
-            else:
-                self._session = ObservedSession(
-                    plant,
-                    observer=observer,
-                    servo_period_s=service.servo_period_s,
-                    watchdog_s=service.watchdog_s,
-                    max_accel_mm_s2=service.max_accel_mm_s2,
-                    features=options.features,
-                )
+            session_of = (
+                ServoSession
+                if observer is None
+                else functools.partial(ObservedSession, observer=observer)
+            )
+            self._session = session_of(
+                plant,
+                servo_period_s=service.servo_period_s,
+                watchdog_s=service.watchdog_s,
+                max_accel_mm_s2=service.max_accel_mm_s2,
+                features=options.features,
+            )
+            if observer is not None:
                 observer.session_opened(client, options, plant.time_s)
         except BaseException:
             plant.close()
