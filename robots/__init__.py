@@ -77,6 +77,15 @@ def _vec3(data: dict[str, Any], key: str, source: Path) -> tuple[float, float, f
     return (float(value[0]), float(value[1]), float(value[2]))
 
 
+def described_robot(name: str) -> RobotDescription | None:
+    """``robots/<name>.toml``'s description, or None where this bench has none that loads
+    (a real cell's arm, driven over a socket or CAN: the run goes on without it)."""
+    try:
+        return robot_description(name)
+    except ConfigError:
+        return None
+
+
 def robot_description(name: str) -> RobotDescription:
     """Read ``robots/<name>.toml``; raise :class:`ConfigError` if unknown or malformed."""
     source = ROBOTS_DIR / f"{name}.toml"

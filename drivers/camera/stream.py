@@ -302,7 +302,8 @@ class FrameSplitter:
                 if header.encoding == RAW:  # one copy, straight into the frame's array
                     with memoryview(buf) as view:
                         pixels = decode_payload(header, view[HEADER_BYTES:end])
-                else:
+                else:  # (a bytes copy: a PNG that fails to decode raises with its payload
+                    # in the traceback, and a view of the buffer there would pin it)
                     pixels = decode_payload(header, bytes(buf[HEADER_BYTES:end]))
                 out.append(Frame(header, pixels))
             except ProtocolError as exc:

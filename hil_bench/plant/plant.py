@@ -487,8 +487,8 @@ class Plant:
     def newest_frame_s(self) -> float:
         """Plant time of the camera's newest frame, s: now, unless ``camera_rate_hz``
         models a slower camera whose last frame was taken earlier."""
-        last = self._last_seen
-        return last.time_s if self._frame_period_s is not None and last is not None else self.time_s
+        last = self._last_seen  # (kept only where a frame period is modelled)
+        return last.time_s if last is not None else self.time_s
 
     def snapshot(self) -> SceneSnapshot:
         """The state a frame of this plant shows now (see :class:`SceneSnapshot`)."""

@@ -39,7 +39,7 @@ from hil_bench.plant.display import require_display
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.types import FrameU8
 from hil_bench.vision.camera import CameraModel
-from robots import RobotDescription, robot_description
+from robots import RobotDescription, described_robot
 
 if TYPE_CHECKING:
     from drivers.types import Observation
@@ -237,27 +237,17 @@ class RecordingScene:
         name: the scenario's name (the recording's name).
         camera: the plant's camera (pose, intrinsics): the frustum and the image's size.
         robot: the robot's description (its URDF), or None where it has none.
-        period_s: the sampling period h, s.
     """
 
     name: str
     camera: CameraModel
     robot: RobotDescription | None
-    period_s: float
 
     @classmethod
     def of(cls, scenario: Scenario) -> RecordingScene:
         """The scene of ``scenario``'s plant half."""
-        try:
-            robot: RobotDescription | None = robot_description(scenario.plant.robot)
-        except ConfigError:
-            robot = None
-        return cls(
-            scenario.name,
-            scenario.plant.camera_model(),
-            robot,
-            scenario.controller.period_s,
-        )
+        robot = described_robot(scenario.plant.robot)
+        return cls(scenario.name, scenario.plant.camera_model(), robot)
 
 
 class RunRecorder(Protocol):

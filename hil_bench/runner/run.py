@@ -62,7 +62,7 @@ from hil_bench.telemetry import (
     write_run_meta,
 )
 from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
-from robots import robot_description
+from robots import described_robot
 
 if TYPE_CHECKING:
     from hil_bench.runner.recording import RunRecorder
@@ -367,10 +367,8 @@ def _robot_joint_columns(scenario: Scenario) -> tuple[str, ...]:
     """The log's joint columns of the scenario's robot; none for a robot this bench has
     no description of (a real cell's arm behind a socket or CAN driver: it may still
     report its joints, which are then not logged)."""
-    try:
-        return joint_columns(robot_description(scenario.plant.robot))
-    except ConfigError:
-        return ()
+    robot = described_robot(scenario.plant.robot)
+    return () if robot is None else joint_columns(robot)
 
 
 def _counts(driver: Driver, controller: EyeHandController, rows: RowBuilder) -> dict[str, Any]:

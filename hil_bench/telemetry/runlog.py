@@ -186,7 +186,7 @@ class RunLogWriter:
         *,
         fsync_every_rows: int | None = None,
         flush_interval_s: float = 0.0,
-        clock: Callable[[], float] | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._columns = _check_columns(columns)
         self._column_set = frozenset(self._columns)
@@ -196,7 +196,7 @@ class RunLogWriter:
             raise ConfigError(f"flush_interval_s = {flush_interval_s!r}: must be finite and >= 0")
         self._fsync_every_rows = fsync_every_rows
         self._flush_interval_s = flush_interval_s
-        self._clock = clock if clock is not None else time.monotonic
+        self._clock = clock
         self._pending: list[str] = []
         self._flushed_at_s = self._clock()
         self._path = Path(path)
