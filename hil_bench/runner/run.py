@@ -196,6 +196,9 @@ def run_scenario(
             out = claim_run_dir(out_dir)
         else:
             raise ConfigError("run_scenario: give out_dir or new_folder_in")
+        recording = (
+            None if recorder is None else recorder.open(out, lockstep=mode is TimeMode.LOCKSTEP)
+        )
     except BaseException:
         driver.close()
         raise
@@ -212,12 +215,8 @@ def run_scenario(
         "versions": collect_versions(),
         "started_unix_s": time.time(),
     }
-    if recorder is not None:
-        try:
-            meta["recording"] = recorder.open(out, lockstep=mode is TimeMode.LOCKSTEP)
-        except BaseException:
-            driver.close()
-            raise
+    if recording is not None:
+        meta["recording"] = recording
     write_run_meta(out, meta)
     log_path = out / RUN_LOG_FILENAME
     approach_start = spec.probe_ticks

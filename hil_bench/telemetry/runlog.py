@@ -393,14 +393,38 @@ def _count_rows(path: Path) -> tuple[int, bool]:
     return max(newlines - 1, 0), quoted
 
 
-def _split_rows(lines: list[str], width: int, cells: int) -> list[list[str]] | int:
-    """Unquoted lines split at their commas into their first ``cells`` cells (and the rest
-    of each line, unsplit, after them), or the index of the first line that has not
-    ``width`` cells."""
-    for k, text in enumerate(lines):
-        if text.count(",") != width - 1:
-            return k
-    return [text.rstrip("\r\n").split(",", cells) for text in lines]
+def _wrong_width(path: Path, line: int, found: int, width: int) -> ProtocolError:
+    return ProtocolError(f"run log {path}, line {line}: {found} cells, header has {width}")
+
+
+def _csv_chunks(rows: Iterator[list[str]], width: int, path: Path) -> Iterator[list[list[str]]]:
+    """The csv module's rows, :data:`READ_CHUNK_ROWS` at a time, each checked to have
+    ``width`` cells (a one-column row with an empty cell is an empty line)."""
+    line = 1
+    while chunk := list(itertools.islice(rows, READ_CHUNK_ROWS)):
+        for k, row in enumerate(chunk):
+            if not row and width == 1:
+                row.append("")
+            if len(row) != width:
+                raise _wrong_width(path, line + k + 1, len(row), width)
+        line += len(chunk)
+        yield chunk
+
+
+def _split_chunks(
+    lines: Iterator[str], width: int, cells: int, path: Path
+) -> Iterator[list[list[str]]]:
+    """Unquoted lines, :data:`READ_CHUNK_ROWS` at a time, each checked to have ``width``
+    cells and split at its commas into its first ``cells`` cells (and the rest of the
+    line, unsplit, after them)."""
+    line = 1
+    while block := list(itertools.islice(lines, READ_CHUNK_ROWS)):
+        for k, text in enumerate(block):
+            if text.count(",") != width - 1:
+                found = text.count(",") + 1 if text.rstrip("\r\n") else 0
+                raise _wrong_width(path, line + k + 1, found, width)
+        line += len(block)
+        yield [text.rstrip("\r\n").split(",", cells) for text in block]
 
 
 def read_run_log(
@@ -432,51 +456,29 @@ def read_run_log(
     n_rows, quoted = _count_rows(path)
     with path.open(encoding="utf-8", newline="") as handle:
         text_lines = iter(_complete_lines(handle))
-        # (no more rows than were counted: a file still being written is read as it was)
         if quoted:  # a quoted cell may hold a comma or a newline: the csv module's rules
-            lines: Iterator[list[str]] = csv.reader(text_lines)
-            header = next(lines, None)
-            reader: Iterator[list[str]] | None = itertools.islice(lines, n_rows)
+            csv_rows = csv.reader(text_lines)
+            header = next(csv_rows, None)
         else:  # the writer's own files: no quotes, so a line is its cells split at commas
             first = next(text_lines, None)
             names = None if first is None else first.rstrip("\r\n")
             header = None if names is None else (names.split(",") if names else [])
-            unquoted = itertools.islice(text_lines, n_rows)
-            reader = None
         if header is None:
             raise ProtocolError(f"run log {path}: no complete header line")
         width = len(header)
         wanted = [k for k, name in enumerate(header) if columns is None or name in columns]
-        cells = max(wanted) + 1 if wanted else 1  # (the cells a row is split into)
+        # (no more rows than were counted: a file still being written is read as it was)
+        chunks = (
+            _csv_chunks(itertools.islice(csv_rows, n_rows), width, path)
+            if quoted
+            else _split_chunks(
+                itertools.islice(text_lines, n_rows), width, max(wanted, default=0) + 1, path
+            )
+        )
         arrays: list[NDArray[np.generic] | None] = [None] * width
         text_columns: set[int] = set()
-        line = 1
         filled = 0
-        while True:
-            if reader is not None:
-                rows = list(itertools.islice(reader, READ_CHUNK_ROWS))
-                for k, row in enumerate(rows):
-                    if not row and width == 1:
-                        row.append("")  # a one-column row with an empty cell is an empty line
-                    if len(row) != width:
-                        raise ProtocolError(
-                            f"run log {path}, line {line + k + 1}: {len(row)} cells, "
-                            f"header has {width}"
-                        )
-            else:
-                block = list(itertools.islice(unquoted, READ_CHUNK_ROWS))
-                split = _split_rows(block, width, cells)
-                if isinstance(split, int):
-                    bad_line = block[split]
-                    found = bad_line.count(",") + 1 if bad_line.rstrip("\r\n") else 0
-                    raise ProtocolError(
-                        f"run log {path}, line {line + split + 1}: {found} cells, "
-                        f"header has {width}"
-                    )
-                rows = split
-            if not rows:
-                break
-            line += len(rows)
+        for rows in chunks:
             end = filled + len(rows)
             for k in wanted:
                 if k in text_columns:
