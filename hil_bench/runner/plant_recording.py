@@ -103,7 +103,6 @@ class PlantRecorder:
         self._lock = threading.Lock()
         self._batch = PlantBatch(0)
         self._handed_s = time.monotonic()
-        self._samples = 0  # reports so far
         self._offset_s = 0.0  # the session's start on the recording's plant time, s
         self._end_s = 0.0  # the latest plant time recorded, s
         self._status: RobotStatus | None = None
@@ -111,6 +110,11 @@ class PlantRecorder:
         self._worker: BatchThread[PlantBatch] = BatchThread(self._record, "hil-bench-plant-rec")
         #: reports recorded
         self.reports = 0
+
+    @property
+    def _samples(self) -> int:
+        """Reports so far (the batch's first report's number plus those it holds)."""
+        return self._batch.first_sample + len(self._batch.reports)
 
     @property
     def failure(self) -> str | None:
@@ -144,7 +148,6 @@ class PlantRecorder:
             batch.offsets_s.append(self._offset_s)
             batch.reports.append(sample)
             batch.refused.append(refused)
-            self._samples += 1
             self._end_s = max(self._end_s, self._offset_s + t_s)
             now = time.monotonic()
             if now - self._handed_s >= self._batch_s or len(batch.reports) >= self._batch_rows:

@@ -113,20 +113,16 @@ def _stacked(columns: Mapping[str, npt.NDArray[Any]], names: Sequence[str]) -> F
     return np.stack([columns[name] for name in names], axis=1).astype(np.float64)
 
 
-def _plant_robot(
-    reports: Sequence[PlantSample], scene: RecordingScene
-) -> tuple[FloatArray, FloatArray | None]:
-    """The reports' hand positions (n, 3) mm and joint positions (n, k) rad or m (NaN
-    rows where a report has another number of joints than the scene's robot)."""
-    hands_mm = np.array([r.hand_mm for r in reports], dtype=np.float64).reshape(-1, 3)
+def _plant_joints(reports: Sequence[PlantSample], scene: RecordingScene) -> FloatArray | None:
+    """The reports' joint positions (n, k) rad or m (NaN rows where a report has another
+    number of joints than the scene's robot); None without a robot."""
     robot = scene.robot
     if robot is None:
-        return hands_mm, None
+        return None
     k = len(robot.joints)
-    joints = np.array(
+    return np.array(
         [r.joints if len(r.joints) == k else (np.nan,) * k for r in reports], dtype=np.float64
     ).reshape(-1, k)
-    return hands_mm, joints
 
 
 def _xy(points: Sequence[tuple[float, float] | None]) -> tuple[FloatArray, FloatArray]:
@@ -414,7 +410,9 @@ class RerunSink:
             self._add_image_points(batches, _plant_points(reports))
             state = _plant_state(reports, batch.refused, offsets_s, t_s)
             self._add_series(batches, state, lambda name: f"plant/state/{name}")
-            self._add_robot(batches, *_plant_robot(reports, self.scene))
+            hands_mm = _stacked(state, HAND_COLUMNS)  # (the state's own hand columns)
+            if hands_mm is not None:
+                self._add_robot(batches, hands_mm, _plant_joints(reports, self.scene))
             self._send(batches)
         if batch.commands:
             sample = np.array([c[0] for c in batch.commands], dtype=np.int64)

@@ -140,7 +140,7 @@ class RowBuilder:
             row["hand_x_mm"], row["hand_y_mm"], row["hand_z_mm"] = state.hand_mm
             joints = state.joints_rad
             if joints and len(joints) == len(self._joint_columns):
-                row.update(zip(self._joint_columns, joints, strict=True))
+                row.update(zip(self._joint_columns, joints, strict=False))  # (lengths checked)
         truth = obs.truth
         if truth is not None:
             row["true_hand_x_px"], row["true_hand_y_px"] = truth.hand_px_true
