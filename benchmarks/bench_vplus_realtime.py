@@ -30,7 +30,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _servers import start, stop
+from _servers import socket_plant
 
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
@@ -42,22 +42,16 @@ TARGET_SAMPLES = 1
 
 def _run(arm: str, duration_s: float, out: Path) -> dict[str, float]:
     """One real-time run against a fresh plant server of ``arm``."""
-    args = [sys.executable, "-m", "hil_bench.cli", "plant", "--port", "0", "--watchdog-ms", "100",
-            "--scenario", "paper-static"]  # fmt: skip
-    if arm == "vplus":
-        args += ["--robot-dialect", "vplus"]
-    proc, match = start(args, r"socket hilbench/1 listening on \S+:(\d+)")
-    try:
+    dialect = ("--robot-dialect", "vplus") if arm == "vplus" else ()
+    with socket_plant("--watchdog-ms", "100", "--scenario", "paper-static", *dialect) as uri:
         overrides = [
             'run.time_mode="realtime"',
             "run.mode=analytic",
             f"run.duration_s={duration_s}",
-            f'run.driver="socket://127.0.0.1:{match.group(1)}"',
+            f'run.driver="{uri}"',
         ]
         scenario, path = load_scenario("paper-static", overrides)
         result = run_scenario(scenario, out, base_dir=path.parent, figures=False)
-    finally:
-        stop(proc)
     summary = result.summary
     settle = summary.samples_to_settle
     return {
