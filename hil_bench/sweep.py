@@ -116,14 +116,13 @@ def run_point(scenario_name: str, overrides: list[str], out_dir: str) -> dict[st
     """Run one grid point (in a worker process); return its quality row."""
     from hil_bench.runner import run_scenario
     from hil_bench.scenarios import load_scenario
-    from hil_bench.telemetry import read_run_log
-    from hil_bench.telemetry.timing_report import TIMING_REPORT_COLUMNS, timing_report
+    from hil_bench.telemetry.timing_report import timing_report
 
     scenario, path = load_scenario(scenario_name, [*overrides, "run.time_mode=lockstep"])
     result = run_scenario(scenario, out_dir, base_dir=path.parent, figures=False)
     summary = result.summary
     report = timing_report(
-        read_run_log(result.log_path, TIMING_REPORT_COLUMNS),
+        result.columns,
         scenario.controller.period_s,
         result.counts,
     )

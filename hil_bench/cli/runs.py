@@ -41,9 +41,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from hil_bench.runner import run_scenario
     from hil_bench.scenarios import load_scenario
-    from hil_bench.telemetry import format_summary, read_run_log
+    from hil_bench.telemetry import format_summary
     from hil_bench.telemetry.timing_report import (
-        TIMING_REPORT_COLUMNS,
         format_timing_report,
         timing_report,
         write_timing_report,
@@ -82,7 +81,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"figures: {', '.join(p.name for p in result.figures)} in {result.out_dir}")
     if args.command == "timing":
         report = timing_report(
-            read_run_log(result.log_path, TIMING_REPORT_COLUMNS),
+            result.columns,
             scenario.controller.period_s,
             result.counts,
         )

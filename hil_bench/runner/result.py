@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
+
+import numpy as np
+from numpy.typing import NDArray
 
 from hil_bench.runtime.loop import LoopResult, RunStopped
 from hil_bench.scenarios.schema import Scenario
@@ -17,9 +21,23 @@ from hil_bench.telemetry import (
     summary_to_dict,
     write_run_meta,
 )
+from hil_bench.telemetry.timing_report import TIMING_REPORT_COLUMNS
 from hil_bench.telemetry.verdicts import VERDICT_COLUMNS, Verdict, exit_code, judge
 
-__all__ = ["RunResult", "finish_run"]
+__all__ = ["RUN_END_COLUMNS", "RunResult", "finish_run", "run_end_columns"]
+
+RUN_END_COLUMNS: Final = SUMMARY_COLUMNS | VERDICT_COLUMNS | TIMING_REPORT_COLUMNS
+"""The log columns a run's end reads, figures aside: the summary's, the verdicts' and
+the timing report's (``hil-bench timing``, a sweep's points)."""
+
+
+def run_end_columns(figures: bool) -> frozenset[str]:
+    """:data:`RUN_END_COLUMNS`, and the figures' columns if they are drawn."""
+    if not figures:
+        return RUN_END_COLUMNS
+    from hil_bench.telemetry.figures import FIGURE_COLUMNS
+
+    return RUN_END_COLUMNS | FIGURE_COLUMNS
 
 
 @dataclass
@@ -41,6 +59,9 @@ class RunResult:
     exit_code: int = 0
     """The run's exit status (docs/verdicts.md): 0 pass, 1 expectation failed, 3 stopped by
     the supervisor, 130 interrupted."""
+    columns: Mapping[str, NDArray[np.generic]] = field(default_factory=dict)
+    """The log columns the run's end read (:func:`run_end_columns`), ``(n_rows,)`` each:
+    kept as the loop wrote them, or read back from ``run.csv``."""
     camera_mode: str = ""
     """Where the observations came from (meta.json's ``camera_mode``): "analytic
     projection", "in-process render", "frames over TCP", "video capture" or "features
@@ -55,21 +76,18 @@ def finish_run(
     reason: str,
     wall_s: float,
     figures: bool,
+    kept: Mapping[str, NDArray[np.generic]] | None = None,
 ) -> RunResult:
     """Summarize, judge and draw a run from its log; complete and write ``meta.json``.
 
     Used at the end of every run and by ``hil-bench summarize`` for a run that was
     killed (its log and ``meta.json`` are there; the summary, verdicts and figures
-    are not).
+    are not). ``kept``: the columns of :func:`run_end_columns` as the loop wrote them
+    (:class:`~hil_bench.telemetry.kept_columns.KeptColumns`); without it they are read
+    back from the log (the other columns' cells are not converted).
     """
-    figure_columns: frozenset[str] = frozenset()
-    if figures:
-        from hil_bench.telemetry.figures import FIGURE_COLUMNS
-
-        figure_columns = FIGURE_COLUMNS
-    # (the rest of a 60-column log is not kept; what only the summary and the verdicts
-    # read is dropped before the figures are drawn)
-    columns = read_run_log(log_path, SUMMARY_COLUMNS | VERDICT_COLUMNS | figure_columns)
+    wanted = run_end_columns(figures)
+    columns = kept if kept is not None and wanted <= kept.keys() else read_run_log(log_path, wanted)
     summary = summarize_run(
         columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
     )
@@ -89,15 +107,12 @@ def finish_run(
     )
     write_run_meta(out, meta)
     written: list[Path] = []
-    columns = {name: values for name, values in columns.items() if name in figure_columns}
     if figures and len(columns.get("sample", ())) > 1:
-        from hil_bench.telemetry.figures import write_figures
+        from hil_bench.telemetry.figures import write_figures, write_probe_figure
 
         written = write_figures(columns, out, scenario.run.figures)
         probe = meta.get("probe")
         if probe and probe.get("finished"):
-            from hil_bench.telemetry.figures import write_probe_figure
-
             written.append(write_probe_figure(columns, probe, out))
     return RunResult(
         summary,
@@ -108,5 +123,6 @@ def finish_run(
         written,
         verdicts=verdicts,
         exit_code=code,
+        columns=columns,
         camera_mode=str(meta.get("camera_mode", "")),
     )

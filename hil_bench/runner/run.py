@@ -41,7 +41,7 @@ from hil_bench.runner.detection import FrameDetector
 from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.markers import marker_features
 from hil_bench.runner.outdir import claim_run_dir, new_run_dir
-from hil_bench.runner.result import RunResult, finish_run
+from hil_bench.runner.result import RunResult, finish_run, run_end_columns
 from hil_bench.runner.rows import RowBuilder, joint_columns, run_log_columns
 from hil_bench.runner.supervisor import Supervisor, link_stop, stop_robot
 from hil_bench.runtime.loop import (
@@ -61,6 +61,7 @@ from hil_bench.telemetry import (
     collect_versions,
     write_run_meta,
 )
+from hil_bench.telemetry.kept_columns import KeptColumns
 from hil_bench.vision.camera import PRESETS as CAMERA_PRESETS
 from robots import described_robot
 
@@ -238,11 +239,14 @@ def run_scenario(
     # lockstep: rows go to the OS together, at least every LOCKSTEP_FLUSH_S of wall
     # time (the writer's flusher thread) and at the end; real time: each row at once
     flush_s = LOCKSTEP_FLUSH_S if mode is TimeMode.LOCKSTEP else 0.0
+    # what the run's end reads is kept as it is written, not read back from the log
+    kept = KeptColumns(run_end_columns(figures), capacity_rows=total_ticks + 2)
     with RunLogWriter(log_path, run_log_columns(robot_joints), flush_interval_s=flush_s) as writer:
 
         def on_tick(outcome: TickOutcome) -> None:
             row = rows.row(outcome)
             writer.write(row)
+            kept.add(row)
             if recorder is not None:
                 recorder.tick(outcome, row)
             if bar is not None:
@@ -310,7 +314,10 @@ def run_scenario(
                 meta["probe"] = _probe_meta(controller)
             if stop is not None:
                 meta["supervisor"] = {"reason": stop.reason, "message": stop.message}
-            result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures)
+            # (a row written but not kept, by an interrupt between the two: read it back)
+            whole = len(kept) == writer.rows_written
+            columns = kept.columns() if whole else None
+            result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures, columns)
             result.loop = loop_result
             result.stop = stop
             result.counts = meta["counts"]

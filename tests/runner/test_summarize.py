@@ -10,6 +10,7 @@ import pytest
 
 from hil_bench.cli import main
 from hil_bench.errors import ConfigError
+from hil_bench.runner.result import RunResult
 from hil_bench.runner.summarize import summarize_run_dir
 from hil_bench.telemetry import read_run_meta
 from hil_bench.telemetry.verdicts import EXIT_ERROR
@@ -90,3 +91,20 @@ def test_a_folder_without_a_run_is_a_one_line_error(
         summarize_run_dir(tmp_path)
     assert main(["summarize", str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("hil-bench: error: ")
+
+
+def test_a_runs_end_reads_the_columns_it_kept_equal_to_its_log(
+    static_analytic: tuple[RunResult, dict[str, object]],
+) -> None:
+    import numpy as np
+    from numpy.testing import assert_array_equal
+
+    from hil_bench.runner.result import run_end_columns
+    from hil_bench.telemetry import read_run_log
+
+    result, _ = static_analytic  # (with figures: their columns are kept too)
+    assert run_end_columns(figures=True) <= result.columns.keys()
+    logged = read_run_log(result.log_path, result.columns.keys())
+    assert set(logged) == set(result.columns)
+    for name, values in result.columns.items():
+        assert_array_equal(values, logged[name].astype(np.float64), err_msg=name)
