@@ -47,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
-from hil_bench.clock import MonotonicClock
+from hil_bench.clock import MonotonicClock, WaitStats
 from hil_bench.runtime import FixedPeriodLoop, Tick, TimeMode
 from hil_bench.runtime.scheduling import SchedulingRequest, scheduled
 from hil_bench.types import FloatArray, Vector3
@@ -129,8 +129,9 @@ def _stats_us(values_s: list[FloatArray]) -> tuple[float, float, float]:
 
 def run_rate(
     rate_hz: float, duration_s: float, block_s: float, work_s: float
-) -> dict[str, Samples]:
-    """Every arm at one rate, in alternating blocks (each arm keeps its own clock)."""
+) -> tuple[dict[str, Samples], WaitStats]:
+    """Every arm at one rate, in alternating blocks (each arm keeps its own clock); and
+    what ours's clock learned."""
     h = 1.0 / rate_hz
     clocks = {"ours": MonotonicClock(), "fixed 1 ms": MonotonicClock(spin_s=1e-3),
               "spin": MonotonicClock(spin_s=_SPIN_WHOLE_PERIOD_S)}  # fmt: skip
@@ -145,7 +146,7 @@ def run_rate(
             else:
                 clock = clocks[arm]
                 arms[arm].add(_timed(lambda c=clock: run_loop_block(each_s, h, work_s, c)))  # type: ignore[misc]
-    return arms
+    return arms, clocks["ours"].wait_stats()
 
 
 def _start_load(processes: int) -> list[subprocess.Popen[bytes]]:
@@ -169,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     cpus = [int(c) for c in args.cpus.split(",")] if args.cpus else None
     request = SchedulingRequest(args.fifo, cpus, args.timerslack_ns)
     phases = ["quiet"] + ([f"loaded ({args.load} busy-looping processes)"] if args.load else [])
-    results: dict[str, dict[float, dict[str, Samples]]] = {}
+    results: dict[str, dict[float, tuple[dict[str, Samples], WaitStats]]] = {}
     loads: dict[str, tuple[float, float]] = {}
     holding: dict[str, object] = {}
     for phase in phases:
@@ -193,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{phase}: load average {loads[phase][0]:.2f} before, {loads[phase][1]:.2f} after")
         print(f"  {'rate':>6s} {'arm':11s} {'p50 us':>8s} {'p99 us':>8s} {'max us':>9s} "
               f"{'ticks':>6s} {'overruns':>8s} {'CPU %':>6s}")  # fmt: skip
-        for rate, arms in by_rate.items():
+        for rate, (arms, learned) in by_rate.items():
             for arm, s in arms.items():
                 p50, p99, mx = _stats_us(s.period_error_s)
                 cpu = 100.0 * s.cpu_s / s.wall_s if s.wall_s > 0 else math.nan
@@ -202,7 +203,9 @@ def main(argv: list[str] | None = None) -> int:
             ours = _stats_us(arms["ours"].period_error_s)[1]
             naive = _stats_us(arms["naive"].period_error_s)[1]
             ratio = naive / ours if ours > 0 else math.inf
-            verdicts = [f"ours p99 / naive p99 = 1/{ratio:.1f}"]
+            verdicts = [f"ours p99 / naive p99 = 1/{ratio:.1f}",
+                        f"ours's margin at the end {learned.margin_s * 1e3:.2f} ms, "
+                        f"slept in {learned.sleeps} of {learned.waits} waits"]  # fmt: skip
             if phase == "quiet" and rate in (50.0, 500.0):
                 ok = ours <= 100.0 and ratio >= 10.0
                 met &= ok

@@ -89,16 +89,25 @@ class MonotonicClock:
               ``RECOMPUTE_EVERY`` have been seen, then every ``RECOMPUTE_EVERY``
               sleeps; before a sleep where there is time to spare, else while
               spinning;
-            * it starts at ``INITIAL_SPIN_S``, at most a quarter of the first wait;
-            * after ``SLEEPLESS_RESET_S`` without a sleep (the margin reached the
-              period), the window is forgotten and the next wait sleeps half its
+            * it starts at ``INITIAL_SPIN_S``, at most a quarter of the first wait,
+              and stays at least that until ``WARMUP_SLEEPS`` sleeps have been seen
+              (the largest of a few overshoots is no p99.8: learned from the first
+              one or two, it let the next long wake make a late tick);
+            * after ``SLEEPLESS_RESET_S`` of waits without a sleep (the margin reached
+              the period), the window is forgotten and the next wait sleeps half its
               time, so a margin learned in a bad minute does not stay; it costs at
-              most a late tick or two each time.
+              most a late tick or two each time. A clock not waited on for
+              ``IDLE_S`` after a wait returned (a loop that ended, and a new one on
+              the same clock) was
+              idle, not sleepless: that time does not count, and what it learned
+              is kept.
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
     """
 
     INITIAL_SPIN_S = 1e-3
+    WARMUP_SLEEPS = 64
+    IDLE_S = 1.0
     WINDOW = 1024
     SKIP_TOP = 2
     RECOMPUTE_EVERY = 16
@@ -128,6 +137,8 @@ class MonotonicClock:
         self._sleeps = self._waits = self._late = 0
         self._learned_at = 0  # samples when the margin was last recomputed
         self._slept_at_s: float | None = None  # when a wait last slept (or first waited)
+        self._returned_at_s = math.inf  # when a wait last returned
+        self._warmup_spin_s = self.spin_s  # the least margin while warming up
         self._spun_s = 0.0
 
     def now_s(self) -> float:
@@ -139,15 +150,19 @@ class MonotonicClock:
         now = self._now
         t = now()
         if t >= deadline_s:
+            self._returned_at_s = t
             return t
         self._waits += 1
         if self.adaptive:
             if self._slept_at_s is None:
-                self.spin_s = min(self.spin_s, 0.25 * (deadline_s - t))
+                self.spin_s = self._warmup_spin_s = min(self.spin_s, 0.25 * (deadline_s - t))
                 self._slept_at_s = t
-            elif t - self._slept_at_s >= self.SLEEPLESS_RESET_S:
+            elif t - self._returned_at_s >= self.IDLE_S:  # idle, not sleepless: not counted
+                self._slept_at_s += t - self._returned_at_s
+            if t - self._slept_at_s >= self.SLEEPLESS_RESET_S:
                 self._samples = self._learned_at = 0
                 self.spin_s = 0.5 * (deadline_s - t)
+                self._warmup_spin_s = min(self.INITIAL_SPIN_S, self.spin_s)
                 self._slept_at_s = t
             if self._due() and deadline_s - t - self.spin_s > self._ROOM_BEFORE_SLEEP_S:
                 self._recompute()
@@ -169,6 +184,7 @@ class MonotonicClock:
         while t < deadline_s:
             t = now()
         self._spun_s += t - spin_from
+        self._returned_at_s = t
         return t
 
     def _due(self) -> bool:
@@ -183,6 +199,8 @@ class MonotonicClock:
         k = max(0, len(window) - 1 - skip)
         high = float(np.partition(window, k)[k])
         margin_s = self.MARGIN_FACTOR * max(high, 0.0) + self.GUARD_S
+        if self._samples < self.WARMUP_SLEEPS:
+            margin_s = max(margin_s, self._warmup_spin_s)
         self.spin_s = min(self.MAX_SPIN_S, max(self.MIN_SPIN_S, margin_s))
         self._learned_at = self._samples
 

@@ -3,7 +3,8 @@
 A run's summary, verdicts, timing report and figures read some 30-40 of the log's
 60-odd columns. :class:`KeptColumns` keeps those while the loop writes the log, so
 the end of a run computes them from memory instead of reading ``run.csv`` back
-(which cost about 10 us a tick here, 6 % of an analytic lockstep tick). Rows wait as
+(which cost about 10 us a row here, 6 % of an analytic lockstep tick; keeping
+costs about 2 us). Rows wait as
 tuples only until :data:`PACK_ROWS` of them are packed into one float64 block, so the
 memory is 8 bytes a kept cell, as :func:`~hil_bench.telemetry.runlog.read_run_log`'s.
 

@@ -161,6 +161,31 @@ def test_a_margin_that_reached_the_period_is_forgotten_after_a_while_without_sle
     assert clock.wait_stats().sleeps > 150
 
 
+def test_while_warming_up_the_margin_stays_at_its_start_so_a_rare_long_wake_is_not_late() -> None:
+    # the first sleeps wake on time, then one in ten wakes 0.8 ms late: learned from the
+    # first few alone, the margin would be ~0.05 ms and those wakes late
+    quick_then_tail = itertools.chain([20e-6] * 8, itertools.cycle([20e-6] * 9 + [800e-6]))
+    line = _Timeline(oversleeps_s=quick_then_tail)
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    late = _run_waits(clock, line, MonotonicClock.WARMUP_SLEEPS - 1, 0.02)
+    assert max(late) < 10e-6
+    assert clock.spin_s >= MonotonicClock.INITIAL_SPIN_S
+    _run_waits(clock, line, MonotonicClock.RECOMPUTE_EVERY + 1, 0.02)  # warmed up: learned
+    assert clock.spin_s == pytest.approx(1.25 * 800e-6 + MonotonicClock.GUARD_S, rel=0.01)
+
+
+def test_a_clock_left_idle_keeps_what_it_learned() -> None:
+    line = _Timeline(oversleeps_s=_vm_like(10, 200e-6, 400e-6))
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 300, 0.02)  # one loop on the clock, then none for a while
+    learned_s = clock.spin_s
+    line.t_s += 2 * MonotonicClock.SLEEPLESS_RESET_S
+    late = _run_waits(clock, line, 50, 0.02)  # the next loop on the same clock
+    assert clock.spin_s == learned_s  # not forgotten: no sleepless reset, no warm-up again
+    assert max(late) < 10e-6
+    assert clock.wait_stats().sleeps == 350
+
+
 def test_the_stats_have_no_overshoot_without_a_sleep() -> None:
     line = _Timeline()
     clock = MonotonicClock(spin_s=1.0, now=line.now, sleep=line.sleep)
