@@ -90,9 +90,9 @@ class MonotonicClock:
               sleeps; before a sleep where there is time to spare, else while
               spinning;
             * it starts at ``INITIAL_SPIN_S``, at most a quarter of the first wait,
-              and stays at least that until ``WARMUP_SLEEPS`` sleeps have been seen
-              (the largest of a few overshoots is no p99.8: learned from the first
-              one or two, it let the next long wake make a late tick);
+              and stays at least that until ``WARMUP_SLEEPS`` sleeps (the window)
+              have been seen: the largest of a few overshoots is no p99.8, and
+              learned from fewer, every new largest overshoot made a late tick;
             * after ``SLEEPLESS_RESET_S`` of waits without a sleep (the margin reached
               the period), the window is forgotten and the next wait sleeps half its
               time, so a margin learned in a bad minute does not stay; it costs at
@@ -106,7 +106,7 @@ class MonotonicClock:
     """
 
     INITIAL_SPIN_S = 1e-3
-    WARMUP_SLEEPS = 64
+    WARMUP_SLEEPS = 1024
     IDLE_S = 1.0
     WINDOW = 1024
     SKIP_TOP = 2

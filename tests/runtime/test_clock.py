@@ -124,9 +124,10 @@ def test_the_margin_shrinks_when_the_machine_wakes_on_time_again() -> None:
 def test_at_1_khz_it_sleeps_from_the_start_and_learns() -> None:
     line = _Timeline(oversleeps_s=_vm_like(5, 20e-6, 40e-6))
     clock = MonotonicClock(now=line.now, sleep=line.sleep)
-    late = _run_waits(clock, line, 500, 1e-3, work_s=50e-6)
+    late = _run_waits(clock, line, MonotonicClock.WARMUP_SLEEPS + 100, 1e-3, work_s=50e-6)
     stats = clock.wait_stats()
-    assert stats.sleeps >= 490  # (the 1 ms it starts at would have spun every period)
+    # (the 1 ms it starts at would have spun every period)
+    assert stats.sleeps >= MonotonicClock.WARMUP_SLEEPS + 90
     assert clock.spin_s < 0.1e-3
     assert max(late) < 10e-6
 
@@ -156,9 +157,9 @@ def test_a_margin_that_reached_the_period_is_forgotten_after_a_while_without_sle
     ticks_in_reset = round(MonotonicClock.SLEEPLESS_RESET_S / 2e-3)
     _run_waits(clock, line, ticks_in_reset - 50, 2e-3)
     assert clock.wait_stats().sleeps == 1
-    _run_waits(clock, line, 200, 2e-3)
+    _run_waits(clock, line, MonotonicClock.WARMUP_SLEEPS + 200, 2e-3)
     assert clock.spin_s < 0.2e-3  # relearned on a machine that wakes on time
-    assert clock.wait_stats().sleeps > 150
+    assert clock.wait_stats().sleeps > MonotonicClock.WARMUP_SLEEPS + 150
 
 
 def test_while_warming_up_the_margin_stays_at_its_start_so_a_rare_long_wake_is_not_late() -> None:
