@@ -33,7 +33,6 @@ from hil_bench.runtime.loop import FixedPeriodLoop
 from hil_bench.runtime.timing import TimeMode
 from hil_bench.scenarios import load_scenario
 from hil_bench.sweep import parse_vary, run_sweep
-from hil_bench.telemetry import read_run_log
 from hil_bench.telemetry.timing_report import timing_report, write_timing_report
 
 PERIOD_S = 0.02
@@ -67,7 +66,7 @@ def _full_run_s(ticks: int, out: Path) -> tuple[float, float]:
     )
     result = run_scenario(scenario, out, figures=False)
     started = time.perf_counter()
-    report = timing_report(read_run_log(result.log_path), PERIOD_S, result.counts)
+    report = timing_report(result.columns, PERIOD_S, result.counts)
     write_timing_report(report, out, plot=False)
     return result.wall_s, time.perf_counter() - started
 

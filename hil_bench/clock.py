@@ -50,7 +50,8 @@ class WaitStats:
         waits: waits that had a deadline ahead.
         sleeps: waits that slept (the rest only spun: the deadline was within the margin).
         late_wakes: sleeps that woke after their deadline (the margin was too short).
-        margin_s: the spin margin at the end, s.
+        margin_s: the spin margin at the end, s (the learned one: while the clock warms
+            up, each wait spins at least ``INITIAL_SPIN_S`` or a quarter of the wait).
         overshoot_p50_s, overshoot_p99_s, overshoot_max_s: how late the last
             ``WINDOW`` sleeps woke against what they asked for, s (None without sleeps).
         spin_s: the time spent busy-waiting in all, s (its CPU cost).
@@ -89,10 +90,11 @@ class MonotonicClock:
               ``RECOMPUTE_EVERY`` have been seen, then every ``RECOMPUTE_EVERY``
               sleeps; before a sleep where there is time to spare, else while
               spinning;
-            * it starts at ``INITIAL_SPIN_S``, at most a quarter of the first wait,
-              and stays at least that until ``WARMUP_SLEEPS`` sleeps (the window)
-              have been seen: the largest of a few overshoots is no p99.8, and
-              learned from fewer, every new largest overshoot made a late tick;
+            * it starts at ``INITIAL_SPIN_S``, at most a quarter of the first wait;
+              until ``WARMUP_SLEEPS`` sleeps (the window) have been seen, each wait
+              spins at least that long, at most a quarter of that wait: the largest
+              of a few overshoots is no p99.8, and learned from fewer, every new
+              largest overshoot made a late tick;
             * after ``SLEEPLESS_RESET_S`` of waits without a sleep (the margin reached
               the period), the window is forgotten and the next wait sleeps half its
               time, so a margin learned in a bad minute does not stay; it costs at
@@ -138,7 +140,6 @@ class MonotonicClock:
         self._learned_at = 0  # samples when the margin was last recomputed
         self._slept_at_s: float | None = None  # when a wait last slept (or first waited)
         self._returned_at_s = math.inf  # when a wait last returned
-        self._warmup_spin_s = self.spin_s  # the least margin while warming up
         self._spun_s = 0.0
 
     def now_s(self) -> float:
@@ -155,19 +156,21 @@ class MonotonicClock:
         self._waits += 1
         if self.adaptive:
             if self._slept_at_s is None:
-                self.spin_s = self._warmup_spin_s = min(self.spin_s, 0.25 * (deadline_s - t))
+                self.spin_s = min(self.spin_s, 0.25 * (deadline_s - t))
                 self._slept_at_s = t
             elif t - self._returned_at_s >= self.IDLE_S:  # idle, not sleepless: not counted
                 self._slept_at_s += t - self._returned_at_s
             if t - self._slept_at_s >= self.SLEEPLESS_RESET_S:
                 self._samples = self._learned_at = 0
                 self.spin_s = 0.5 * (deadline_s - t)
-                self._warmup_spin_s = min(self.INITIAL_SPIN_S, self.spin_s)
                 self._slept_at_s = t
             if self._due() and deadline_s - t - self.spin_s > self._ROOM_BEFORE_SLEEP_S:
                 self._recompute()
                 t = now()
-        remaining_s = deadline_s - t - self.spin_s
+        margin_s = self.spin_s
+        if self.adaptive and self._samples < self.WARMUP_SLEEPS:
+            margin_s = max(margin_s, min(self.INITIAL_SPIN_S, 0.25 * (deadline_s - t)))
+        remaining_s = deadline_s - t - margin_s
         if remaining_s > 0.0:
             self._sleep(remaining_s)
             woke = now()
@@ -199,8 +202,6 @@ class MonotonicClock:
         k = max(0, len(window) - 1 - skip)
         high = float(np.partition(window, k)[k])
         margin_s = self.MARGIN_FACTOR * max(high, 0.0) + self.GUARD_S
-        if self._samples < self.WARMUP_SLEEPS:
-            margin_s = max(margin_s, self._warmup_spin_s)
         self.spin_s = min(self.MAX_SPIN_S, max(self.MIN_SPIN_S, margin_s))
         self._learned_at = self._samples
 

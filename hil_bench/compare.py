@@ -28,7 +28,7 @@ import csv
 import math
 import statistics
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -290,7 +290,7 @@ def cell_overrides(case: Case, controller: ControllerEntry, seed: int) -> list[s
     ]
 
 
-def approach_speed_mm_s(columns: dict[str, Any]) -> Any:
+def approach_speed_mm_s(columns: Mapping[str, Any]) -> Any:
     """The commanded hand speed of each approach row (sample >= 0) of a run log, mm/s."""
     import numpy as np
 
@@ -307,13 +307,11 @@ def run_cell(case: Case, controller: ControllerEntry, seed: int, out_dir: str) -
 
     from hil_bench.runner import run_scenario
     from hil_bench.scenarios import load_scenario
-    from hil_bench.telemetry import read_run_log
 
     scenario, path = load_scenario(case.scenario, cell_overrides(case, controller, seed))
     result = run_scenario(scenario, out_dir, base_dir=path.parent, figures=False)
     summary = result.summary
-    columns = read_run_log(result.log_path)
-    speed = approach_speed_mm_s(columns)
+    speed = approach_speed_mm_s(result.columns)
     if result.stop is not None:
         failure, success = result.stop.reason, False
     elif case.track_px is not None:

@@ -115,14 +115,13 @@ def run_cost(
     from hil_bench.compare import approach_speed_mm_s
     from hil_bench.runner import run_scenario
     from hil_bench.scenarios import load_scenario
-    from hil_bench.telemetry import read_run_log
 
     scenario_spec, path = load_scenario(
         scenario, [*overrides, f"run.seed={seed}", "expect={}", "run.time_mode=lockstep"]
     )
     with tempfile.TemporaryDirectory() as tmp:
         result = run_scenario(scenario_spec, Path(tmp) / "r", base_dir=path.parent, figures=False)
-        columns = read_run_log(result.log_path)
+        columns = result.columns
     h = scenario_spec.controller.period_s
     approach = np.asarray(columns["sample"]) >= 0
     t_s = np.asarray(columns["t_s"], dtype=float)[approach]

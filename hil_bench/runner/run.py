@@ -314,8 +314,9 @@ def run_scenario(
                 meta["probe"] = _probe_meta(controller)
             if stop is not None:
                 meta["supervisor"] = {"reason": stop.reason, "message": stop.message}
-            # (a row written but not kept, by an interrupt between the two: read it back)
-            whole = len(kept) == writer.rows_written
+            # (a row written but not kept, by an interrupt between the two, or a cell
+            # that is no number: the log is read back)
+            whole = kept.intact and len(kept) == writer.rows_written
             columns = kept.columns() if whole else None
             result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures, columns)
             result.loop = loop_result

@@ -104,6 +104,7 @@ def test_a_runs_end_reads_the_columns_it_kept_equal_to_its_log(
 
     result, _ = static_analytic  # (with figures: their columns are kept too)
     assert run_end_columns(figures=True) <= result.columns.keys()
+    assert result.columns["sample"].dtype == np.float64  # kept; read back it is int64
     logged = read_run_log(result.log_path, result.columns.keys())
     assert set(logged) == set(result.columns)
     for name, values in result.columns.items():

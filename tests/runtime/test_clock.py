@@ -162,29 +162,54 @@ def test_a_margin_that_reached_the_period_is_forgotten_after_a_while_without_sle
     assert clock.wait_stats().sleeps > MonotonicClock.WARMUP_SLEEPS + 150
 
 
-def test_while_warming_up_the_margin_stays_at_its_start_so_a_rare_long_wake_is_not_late() -> None:
-    # the first sleeps wake on time, then one in ten wakes 0.8 ms late: learned from the
-    # first few alone, the margin would be ~0.05 ms and those wakes late
-    quick_then_tail = itertools.chain([20e-6] * 8, itertools.cycle([20e-6] * 9 + [800e-6]))
-    line = _Timeline(oversleeps_s=quick_then_tail)
+def _quick_then_tail(tail_s: float) -> Iterator[float]:
+    """Eight sleeps that wake on time, then one in ten ``tail_s`` late."""
+    return itertools.chain([20e-6] * 8, itertools.cycle([20e-6] * 9 + [tail_s]))
+
+
+def test_while_warming_up_each_wait_spins_its_start_so_a_rare_long_wake_is_not_late() -> None:
+    # learned from the first few quick wakes alone, the margin would be ~0.05 ms and
+    # every tenth wake late
+    line = _Timeline(oversleeps_s=_quick_then_tail(400e-6))
     clock = MonotonicClock(now=line.now, sleep=line.sleep)
-    late = _run_waits(clock, line, MonotonicClock.WARMUP_SLEEPS - 1, 0.02)
+    late = _run_waits(clock, line, MonotonicClock.WARMUP_SLEEPS, 0.02)
     assert max(late) < 10e-6
-    assert clock.spin_s >= MonotonicClock.INITIAL_SPIN_S
-    _run_waits(clock, line, MonotonicClock.RECOMPUTE_EVERY + 1, 0.02)  # warmed up: learned
-    assert clock.spin_s == pytest.approx(1.25 * 800e-6 + MonotonicClock.GUARD_S, rel=0.01)
+    _run_waits(clock, line, MonotonicClock.RECOMPUTE_EVERY, 0.02)  # warmed up: learned
+    assert clock.spin_s == pytest.approx(1.25 * 400e-6 + MonotonicClock.GUARD_S, rel=0.01)
+    assert clock.spin_s < MonotonicClock.INITIAL_SPIN_S  # (the start no longer holds it)
+
+
+def test_a_short_first_wait_does_not_shorten_the_warm_up_margin() -> None:
+    line = _Timeline(oversleeps_s=_quick_then_tail(400e-6))
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    line.t_s = 0.02 - 0.4e-3  # tick 0's work left 0.4 ms of the first period
+    clock.wait_until_s(0.02)
+    late = _run_waits(clock, line, 500, 0.02)
+    assert max(late) < 10e-6
+
+
+def test_a_clock_reused_at_a_higher_rate_while_warming_up_still_sleeps() -> None:
+    line = _Timeline(oversleeps_s=_vm_like(11, 20e-6, 40e-6))
+    clock = MonotonicClock(now=line.now, sleep=line.sleep)
+    _run_waits(clock, line, 100, 0.02)  # a 50 Hz loop, then a 1 kHz one on the same clock
+    line.t_s += 2 * MonotonicClock.IDLE_S
+    before = clock.wait_stats().sleeps
+    late = _run_waits(clock, line, 500, 1e-3, work_s=50e-6)
+    assert clock.wait_stats().sleeps - before >= 490  # (a 1 ms margin would spin them all)
+    assert max(late) < 10e-6
 
 
 def test_a_clock_left_idle_keeps_what_it_learned() -> None:
     line = _Timeline(oversleeps_s=_vm_like(10, 200e-6, 400e-6))
     clock = MonotonicClock(now=line.now, sleep=line.sleep)
-    _run_waits(clock, line, 300, 0.02)  # one loop on the clock, then none for a while
+    _run_waits(clock, line, MonotonicClock.WARMUP_SLEEPS + 100, 0.02)  # one loop, learned
     learned_s = clock.spin_s
-    line.t_s += 2 * MonotonicClock.SLEEPLESS_RESET_S
+    assert learned_s < MonotonicClock.INITIAL_SPIN_S
+    line.t_s += 2 * MonotonicClock.SLEEPLESS_RESET_S  # none for a while
     late = _run_waits(clock, line, 50, 0.02)  # the next loop on the same clock
-    assert clock.spin_s == learned_s  # not forgotten: no sleepless reset, no warm-up again
+    assert clock.spin_s == pytest.approx(learned_s, rel=0.3)  # not forgotten, not reset
     assert max(late) < 10e-6
-    assert clock.wait_stats().sleeps == 350
+    assert clock.wait_stats().sleeps == MonotonicClock.WARMUP_SLEEPS + 150
 
 
 def test_the_stats_have_no_overshoot_without_a_sleep() -> None:

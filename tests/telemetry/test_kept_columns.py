@@ -60,11 +60,25 @@ def test_the_columns_grow_past_the_first_capacity_in_order() -> None:
     assert_array_equal(kept.columns()["sample"], np.arange(n, dtype=np.float64))
 
 
-def test_a_cell_that_is_no_number_is_refused_naming_its_column() -> None:
+@pytest.mark.parametrize(("cell", "shown"), [("yes", "'yes'"), (10**400, "1000")])
+def test_a_cell_that_is_no_float_stops_the_keeping_and_is_named(cell: object, shown: str) -> None:
     kept = KeptColumns(["stale", "t_s"])
-    kept.add({"t_s": 0.0, "stale": "yes"})
-    with pytest.raises(ConfigError, match=r"column 'stale': cell 'yes' is not a number"):
+    kept.add({"t_s": 0.0, "stale": cell})  # type: ignore[dict-item]
+    for k in range(PACK_ROWS):  # the run goes on; nothing raises while it does
+        kept.add({"t_s": float(k), "stale": 0})
+    assert not kept.intact
+    with pytest.raises(ConfigError, match=rf"column 'stale': cell {shown}.* is not a float64"):
         kept.columns()
+
+
+def test_the_columns_of_a_run_that_stopped_early_do_not_hold_its_whole_capacity() -> None:
+    kept = KeptColumns(["t_s"], capacity_rows=60_000)
+    for k in range(300):
+        kept.add({"t_s": k * 0.02})
+    t_s = kept.columns()["t_s"]
+    assert t_s.shape == (300,)
+    assert t_s.base is not None
+    assert t_s.base.size == 300  # (a copy of the 300 rows, not a view of 60 000)
 
 
 def test_a_single_name_is_refused_as_the_column_collection() -> None:
