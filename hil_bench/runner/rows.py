@@ -81,8 +81,6 @@ class RowBuilder:
         self.lost_commands = 0
         #: commands sent
         self.sent_commands = 0
-        #: end-to-end latencies measured, s
-        self.e2e_latencies_s: list[float] = []
 
     def _applied(self, obs: Observation, row: dict[str, Cell]) -> None:
         state = obs.robot_state
@@ -104,9 +102,7 @@ class RowBuilder:
         for old in [s for s in self._capture_by_command if s < seq]:
             del self._capture_by_command[old]
         if capture_s is not None:
-            latency_s = state.last_applied_stamp_s - capture_s
-            row["e2e_latency_s"] = latency_s
-            self.e2e_latencies_s.append(latency_s)
+            row["e2e_latency_s"] = state.last_applied_stamp_s - capture_s
 
     def row(self, outcome: TickOutcome) -> dict[str, Cell]:
         """The log row of one tick."""

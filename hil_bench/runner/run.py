@@ -240,7 +240,7 @@ def run_scenario(
     # time (the writer's flusher thread) and at the end; real time: each row at once
     flush_s = LOCKSTEP_FLUSH_S if mode is TimeMode.LOCKSTEP else 0.0
     # what the run's end reads is kept as it is written, not read back from the log
-    kept = KeptColumns(run_end_columns(figures), capacity_rows=total_ticks + 2)
+    kept = KeptColumns(run_end_columns(figures))
     with RunLogWriter(log_path, run_log_columns(robot_joints), flush_interval_s=flush_s) as writer:
 
         def on_tick(outcome: TickOutcome) -> None:

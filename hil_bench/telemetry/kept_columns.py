@@ -3,10 +3,13 @@
 A run's summary, verdicts, timing report and figures read some 30-40 of the log's
 60-odd columns. :class:`KeptColumns` keeps those while the loop writes the log, so
 the end of a run computes them from memory instead of reading ``run.csv`` back
-(which cost about 10 us a row here, 6 % of an analytic lockstep tick; keeping
-costs about 2 us). Rows wait as
-tuples only until :data:`PACK_ROWS` of them are packed into one float64 block, so the
-memory is 8 bytes a kept cell, as :func:`~hil_bench.telemetry.runlog.read_run_log`'s.
+(which cost about 10 us a row here, 6 % of an analytic lockstep tick; keeping costs
+about 2 us). Rows wait as tuples only until :data:`PACK_ROWS` of them are packed:
+each column's stretch of that many rows is kept as a float64 array (8 bytes a cell,
+as :func:`~hil_bench.telemetry.runlog.read_run_log`'s), or, where every cell of it is
+the same (bit for bit: a blank column, a flag that stayed 0, a fixed target), as that
+value and a count. A third of a simulated run's kept columns are constant, so a long
+run's memory grows by about two thirds of 8 bytes a kept cell.
 
 The values are those written: a float as it is (``repr`` round-trips it, so the read
 back value is the same), an integer or boolean as a float, ``None`` (an empty cell)
@@ -29,11 +32,10 @@ from hil_bench.types import FloatArray
 __all__ = ["PACK_ROWS", "KeptColumns"]
 
 PACK_ROWS: Final = 256
-"""Rows kept as tuples before they are packed into the float64 block."""
+"""Rows kept as tuples before they are packed, column by column."""
 
-MAX_FIRST_ROWS: Final = 1 << 16
-"""The most rows allocated for at first (a 1 h run at 1 kHz grows to its 3.6 M rows
-by doubling, rather than asking for them all before its first tick)."""
+_Stretch = FloatArray | tuple[float, int]
+"""A column's packed rows: their values, or one value and how many rows hold it."""
 
 
 class KeptColumns:
@@ -42,16 +44,13 @@ class KeptColumns:
     Parameters
     ----------
     columns : the names to keep (a row that lacks one keeps NaN for it).
-    capacity_rows : rows to allocate for at first (the run's expected ticks); the
-        block doubles when a run goes beyond it.
     """
 
-    def __init__(self, columns: Collection[str], capacity_rows: int = 1024) -> None:
+    def __init__(self, columns: Collection[str]) -> None:
         if isinstance(columns, str):
             raise ConfigError(f"kept columns {columns!r}: give a collection of names")
         self._names: tuple[str, ...] = tuple(sorted(columns))
-        capacity_rows = min(max(capacity_rows, PACK_ROWS), MAX_FIRST_ROWS)
-        self._block = np.empty((len(self._names), capacity_rows))
+        self._stretches: list[list[_Stretch]] = [[] for _ in self._names]
         self._rows = 0
         self._waiting: list[tuple[Cell, ...]] = []
         self._refused: str | None = None
@@ -84,13 +83,20 @@ class KeptColumns:
             self._refused = self._not_a_number(waiting)
             waiting.clear()
             return
-        end = self._rows + len(waiting)
-        if end > self._block.shape[1]:
-            grown = np.empty((self._block.shape[0], max(end, 2 * self._block.shape[1])))
-            grown[:, : self._rows] = self._block[:, : self._rows]
-            self._block = grown
-        self._block[:, self._rows : end] = cells.T
-        self._rows = end
+        n = cells.shape[0]
+        bits = cells.view(np.int64)
+        constant = (bits == bits[0]).all(axis=0)  # (bit for bit: NaN, and the sign of 0)
+        for k, stretches in enumerate(self._stretches):
+            if not constant[k]:
+                stretches.append(cells[:, k].copy())
+                continue
+            value = float(cells[0, k])
+            last = stretches[-1] if stretches else None
+            if isinstance(last, tuple) and _same_bits(last[0], value):
+                stretches[-1] = (value, last[1] + n)
+            else:
+                stretches.append((value, n))
+        self._rows += n
         waiting.clear()
 
     def _not_a_number(self, rows: list[tuple[Cell, ...]]) -> str:
@@ -106,8 +112,8 @@ class KeptColumns:
         return self._rows + len(self._waiting)
 
     def columns(self) -> dict[str, FloatArray]:
-        """``{name: float64 array of shape (rows,)}``, every kept column (views of the
-        block: valid until the next :meth:`add`).
+        """``{name: float64 array of shape (rows,)}``, every kept column. A column that
+        holds one value throughout is a read-only view of it (no memory a row).
 
         Raises:
             ConfigError: a row had a cell that is no number (:attr:`intact`).
@@ -115,6 +121,19 @@ class KeptColumns:
         self._pack()
         if self._refused is not None:
             raise ConfigError(self._refused)
-        if self._rows < self._block.shape[1] // 2:  # (a run stopped early: not its capacity)
-            self._block = self._block[:, : self._rows].copy()
-        return {name: self._block[k, : self._rows] for k, name in enumerate(self._names)}
+        kept: dict[str, FloatArray] = {}
+        for name, stretches in zip(self._names, self._stretches, strict=True):
+            if len(stretches) == 1 and isinstance(stretches[0], tuple):
+                value, n = stretches[0]
+                kept[name] = np.broadcast_to(np.float64(value), (n,))
+                continue
+            parts = [np.full(s[1], s[0]) if isinstance(s, tuple) else s for s in stretches]
+            joined = np.concatenate(parts) if parts else np.empty(0)
+            if stretches:  # (joined once: the stretches give way to the column)
+                stretches[:] = [joined]
+            kept[name] = joined
+        return kept
+
+
+def _same_bits(a: float, b: float) -> bool:
+    return bool(np.float64(a).view(np.int64) == np.float64(b).view(np.int64))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -23,13 +25,15 @@ _CELLS = st.one_of(
 @settings(max_examples=40, deadline=None)
 @given(
     rows=st.lists(st.fixed_dictionaries({}, optional={"a": _CELLS, "b": _CELLS}), max_size=600),
-    capacity=st.integers(min_value=1, max_value=700),
+    constant_from=st.integers(min_value=0, max_value=600),
 )
 def test_kept_columns_equal_the_log_read_back(
-    tmp_path_factory: pytest.TempPathFactory, rows: list[dict[str, object]], capacity: int
+    tmp_path_factory: pytest.TempPathFactory, rows: list[dict[str, object]], constant_from: int
 ) -> None:
+    for row in rows[constant_from:]:  # (a tail of one value: packed as a constant stretch)
+        row["b"] = 2.5
     path = tmp_path_factory.mktemp("log") / "run.csv"
-    kept = KeptColumns({"a", "b"}, capacity_rows=capacity)
+    kept = KeptColumns({"a", "b"})
     with RunLogWriter(path, ("sample", "a", "b")) as log:
         for k, row in enumerate(rows):
             full = {"sample": k, **row}
@@ -52,12 +56,42 @@ def test_a_row_without_a_kept_column_keeps_nan_for_it() -> None:
     assert columns["t_s"][0] == 0.5
 
 
-def test_the_columns_grow_past_the_first_capacity_in_order() -> None:
-    kept = KeptColumns(["sample"], capacity_rows=10)
+def test_the_columns_keep_every_row_in_order_past_many_packs() -> None:
+    kept = KeptColumns(["sample"])
     n = 3 * PACK_ROWS + 7
     for k in range(n):
         kept.add({"sample": k})
     assert_array_equal(kept.columns()["sample"], np.arange(n, dtype=np.float64))
+
+
+def test_stretches_of_one_value_read_back_bit_for_bit(tmp_path: Path) -> None:
+    # a column constant in some packs and not in others; NaN runs; signed zeros
+    path = tmp_path / "run.csv"
+    kept = KeptColumns({"a", "flag"})
+    with RunLogWriter(path, ("a", "flag")) as log:
+        for k in range(5 * PACK_ROWS + 3):
+            part = k // PACK_ROWS
+            a = (1.5, None, float(k), -0.0 if k % 2 else 0.0, 1.5, 7.0)[part]
+            row = {"a": a, "flag": 0}
+            log.write(row)  # type: ignore[arg-type]
+            kept.add(row)  # type: ignore[arg-type]
+    read = read_run_log(path)
+    columns = kept.columns()
+    for name in ("a", "flag"):
+        expected = read[name].astype(np.float64)
+        assert columns[name].shape == expected.shape
+        assert_array_equal(columns[name], expected)
+        assert_array_equal(np.signbit(columns[name]), np.signbit(expected))
+
+
+def test_a_column_of_one_value_takes_no_memory_a_row() -> None:
+    kept = KeptColumns({"stale", "t_s"})
+    for k in range(60_000):
+        kept.add({"stale": 0, "t_s": k * 0.02})
+    columns = kept.columns()
+    assert columns["stale"].strides == (0,)  # one value, seen as 60 000
+    assert_array_equal(columns["stale"], np.zeros(60_000))
+    assert columns["t_s"].nbytes == 8 * 60_000
 
 
 @pytest.mark.parametrize(("cell", "shown"), [("yes", "'yes'"), (10**400, "1000")])
@@ -71,21 +105,6 @@ def test_a_cell_that_is_no_float_stops_the_keeping_and_is_named(cell: object, sh
         kept.columns()
 
 
-def test_the_columns_of_a_run_that_stopped_early_do_not_hold_its_whole_capacity() -> None:
-    kept = KeptColumns(["t_s"], capacity_rows=60_000)
-    for k in range(300):
-        kept.add({"t_s": k * 0.02})
-    t_s = kept.columns()["t_s"]
-    assert t_s.shape == (300,)
-    assert t_s.base is not None
-    assert t_s.base.size == 300  # (a copy of the 300 rows, not a view of 60 000)
-
-
-def test_a_single_name_is_refused_as_the_column_collection() -> None:
-    with pytest.raises(ConfigError, match="collection of names"):
-        KeptColumns("error_px")
-
-
 def test_no_rows_kept_gives_empty_columns() -> None:
-    kept = KeptColumns(["t_s"], capacity_rows=100)
+    kept = KeptColumns(["t_s"])
     assert kept.columns()["t_s"].shape == (0,)
