@@ -383,13 +383,27 @@ def _complete_lines(handle: TextIO) -> Iterable[str]:
 def _count_rows(path: Path) -> tuple[int, bool]:
     """The data rows of a log, its newlines less the header's (a last line without its
     newline is not counted, as :func:`read_run_log` drops it), and whether any cell is
-    quoted (a ``"`` anywhere: then the lines are parsed as CSV, not split)."""
-    newlines = 0
+    quoted (a ``"`` anywhere: then the lines are parsed as CSV, not split).
+
+    Raises:
+        ProtocolError: an unquoted log has a line that ends in a carriage return alone
+            (its rows would not be counted).
+    """
+    newlines = lone_returns = 0
     quoted = False
+    previous = b""
     with path.open("rb") as handle:
         while block := handle.read(1 << 20):
             newlines += block.count(b"\n")
             quoted = quoted or b'"' in block
+            joined = previous + block  # (a CR LF split between two blocks)
+            lone_returns += joined.count(b"\r") - joined.count(b"\r\n") - previous.count(b"\r")
+            previous = block[-1:]
+    if lone_returns and not quoted:
+        raise ProtocolError(
+            f"run log {path}: {lone_returns} line(s) end in a carriage return alone; "
+            "a run log's lines end in LF or CR LF"
+        )
     return max(newlines - 1, 0), quoted
 
 

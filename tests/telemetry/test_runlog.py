@@ -133,6 +133,32 @@ def test_reader_refuses_a_line_whose_cells_differ_from_the_header_naming_it(
         read_run_log(path)
 
 
+@pytest.mark.parametrize(
+    ("text", "lone"),
+    [("sample,t_s\r0,0.0\r1,0.02\r", 3), ("sample,t_s\r\n0,0.0\r1,0.02\r\n", 1)],
+    ids=["cr-only", "one-cr-among-crlf"],
+)
+def test_reader_refuses_lines_that_end_in_a_carriage_return_alone(
+    tmp_path: Path, text: str, lone: int
+) -> None:
+    path = tmp_path / "run.csv"
+    path.write_bytes(text.encode())
+    with pytest.raises(ProtocolError, match=rf"run.csv: {lone} line\(s\) end in a carriage return"):
+        read_run_log(path)
+
+
+def test_reader_reads_crlf_lines_even_split_between_its_blocks(tmp_path: Path) -> None:
+    path = tmp_path / "run.csv"
+    head = b"sample,t_s\r\n"
+    zeros = (1 << 20) - len(head) - len(b"0,.0\r")  # the reader reads 1 MiB blocks
+    row0 = b"0," + b"0" * zeros + b".0\r"
+    assert len(head + row0) == 1 << 20  # (the CR ends the first block, its LF begins the next)
+    path.write_bytes(head + row0 + b"\n1,0.02\r\n")
+    columns = read_run_log(path)
+    assert_array_equal(columns["sample"], [0, 1])
+    assert_array_equal(columns["t_s"], [0.0, 0.02])
+
+
 def test_reader_refuses_a_file_without_header(tmp_path: Path) -> None:
     path = tmp_path / "run.csv"
     path.write_text("sample,t_")
