@@ -168,11 +168,16 @@ def _plant_state(
 
 def log_columns(rows: Sequence[Mapping[str, object]]) -> dict[str, FloatArray]:
     """The numeric columns of some log rows, float64 (n,), NaN where a row has no number."""
-    present: set[str] = set()
-    for row in rows:
-        present.update(row)
+    names = sorted(set().union(*rows))
+    try:  # every cell a number (or blank): one conversion of the whole table
+        table = np.array([tuple(map(row.get, names)) for row in rows], dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        pass
+    else:
+        by_column = np.ascontiguousarray(table.reshape(len(rows), len(names)).T)
+        return dict(zip(names, by_column, strict=True))
     columns: dict[str, FloatArray] = {}
-    for name in present:
+    for name in names:
         try:
             columns[name] = np.array([row.get(name) for row in rows], dtype=np.float64)
         except (TypeError, ValueError):  # a text column: not a series
