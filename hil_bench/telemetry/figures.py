@@ -1,7 +1,8 @@
 """PNG figures of a run, laid out as the paper's Figs. 2-8.
 
 Matplotlib is used through :class:`matplotlib.figure.Figure` and the Agg
-renderer only -- no ``pyplot``, no display, no process-wide backend switch.
+renderer only -- no ``pyplot``, no display, no process-wide backend switch -- and
+with fixed margins, no layout engine (:func:`_new_figure`).
 
 Which figures a scenario gets (``kind`` of :func:`write_figures`):
 
@@ -281,17 +282,28 @@ def _timing(ax: Axes, run: _Run) -> bool:
 
 
 def _new_figure(width_in: float, height_in: float, dpi: int) -> Figure:
-    return Figure(figsize=(width_in, height_in), dpi=dpi, layout="constrained")
+    """A figure with a fixed layout: each builder places its axes with margins in figure
+    fractions. A layout engine measures every label first: "constrained" took 1.30-1.49 s
+    for a static run's four figures and "tight" 1.54-1.67 s, against 0.91-0.94 s
+    without (docs/benchmarks.md)."""
+    return Figure(figsize=(width_in, height_in), dpi=dpi)
+
+
+def _margins(fig: Figure, *, top: float, bottom: float, left: float = 0.07) -> None:
+    """A one-row figure's margins (figure fractions)."""
+    fig.subplots_adjust(left=left, right=0.98, bottom=bottom, top=top, wspace=0.22)
 
 
 def _fig_axis(run: _Run, axis: str, number: int, dpi: int) -> Figure:
     """Fig. 2 (x) / Fig. 3 (y): (a) io, (b) control, (c) TD, (d) ESO z1 and z2."""
     fig = _new_figure(10, 7, dpi)
-    grid = fig.add_gridspec(2, 2)
+    grid = fig.add_gridspec(
+        2, 2, left=0.07, right=0.98, bottom=0.07, top=0.91, hspace=0.32, wspace=0.22
+    )
     _io(fig.add_subplot(grid[0, 0]), run, axis, "(a) input, output, disturbance")
     _control(fig.add_subplot(grid[0, 1]), run, axis, "(b) control")
     _td(fig.add_subplot(grid[1, 0]), run, axis, "(c) TD output tracks input")
-    inner = grid[1, 1].subgridspec(2, 1)
+    inner = grid[1, 1].subgridspec(2, 1, hspace=0.8)
     _eso_state(fig.add_subplot(inner[0]), run, axis, "(d) ESO estimates state")
     _eso_dist(fig.add_subplot(inner[1]), run, axis, "    and total disturbance")
     fig.suptitle(f"Fig. {number}: system responses, {axis} direction", fontsize=10)
@@ -301,7 +313,10 @@ def _fig_axis(run: _Run, axis: str, number: int, dpi: int) -> Figure:
 def _fig_tracking(run: _Run, dpi: int) -> Figure:
     """Fig. 5: (a)/(c) io in x/y, (b)/(d) control in x/y, (e) image trajectory."""
     fig = _new_figure(10, 11, dpi)
-    grid = fig.add_gridspec(3, 2, height_ratios=(1, 1, 1.6))
+    grid = fig.add_gridspec(
+        3, 2, height_ratios=(1, 1, 1.6), left=0.07, right=0.98, bottom=0.05, top=0.94,
+        hspace=0.3, wspace=0.22,
+    )  # fmt: skip
     _io(fig.add_subplot(grid[0, 0]), run, "x", "(a) x: input, output, disturbance")
     _control(fig.add_subplot(grid[0, 1]), run, "x", "(b) x: control")
     _io(fig.add_subplot(grid[1, 0]), run, "y", "(c) y: input, output, disturbance")
@@ -315,6 +330,7 @@ def _fig_pair(
     run: _Run, draw: Callable[[Axes, _Run, str, str], None], title: str, dpi: int
 ) -> Figure:
     fig = _new_figure(10, 4, dpi)
+    _margins(fig, top=0.85, bottom=0.13)
     draw(fig.add_subplot(1, 2, 1), run, "x", "(a) x direction")
     draw(fig.add_subplot(1, 2, 2), run, "y", "(b) y direction")
     fig.suptitle(title, fontsize=10)
@@ -323,6 +339,7 @@ def _fig_pair(
 
 def _fig_trajectory(run: _Run, title: str, dpi: int) -> Figure:
     fig = _new_figure(7, 6, dpi)
+    _margins(fig, top=0.94, bottom=0.09, left=0.1)
     _trajectory(fig.add_subplot(1, 1, 1), run, title)
     return fig
 
@@ -372,6 +389,7 @@ def write_figures(
         written.append(path)
         _free_figures(run.n)
     timing = _new_figure(10, 3.5, dpi)
+    _margins(timing, top=0.9, bottom=0.15)
     if _timing(timing.add_subplot(1, 1, 1), run):
         path = folder / "timing.png"
         timing.savefig(path, format="png")
@@ -403,6 +421,7 @@ def write_probe_figure(
     x = np.asarray(log_columns["hand_x_px"], dtype=float)[:ticks]
     y = np.asarray(log_columns["hand_y_px"], dtype=float)[:ticks]
     fig = _new_figure(6, 5.5, dpi)
+    _margins(fig, top=0.93, bottom=0.1, left=0.13)
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(x, y, ".", markersize=3, color="0.5", label="hand seen during the probe")
     start = (float(np.nanmean(x[:4])), float(np.nanmean(y[:4])))
