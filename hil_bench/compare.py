@@ -472,16 +472,15 @@ def _write_markdown(
 def _plot_case(
     path: Path, case: Case, controllers: Sequence[ControllerEntry], seed: int, out: Path
 ) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.figure import Figure  # (no pyplot: a figure that is only saved)
 
     from hil_bench.controllers.law import JACOBIAN_COLUMNS, TRUE_JACOBIAN_COLUMNS
     from hil_bench.telemetry import read_run_log
 
-    fig, (error_ax, jac_ax) = plt.subplots(1, 2, figsize=(11, 4))
+    fig = Figure(figsize=(11, 4))
+    error_ax, jac_ax = fig.subplots(1, 2)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.91, wspace=0.2)
     drawn_jacobian = False
     for k, c in enumerate(controllers):
         log = out / "runs" / case.name / f"{c.name}-seed{seed}" / "run.csv"
@@ -520,6 +519,4 @@ def _plot_case(
         jac_ax.legend(fontsize=6, ncol=2)
     else:
         jac_ax.text(0.5, 0.5, "no Jacobian estimate", ha="center", transform=jac_ax.transAxes)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)

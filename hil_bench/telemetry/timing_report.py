@@ -230,10 +230,7 @@ def _json_default(value: object) -> object:
 
 
 def _plot(report: TimingReport, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # (no pyplot: a figure that is only saved)
 
     names = [
         n
@@ -249,7 +246,12 @@ def _plot(report: TimingReport, path: Path) -> Path:
     ]
     cols = 3
     rows = max(1, math.ceil(len(names) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(12, 3.2 * rows), squeeze=False)
+    height_in = 3.2 * rows
+    fig = Figure(figsize=(12, height_in))
+    axes = fig.subplots(rows, cols, squeeze=False)
+    # fixed margins, 0.6 in above and below (a layout engine measures every label first)
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.6 / height_in,
+                        top=1.0 - 0.6 / height_in, hspace=0.6, wspace=0.25)  # fmt: skip
     for ax, name in zip(axes.flat, names, strict=False):
         dist = report.distributions[name]
         edges = np.asarray(dist.histogram_edges)
@@ -264,7 +266,5 @@ def _plot(report: TimingReport, path: Path) -> Path:
     for ax in list(axes.flat)[len(names) :]:
         ax.axis("off")
     fig.suptitle(f"timing report, h = {report.period_s * 1e3:g} ms")
-    fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
