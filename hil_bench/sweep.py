@@ -367,18 +367,8 @@ def report_sweep(out_dir: str | Path, *, plot: bool = True) -> list[dict[str, An
 
 
 def _import_plotting() -> None:
-    """Import matplotlib and draw a tiny figure, so that its fonts are loaded too (the
-    first figure drawn in a process paid 20-130 ms for them) while the points run."""
-    import io
-
-    import matplotlib.backends.backend_agg  # noqa: F401
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(1, 1))
-    axes = figure.subplots()
-    axes.plot([0.0, 1.0], [0.0, 1.0], marker="o")
-    axes.set_title("warm-up")
-    figure.savefig(io.BytesIO(), format="png", dpi=10)
+    import matplotlib.backends.backend_agg
+    import matplotlib.figure  # noqa: F401
 
 
 def _write_table(path: Path, names: list[str], rows: list[dict[str, Any]]) -> None:
