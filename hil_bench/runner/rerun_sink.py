@@ -180,7 +180,7 @@ def log_columns(rows: Sequence[Mapping[str, object]]) -> dict[str, FloatArray]:
     for name in names:
         try:
             columns[name] = np.array([row.get(name) for row in rows], dtype=np.float64)
-        except (TypeError, ValueError):  # a text column: not a series
+        except (TypeError, ValueError, OverflowError):  # text, or no float: not a series
             continue
     return columns
 

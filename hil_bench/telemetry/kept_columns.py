@@ -112,8 +112,9 @@ class KeptColumns:
         return self._rows + len(self._waiting)
 
     def columns(self) -> dict[str, FloatArray]:
-        """``{name: float64 array of shape (rows,)}``, every kept column. A column that
-        holds one value throughout is a read-only view of it (no memory a row).
+        """``{name: float64 array of shape (rows,)}``, every kept column, read-only. A
+        column that holds one value throughout is a view of that value (no memory a
+        row).
 
         Raises:
             ConfigError: a row had a cell that is no number (:attr:`intact`).
@@ -127,8 +128,12 @@ class KeptColumns:
                 value, n = stretches[0]
                 kept[name] = np.broadcast_to(np.float64(value), (n,))
                 continue
+            if len(stretches) == 1 and not isinstance(stretches[0], tuple):
+                kept[name] = stretches[0]  # (joined by an earlier call)
+                continue
             parts = [np.full(s[1], s[0]) if isinstance(s, tuple) else s for s in stretches]
             joined = np.concatenate(parts) if parts else np.empty(0)
+            joined.setflags(write=False)
             if stretches:  # (joined once: the stretches give way to the column)
                 stretches[:] = [joined]
             kept[name] = joined

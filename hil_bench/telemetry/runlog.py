@@ -369,14 +369,14 @@ columns as typed arrays (8 bytes a cell), not the whole file's text and cells.""
 
 
 def _complete_lines(handle: TextIO) -> Iterable[str]:
-    """The file's lines, less a last one without its newline (a write the run's
+    """The file's lines, less a last one without its line end (a write the run's
     end cut short)."""
     previous: str | None = None
     for line in handle:
         if previous is not None:
             yield previous
         previous = line
-    if previous is not None and previous.endswith("\n"):
+    if previous is not None and previous.endswith(("\n", "\r")):
         yield previous
 
 
@@ -405,6 +405,13 @@ def _count_rows(path: Path) -> tuple[int, bool]:
             "a run log's lines end in LF or CR LF"
         )
     return max(newlines - 1, 0), quoted
+
+
+def _count_records(path: Path) -> int:
+    """The data rows of a quoted log as the csv module reads them (any line end, a line
+    end inside a quoted cell), less a last line without its line end."""
+    with path.open(encoding="utf-8", newline="") as handle:
+        return max(sum(1 for _ in csv.reader(_complete_lines(handle))) - 1, 0)
 
 
 def _wrong_width(path: Path, line: int, found: int, width: int) -> ProtocolError:
@@ -468,6 +475,8 @@ def read_run_log(
     if isinstance(columns, str):
         raise ConfigError(f"read_run_log columns={columns!r}: give a collection of names")
     n_rows, quoted = _count_rows(path)
+    if quoted:  # (a quoted cell may hold a line end: the records, as the csv module reads them)
+        n_rows = _count_records(path)
     with path.open(encoding="utf-8", newline="") as handle:
         text_lines = iter(_complete_lines(handle))
         if quoted:  # a quoted cell may hold a comma or a newline: the csv module's rules

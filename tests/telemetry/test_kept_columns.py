@@ -105,6 +105,26 @@ def test_a_cell_that_is_no_float_stops_the_keeping_and_is_named(cell: object, sh
         kept.columns()
 
 
+def test_a_single_name_is_refused_as_the_column_collection() -> None:
+    with pytest.raises(ConfigError, match="collection of names"):
+        KeptColumns("error_px")
+
+
+def test_the_columns_are_read_only_and_not_copied_again() -> None:
+    kept = KeptColumns({"stale", "t_s"})
+    for k in range(PACK_ROWS + 3):
+        kept.add({"stale": 0, "t_s": k * 0.02})
+    first = kept.columns()
+    for name in ("stale", "t_s"):
+        assert not first[name].flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            first[name][0] = 9.0
+    again = kept.columns()
+    assert again["t_s"] is first["t_s"]  # (a second call does not copy it again)
+    kept.add({"stale": 1, "t_s": 99.0})  # rows added after: in the next columns
+    assert_array_equal(kept.columns()["t_s"][-2:], [(PACK_ROWS + 2) * 0.02, 99.0])
+
+
 def test_no_rows_kept_gives_empty_columns() -> None:
     kept = KeptColumns(["t_s"])
     assert kept.columns()["t_s"].shape == (0,)

@@ -147,6 +147,25 @@ def test_reader_refuses_lines_that_end_in_a_carriage_return_alone(
         read_run_log(path)
 
 
+@pytest.mark.parametrize(
+    ("text", "names"),
+    [
+        (b'sample,name\r0,"a"\r1,"b"\r', ["a", "b"]),
+        (b'sample,name\r\n0,"a"\r1,"b"\r\n2,"c"\r\n', ["a", "b", "c"]),
+        (b'sample,name\n0,"a\nb"\n1,"c"\n', ["a\nb", "c"]),
+    ],
+    ids=["cr-only", "one-cr-among-crlf", "newline-in-a-cell"],
+)
+def test_a_quoted_log_reads_every_record_whatever_its_line_ends(
+    tmp_path: Path, text: bytes, names: list[str]
+) -> None:
+    path = tmp_path / "run.csv"
+    path.write_bytes(text)
+    columns = read_run_log(path)
+    assert list(columns["name"]) == names
+    assert_array_equal(columns["sample"], np.arange(len(names)))
+
+
 def test_reader_reads_crlf_lines_even_split_between_its_blocks(tmp_path: Path) -> None:
     path = tmp_path / "run.csv"
     head = b"sample,t_s\r\n"
