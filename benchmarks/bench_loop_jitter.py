@@ -20,8 +20,8 @@ see ``docs/loop.md``), overruns, and the CPU it used (process CPU time over wall
 beside it (the stated background job), and prints both side by side. ``--fifo``,
 ``--timerslack-ns`` and ``--cpus`` run the loops under those settings (``scheduled``).
 
-    .venv/bin/python benchmarks/bench_loop_jitter.py            # 50, 500, 1000 Hz, 10 s each
-    .venv/bin/python benchmarks/bench_loop_jitter.py --load 1 --duration-s 10
+    .venv/bin/python benchmarks/bench_loop_jitter.py            # 50, 500, 1000 Hz, 20 s each
+    .venv/bin/python benchmarks/bench_loop_jitter.py --load 1 --duration-s 30
     .venv/bin/python benchmarks/bench_loop_jitter.py --rates 50 --duration-s 30 --work-us 2000
 
 Not a test: it takes ``rates x 4 x duration_s`` of wall time (twice with ``--load``)
@@ -158,7 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns 0 if ours meets the targets on the quiet machine."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rates", default="50,500,1000", help="loop rates, Hz (comma-separated)")
-    parser.add_argument("--duration-s", type=float, default=10.0, help="per arm and rate (s)")
+    # (20 s: 1000 periods at 50 Hz, whose p99 is the tenth-worst; the clock warms up
+    # over its first 1024 sleeps)
+    parser.add_argument("--duration-s", type=float, default=20.0, help="per arm and rate (s)")
     parser.add_argument("--block-s", type=float, default=2.5, help="alternate arms every (s)")
     parser.add_argument("--work-us", type=float, default=0.0, help="busy work per tick (us)")
     parser.add_argument("--load", type=int, default=0, help="also run with N busy processes")
