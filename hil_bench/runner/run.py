@@ -239,14 +239,17 @@ def run_scenario(
     # lockstep: rows go to the OS together, at least every LOCKSTEP_FLUSH_S of wall
     # time (the writer's flusher thread) and at the end; real time: each row at once
     flush_s = LOCKSTEP_FLUSH_S if mode is TimeMode.LOCKSTEP else 0.0
-    # what the run's end reads is kept as it is written, not read back from the log
-    kept = KeptColumns(run_end_columns(figures))
+    # lockstep: what the run's end reads is kept as it is written, not read back from the
+    # log (6 % of a tick); real time: read back at the end, because keeping packs its
+    # rows every 256 ticks, 0.3-0.6 ms inside one tick, where a real-time loop waits anyway
+    kept = KeptColumns(run_end_columns(figures)) if mode is TimeMode.LOCKSTEP else None
     with RunLogWriter(log_path, run_log_columns(robot_joints), flush_interval_s=flush_s) as writer:
 
         def on_tick(outcome: TickOutcome) -> None:
             row = rows.row(outcome)
             writer.write(row)
-            kept.add(row)
+            if kept is not None:
+                kept.add(row)
             if recorder is not None:
                 recorder.tick(outcome, row)
             if bar is not None:
@@ -316,8 +319,8 @@ def run_scenario(
                 meta["supervisor"] = {"reason": stop.reason, "message": stop.message}
             # (a row written but not kept, by an interrupt between the two, or a cell
             # that is no number: the log is read back)
-            whole = kept.intact and len(kept) == writer.rows_written
-            columns = kept.columns() if whole else None
+            whole = kept is not None and kept.intact and len(kept) == writer.rows_written
+            columns = kept.columns() if kept is not None and whole else None
             result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures, columns)
             result.loop = loop_result
             result.stop = stop

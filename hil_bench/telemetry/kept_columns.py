@@ -15,7 +15,9 @@ The values are those written: a float as it is (``repr`` round-trips it, so the 
 back value is the same), an integer or boolean as a float, ``None`` (an empty cell)
 as NaN. Every column is float64, where the reader types an all-integer column
 int64; every consumer converts to float64. A killed run has no kept columns:
-``hil-bench summarize`` reads its log.
+``hil-bench summarize`` reads its log. Only lockstep runs keep: packing takes
+0.3-0.6 ms every 256 rows, inside a tick, and a real-time run reads its log back at
+its end instead.
 """
 
 from __future__ import annotations

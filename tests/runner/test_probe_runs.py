@@ -131,7 +131,7 @@ def test_a_probe_run_draws_what_the_probe_saw_and_chose(tmp_path: Path) -> None:
 def test_the_probe_finds_the_directions_in_real_time_too(tmp_path: Path) -> None:
     # the in-process plant on the wall clock (its 16 ms servo cycle beside the 20 ms
     # loop): the probe's rests skip repeated observations; only its choice is checked
-    _, meta, _ = _probe_run(
+    result, meta, _ = _probe_run(
         tmp_path,
         [
             "plant.camera.roll_deg=90",
@@ -141,6 +141,8 @@ def test_the_probe_finds_the_directions_in_real_time_too(tmp_path: Path) -> None
     )
     assert meta["probe"]["finished"]
     assert meta["probe"]["map"] == ["-y", "+x"]
+    # (a real-time run keeps no columns in its loop: its end reads the log back)
+    assert result.columns["sample"].dtype == np.int64
 
 
 def test_the_papers_own_camera_pose_converges_when_the_probe_may_drive_the_quill(
