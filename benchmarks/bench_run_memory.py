@@ -42,25 +42,39 @@ def measure(duration_s: float, figures: bool, out: Path) -> dict[str, float]:
     return result
 
 
-def main() -> None:
+TARGET_RATIO = 1.15
+"""Issue 16: the longest run's max RSS within 15 % of the shortest's."""
+
+
+def main() -> int:
+    """Run the benchmark; 0 if the longest run is within the target, with and without
+    figures, else 1."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--durations", default="60,300,1200", help="simulated seconds")
     args = parser.parse_args()
     durations = [float(d) for d in args.durations.split(",")]
     load_before = os.getloadavg()[0]
     print(f"{'run':28s} {'max RSS MB':>10s} {'vs first':>9s} {'wall s':>7s}")
+    verdicts = []
     with tempfile.TemporaryDirectory() as tmp:
         for figures in (True, False):
-            first = None
+            first = ratio = None
             for k, duration_s in enumerate(durations):
                 r = measure(duration_s, figures, Path(tmp) / f"{int(figures)}-{k}")
                 first = first or r["max_rss_mb"]
+                ratio = r["max_rss_mb"] / first
                 name = f"{duration_s:g} s {'with' if figures else 'without'} figures"
-                print(f"{name:28s} {r['max_rss_mb']:10.0f} {r['max_rss_mb'] / first:8.2f}x "
+                print(f"{name:28s} {r['max_rss_mb']:10.1f} {ratio:8.3f}x "
                       f"{r['wall_s']:7.1f}")  # fmt: skip
-    print(f"target: the longest within 1.15 x the first; load average before "
-          f"{load_before:.2f}, after {os.getloadavg()[0]:.2f}")  # fmt: skip
+            assert ratio is not None
+            verdicts.append((figures, ratio))
+    met = all(ratio <= TARGET_RATIO for _, ratio in verdicts)
+    shown = ", ".join(f"{'with' if f else 'without'} figures {r:.3f} x" for f, r in verdicts)
+    print(f"target: the longest within {TARGET_RATIO} x the first: {shown}: "
+          f"{'met' if met else 'NOT met'}; load average before {load_before:.2f}, "
+          f"after {os.getloadavg()[0]:.2f}")  # fmt: skip
+    return 0 if met else 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
