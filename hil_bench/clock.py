@@ -100,17 +100,16 @@ class MonotonicClock:
               time, so a margin learned in a bad minute does not stay; it costs at
               most a late tick or two each time. A clock not waited on for
               ``IDLE_S`` after a wait returned (a loop that ended, and a new one on
-              the same clock) was
-              idle, not sleepless: that time does not count, and what it learned
-              is kept.
+              the same clock) was idle, not sleepless: that time does not count, and
+              what it learned is kept.
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
     """
 
     INITIAL_SPIN_S = 1e-3
-    WARMUP_SLEEPS = 1024
-    IDLE_S = 1.0
     WINDOW = 1024
+    WARMUP_SLEEPS = WINDOW
+    IDLE_S = 1.0
     SKIP_TOP = 2
     RECOMPUTE_EVERY = 16
     MARGIN_FACTOR = 1.25

@@ -86,8 +86,7 @@ def finish_run(
     (:class:`~hil_bench.telemetry.kept_columns.KeptColumns`); without it they are read
     back from the log (the other columns' cells are not converted).
     """
-    wanted = run_end_columns(figures)
-    columns = kept if kept is not None and wanted <= kept.keys() else read_run_log(log_path, wanted)
+    columns = kept if kept is not None else read_run_log(log_path, run_end_columns(figures))
     summary = summarize_run(
         columns, threshold_px=scenario.run.threshold_px, tail_s=scenario.run.tail_s
     )

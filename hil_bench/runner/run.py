@@ -319,8 +319,9 @@ def run_scenario(
                 meta["supervisor"] = {"reason": stop.reason, "message": stop.message}
             # (a row written but not kept, by an interrupt between the two, or a cell
             # that is no number: the log is read back)
-            whole = kept is not None and kept.intact and len(kept) == writer.rows_written
-            columns = kept.columns() if kept is not None and whole else None
+            columns = None
+            if kept is not None and kept.intact and len(kept) == writer.rows_written:
+                columns = kept.columns()
             result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures, columns)
             result.loop = loop_result
             result.stop = stop

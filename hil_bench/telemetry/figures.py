@@ -289,17 +289,19 @@ def _new_figure(width_in: float, height_in: float, dpi: int) -> Figure:
     return Figure(figsize=(width_in, height_in), dpi=dpi)
 
 
-def _margins(fig: Figure, *, top: float, bottom: float, left: float = 0.07) -> None:
+_SIDES: Final = {"left": 0.07, "right": 0.98, "wspace": 0.22}
+"""Every figure's side margins and the gap between its columns (figure fractions)."""
+
+
+def _margins(fig: Figure, *, top: float, bottom: float, left: float = _SIDES["left"]) -> None:
     """A one-row figure's margins (figure fractions)."""
-    fig.subplots_adjust(left=left, right=0.98, bottom=bottom, top=top, wspace=0.22)
+    fig.subplots_adjust(**{**_SIDES, "left": left}, bottom=bottom, top=top)
 
 
 def _fig_axis(run: _Run, axis: str, number: int, dpi: int) -> Figure:
     """Fig. 2 (x) / Fig. 3 (y): (a) io, (b) control, (c) TD, (d) ESO z1 and z2."""
     fig = _new_figure(10, 7, dpi)
-    grid = fig.add_gridspec(
-        2, 2, left=0.07, right=0.98, bottom=0.07, top=0.91, hspace=0.32, wspace=0.22
-    )
+    grid = fig.add_gridspec(2, 2, **_SIDES, bottom=0.07, top=0.91, hspace=0.32)
     _io(fig.add_subplot(grid[0, 0]), run, axis, "(a) input, output, disturbance")
     _control(fig.add_subplot(grid[0, 1]), run, axis, "(b) control")
     _td(fig.add_subplot(grid[1, 0]), run, axis, "(c) TD output tracks input")
@@ -314,9 +316,8 @@ def _fig_tracking(run: _Run, dpi: int) -> Figure:
     """Fig. 5: (a)/(c) io in x/y, (b)/(d) control in x/y, (e) image trajectory."""
     fig = _new_figure(10, 11, dpi)
     grid = fig.add_gridspec(
-        3, 2, height_ratios=(1, 1, 1.6), left=0.07, right=0.98, bottom=0.05, top=0.94,
-        hspace=0.3, wspace=0.22,
-    )  # fmt: skip
+        3, 2, height_ratios=(1, 1, 1.6), **_SIDES, bottom=0.05, top=0.94, hspace=0.3
+    )
     _io(fig.add_subplot(grid[0, 0]), run, "x", "(a) x: input, output, disturbance")
     _control(fig.add_subplot(grid[0, 1]), run, "x", "(b) x: control")
     _io(fig.add_subplot(grid[1, 0]), run, "y", "(c) y: input, output, disturbance")
