@@ -6,6 +6,10 @@ shares one):
 
 * ``serial``: ``run_point`` for each point, one after another, after one warm-up point
   (the floor a sweep's machinery is measured against);
+* ``2 processes``: the floor of any 2-worker speed-up on this machine: two fresh
+  processes, each running half the points as ``serial`` does, released together once
+  both have run their warm-up point (their time is the later one's); two independent
+  processes on two cores already run each point slower than one alone;
 * ``local:1`` and ``local:2``: ``run_sweep`` on a process pool, whose start counts;
 * ``dask-local:2``: ``run_sweep`` on ``--executor dask-local:2`` (started outside the
   timing, as a long-lived cluster would be; its start-up, which includes each worker's
@@ -15,10 +19,10 @@ shares one):
   ``client.get_executor()`` gets.
 
 Every arm imports what a run needs before its clock starts. Prints each one's median
-and range of wall seconds, the speed-up over serial and the per-point overhead, and
-the load average before and after. ``--memory`` also runs a 64-point and a 1000-point
-sweep of 0.2 s points on ``local:2`` in fresh client processes and prints the client's
-max RSS for each.
+and range of wall seconds, the speed-up over serial, the per-point overhead, each
+2-worker arm's time against the floor's, and the load average before and after.
+``--memory`` also runs a 64-point and a 1000-point sweep of 0.2 s points on ``local:2``
+in fresh client processes and prints the client's max RSS for each.
 
     .venv/bin/python benchmarks/bench_sweep_scaling.py [--repeats 3] [--points 64] [--memory]
 """
@@ -39,7 +43,9 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-ARMS = ("serial", "local:1", "local:2", "dask-local:2", "dask defaults:2")
+ARMS = ("serial", "2 processes", "local:1", "local:2", "dask-local:2", "dask defaults:2")
+FLOOR = "2 processes"
+_HALF = "half"  # (one of the floor's two processes)
 
 _MEMORY_CHILD = """
 import json, resource, sys, tempfile
@@ -69,20 +75,33 @@ def _sweep(points: int, out: Path, executor: Any) -> float:
     return time.perf_counter() - started
 
 
-def run_arm(arm: str, points: int, out: Path) -> dict[str, float]:
+def _serial(points: int, out: Path, half: int | None = None) -> dict[str, float]:
+    """``run_point`` for each point (or for every other one, from ``half``) after a
+    warm-up point; a half says ``ready`` and waits for a line on stdin before its clock."""
+    from hil_bench.sweep import grid, point_overrides, run_point
+
+    axes = _axes(points)
+    run_point("paper-static", ["expect={}"], str(out / "warm-up"))
+    if half is not None:
+        print("ready", flush=True)
+        sys.stdin.readline()
+    started = time.perf_counter()
+    for i, point in enumerate(grid(axes)):
+        if half is None or i % 2 == half:
+            run_point("paper-static", ["expect={}", *point_overrides(axes, point)],
+                      str(out / f"p{i}"))  # fmt: skip
+    return {"wall_s": time.perf_counter() - started}
+
+
+def run_arm(arm: str, points: int, out: Path, half: int | None = None) -> dict[str, float]:
     """One arm in this process: its wall seconds (and a Dask cluster's start-up)."""
     from hil_bench.executors import open_executor, warm
-    from hil_bench.sweep import grid, point_overrides, run_point
 
     warm()
     if arm == "serial":
-        axes = _axes(points)
-        run_point("paper-static", ["expect={}"], str(out / "warm-up"))
-        started = time.perf_counter()
-        for i, point in enumerate(grid(axes)):
-            run_point("paper-static", ["expect={}", *point_overrides(axes, point)],
-                      str(out / f"p{i}"))  # fmt: skip
-        return {"wall_s": time.perf_counter() - started}
+        return _serial(points, out)
+    if arm == _HALF:
+        return _serial(points, out, half)
     if arm.startswith("local:"):
         started = time.perf_counter()
         with open_executor(arm) as pool:  # the pool's start counts
@@ -103,13 +122,46 @@ def run_arm(arm: str, points: int, out: Path) -> dict[str, float]:
         return {"wall_s": _sweep(points, out, client.get_executor())}
 
 
+def _child(arm: str, points: int, out: Path) -> list[str]:
+    return [sys.executable, __file__, "--arm", arm, "--points", str(points), "--out", str(out)]
+
+
 def _in_a_fresh_process(arm: str, points: int, out: Path) -> dict[str, float]:
-    done = subprocess.run(
-        [sys.executable, __file__, "--arm", arm, "--points", str(points), "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True, check=True,
-    )  # fmt: skip
+    if arm == FLOOR:
+        return _two_processes(points, out)
+    done = subprocess.run(_child(arm, points, out), cwd=ROOT, capture_output=True, text=True,
+                          check=True)  # fmt: skip
     result: dict[str, float] = json.loads(done.stdout.strip().splitlines()[-1])
     return result
+
+
+def _half(points: int, out: Path, half: int) -> subprocess.Popen[str]:
+    command = [*_child(_HALF, points, out / f"half{half}"), "--half", str(half)]
+    return subprocess.Popen(
+        command, cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+
+
+def _two_processes(points: int, out: Path) -> dict[str, float]:
+    """The floor: two halves in two fresh processes, released together; the later one's time."""
+    halves = [_half(points, out, k) for k in (0, 1)]
+    walls = []
+    try:
+        for half in halves:
+            assert half.stdout is not None
+            if half.stdout.readline().strip() != "ready":
+                raise RuntimeError("a floor process did not get ready")
+        for half in halves:
+            assert half.stdin is not None
+            half.stdin.write("go\n")
+            half.stdin.flush()
+        for half in halves:
+            assert half.stdout is not None
+            walls.append(json.loads(half.stdout.read().strip().splitlines()[-1])["wall_s"])
+    finally:
+        for half in halves:
+            half.wait(timeout=600)
+    return {"wall_s": max(walls)}
 
 
 def main() -> None:
@@ -117,11 +169,12 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--points", type=int, default=64)
     parser.add_argument("--memory", action="store_true")
-    parser.add_argument("--arm", choices=ARMS, help=argparse.SUPPRESS)  # (a child's one arm)
+    parser.add_argument("--arm", choices=(*ARMS, _HALF), help=argparse.SUPPRESS)  # (a child's)
+    parser.add_argument("--half", type=int, choices=(0, 1), help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.arm:
-        print(json.dumps(run_arm(args.arm, args.points, args.out)))
+        print(json.dumps(run_arm(args.arm, args.points, args.out, args.half)))
         return
     load_before = os.getloadavg()
     times: dict[str, list[float]] = {arm: [] for arm in ARMS}
@@ -138,13 +191,16 @@ def main() -> None:
     serial = statistics.median(times["serial"])
     print(f"\n{args.points} lockstep paper-static points, {args.repeats} interleaved repeats, "
           "each arm in a fresh process, medians (range):")  # fmt: skip
+    floor = statistics.median(times[FLOOR])
     for name, values in times.items():
         median = statistics.median(values)
-        overhead_ms = (median - serial / (2 if name.endswith(":2") else 1)) / args.points * 1e3
+        two = name.endswith(":2") or name == FLOOR
+        overhead_ms = (median - serial / (2 if two else 1)) / args.points * 1e3
+        against_floor = f"  {median / floor:4.2f} x the floor's time" if two else ""
         print(
             f"  {name:15s} {median:6.2f} s ({min(values):.2f}-{max(values):.2f})  "
             f"speed-up {serial / median:4.2f} x  overhead {overhead_ms:+.1f} ms/point "
-            "(over serial / workers)"
+            f"(over serial / workers){against_floor}"
         )
     dask_with_start = statistics.median(
         t + s for t, s in zip(times["dask-local:2"], dask_start, strict=True)

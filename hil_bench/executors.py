@@ -29,6 +29,7 @@ from hil_bench.errors import ConfigError, LinkError
 
 __all__ = [
     "CHECKED_PACKAGES",
+    "DASK_QUIET_CONFIG",
     "local_pool",
     "local_versions",
     "open_executor",
@@ -44,10 +45,19 @@ _DASK_LOCAL = re.compile(r"^dask-local:(\d+)$")
 _DASK = re.compile(r"^dask://([^:/\s]+):(\d+)$")
 #: what a run imports, loaded once per worker before the first point (see :func:`warm`)
 _RUN_MODULES = ("hil_bench.runner", "hil_bench.telemetry.timing_report")
-#: a LocalCluster's workers run without Dask's statistical profiler: it samples the
-#: task thread's stack every 10 ms, which cost 13-17 % of a point's time here
-#: (docs/scaling.md); remote workers are started with the same setting
-_DASK_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: a LocalCluster's processes run without Dask's statistical profiler (it samples the
+#: task thread's stack every 10 ms, which cost 13-17 % of a point's time here) and
+#: with its monitors woken less often (the event loop's health tick every 1 s, not
+#: 20 ms; the memory monitor every 1 s, not 100 ms; the system monitor every 5 s, not
+#: 0.5 s): each wake-up takes the GIL from the task or a core from the workers, and
+#: the three together cost about 6 % of a 2-worker sweep's time here
+#: (docs/scaling.md); remote workers are started with the same settings
+DASK_QUIET_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
 #: how long a client waits for a running scheduler's first worker to join
 WORKER_WAIT_S = 30.0
 
@@ -183,7 +193,7 @@ def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
     from distributed.comm.core import CommClosedError
 
     if kind == "dask-local":
-        with dask.config.set(_DASK_WORKER_CONFIG):  # (the nannies pass it to their workers)
+        with dask.config.set(DASK_QUIET_CONFIG):  # (the nannies pass it to their workers)
             cluster = LocalCluster(  # type: ignore[no-untyped-call]
                 n_workers=value,
                 threads_per_worker=1,

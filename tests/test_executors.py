@@ -86,6 +86,23 @@ def test_a_worker_with_another_version_is_refused(monkeypatch: pytest.MonkeyPatc
         pass
 
 
+def _worker_config() -> dict[str, Any]:
+    import dask
+
+    from hil_bench.executors import DASK_QUIET_CONFIG
+
+    return {key: dask.config.get(key) for key in DASK_QUIET_CONFIG}
+
+
+def test_dask_local_workers_run_without_the_profiler_and_with_quiet_monitors() -> None:
+    pytest.importorskip("distributed")
+    from hil_bench.executors import DASK_QUIET_CONFIG
+
+    with open_executor("dask-local:1") as executor:
+        seen = executor.submit(_worker_config).result(timeout=30)
+    assert seen == DASK_QUIET_CONFIG
+
+
 class _KilledAfter(InlineExecutor):
     """Runs ``n`` points, then the sweep is killed (Ctrl-C on the next)."""
 
