@@ -270,6 +270,10 @@ class RunRecorder(Protocol):
         """The supervisor stopped the run (``reason``, ``message``) at the last tick taken."""
         ...
 
+    def loop_ended(self) -> None:
+        """The loop took its last tick (the run's end, its summary and figures, follow)."""
+        ...
+
 
 @dataclass
 class TickBatch:
@@ -430,6 +434,20 @@ class TickRecorder:
         self._batch.stop = (reason, message)
         self._stop_sent = True
         self._hand_over(time.monotonic())
+
+    def loop_ended(self) -> None:
+        """The loop is done: a lockstep run hands its last ticks over now and starts the
+        recording's flush without waiting for it, so rerun writes the file while the
+        run's end (summary, verdicts, figures) runs; :meth:`close` then waits for less.
+        (A real-time run's last ticks are still on the thread's queue: its close
+        flushes.)"""
+        if isinstance(self._worker, InlineBatches):
+            self._hand_over(time.monotonic())
+            if self._sink is not None and self._worker.failure is None:
+                try:
+                    self._sink.start_flush()
+                except Exception as exc:  # a recording must never take the run down
+                    self._worker.failure = f"{type(exc).__name__}: {exc}"
 
     def close(self, meta: Mapping[str, Any] | None = None) -> None:
         """Hand over the last ticks, wait for the thread, log the run's events from

@@ -495,6 +495,10 @@ class RerunSink:
             rec.log("events", rr.TextLog(text, level="INFO" if passed else "ERROR"))
         rec.reset_time()
 
+    def start_flush(self) -> None:
+        """Start writing out what was logged so far, without waiting for it."""
+        self.rec.flush(timeout_sec=0.0)
+
     def close(self) -> None:
         """Flush everything to the file and the viewer, and close them."""
         self.rec.flush()

@@ -310,6 +310,8 @@ def run_scenario(
                 bar.close()
             wall_s = time.perf_counter() - started
             writer.close()
+            if recorder is not None:
+                recorder.loop_ended()
             meta["counts"] = _counts(driver, controller, rows)
             if "realtime" in meta:  # what the waits cost and how late the sleeps woke
                 meta["counts"]["waits"] = clock.wait_stats().to_dict()

@@ -50,6 +50,9 @@ class _FaultAtTick:
     def stopped(self, reason: str, message: str) -> None:
         pass
 
+    def loop_ended(self) -> None:
+        pass
+
 
 def _run_with_fault(uri: str, fault: Callable[[], None], tmp_path: Path) -> RunResult:
     scenario, path = load_scenario(
