@@ -21,9 +21,13 @@ is printed before and after: the machine is shared, and a busy one moves both ar
     .venv/bin/python benchmarks/bench_record_cost.py [--pairs N] [--duration-s S]
 
 ``--realtime`` instead runs ``paper-static`` in real time at 50 Hz on the sim driver
-(analytic, ``--duration-s`` each, default 15 s), in interleaved pairs, and compares
-the loop's p99 |period error| with and without the recording. Target (issue 19):
-with ``--record`` within 1.2 x of without (medians over the pairs); exits 1 when not.
+(analytic, ``--duration-s`` each, default 15 s), in interleaved pairs (which arm goes
+first alternates), and compares the loop's p99 |period error| with and without the
+recording: each run's, their medians per arm, and the p99 of each arm's ticks pooled
+over its runs. A run's p99 rests on its few worst ticks (6 of 600 at 12 s), so single
+runs here scatter by 10 x either way; the pooled p99 rests on ``pairs`` times as many.
+Target (issue 19): with ``--record`` within 1.2 x of without, by the pooled p99;
+exits 1 when not.
 
     .venv/bin/python benchmarks/bench_record_cost.py --realtime [--pairs N] [--duration-s S]
 """
@@ -39,6 +43,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from hil_bench.runner import run_scenario
 from hil_bench.runner.recording import RecordingScene, TickRecorder, require_rerun
 from hil_bench.scenarios import load_scenario
@@ -47,15 +54,22 @@ TARGET_SLOWDOWN = 0.25
 
 
 class _TimedRecorder(TickRecorder):
-    """A recorder that times its ``open`` (the stream, the blueprint, the static scene), s."""
+    """A recorder that times its ``open`` (the stream, the blueprint, the static scene)
+    and its ``loop_ended`` (the last ticks recorded, the flush started), s."""
 
     open_s = 0.0
+    ended_s = 0.0
 
     def open(self, run_dir: Path, *, lockstep: bool = False) -> dict[str, Any]:
         started = time.perf_counter()
         info = super().open(run_dir, lockstep=lockstep)
         self.open_s = time.perf_counter() - started
         return info
+
+    def loop_ended(self) -> None:
+        started = time.perf_counter()
+        super().loop_ended()
+        self.ended_s = time.perf_counter() - started
 
 
 LOCKSTEP_DURATION_S = 12.0
@@ -64,9 +78,9 @@ LOCKSTEP_DURATION_S = 12.0
 
 def _run(
     out: Path, record: bool, duration_s: float = LOCKSTEP_DURATION_S
-) -> tuple[float, float, float, int, float, float]:
-    """(loop wall s, whole run wall s, whole run CPU s, ticks, recorder open s, close s)
-    of one ``duration_s`` s lockstep run in ``out``."""
+) -> tuple[float, float, float, int, float, float, float]:
+    """(loop wall s, whole run wall s, whole run CPU s, ticks, recorder open s, its loop
+    end s, its close s) of one ``duration_s`` s lockstep run in ``out``."""
     overrides = ["run.mode=analytic", 'run.time_mode="lockstep"', f"run.duration_s={duration_s}"]
     scenario, path = load_scenario("paper-static", overrides)
     started, cpu_started = time.perf_counter(), time.process_time()
@@ -83,12 +97,12 @@ def _run(
     whole_s, cpu_s = ended - started, time.process_time() - cpu_started
     ticks = result.loop.ticks if result.loop is not None else 0
     open_s = recorder.open_s if recorder is not None else 0.0
-    return result.wall_s, whole_s, cpu_s, ticks, open_s, ended - close_started
+    ended_s = recorder.ended_s if recorder is not None else 0.0
+    return result.wall_s, whole_s, cpu_s, ticks, open_s, ended_s, ended - close_started
 
 
-def _realtime_p99_us(out: Path, record: bool, duration_s: float) -> float:
-    """p99 |period error| of one real-time run in ``out``, us."""
-    import numpy as np
+def _realtime_errors_us(out: Path, record: bool, duration_s: float) -> npt.NDArray[Any]:
+    """|period error| of every tick of one real-time run in ``out``, us."""
 
     from hil_bench.telemetry import read_run_log
 
@@ -103,31 +117,37 @@ def _realtime_p99_us(out: Path, record: bool, duration_s: float) -> float:
         if recorder.failure is not None:
             raise SystemExit(f"the recording failed: {recorder.failure}")
     errors = np.abs(np.asarray(read_run_log(result.log_path)["period_error_s"], dtype=float))
-    return float(np.nanpercentile(errors, 99)) * 1e6
+    finite: npt.NDArray[Any] = errors[np.isfinite(errors)] * 1e6
+    if not finite.size:
+        raise SystemExit(f"the run in {out} logged no period error")
+    return finite
 
 
 def realtime(pairs: int, duration_s: float) -> None:
     """The real-time comparison (see the module docstring)."""
     print(f"load average before: {_load()}")
-    arms: dict[bool, list[float]] = {False: [], True: []}
+    arms: dict[bool, list[npt.NDArray[Any]]] = {False: [], True: []}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(pairs):
-            for record in (False, True):
+            for record in (False, True) if k % 2 == 0 else (True, False):
                 arms[record].append(
-                    _realtime_p99_us(Path(tmp) / f"{k}-{record}", record, duration_s)
+                    _realtime_errors_us(Path(tmp) / f"{k}-{record}", record, duration_s)
                 )
     print(f"load average after:  {_load()}")
-    bare, recorded = statistics.median(arms[False]), statistics.median(arms[True])
-    ratio = recorded / bare
+    runs = {arm: [float(np.percentile(e, 99)) for e in errors] for arm, errors in arms.items()}
+    pooled = {arm: float(np.percentile(np.concatenate(e), 99)) for arm, e in arms.items()}
+    bare, recorded = statistics.median(runs[False]), statistics.median(runs[True])
+    ratio = pooled[True] / pooled[False]
     print(
         f"paper-static, sim, real time at 50 Hz, analytic, {duration_s:g} s a run, {pairs} "
         f"interleaved pairs: p99 |period error| without "
-        f"{', '.join(f'{v:.0f}' for v in arms[False])} us, with --record "
-        f"{', '.join(f'{v:.0f}' for v in arms[True])} us; medians {bare:.0f} and "
-        f"{recorded:.0f} us: with / without {ratio:.2f}"
+        f"{', '.join(f'{v:.0f}' for v in runs[False])} us, with --record "
+        f"{', '.join(f'{v:.0f}' for v in runs[True])} us; medians {bare:.0f} and "
+        f"{recorded:.0f} us ({recorded / bare:.2f} x); the ticks pooled per arm: "
+        f"{pooled[False]:.0f} and {pooled[True]:.0f} us: with / without {ratio:.2f}"
     )
     ok = ratio <= 1.2
-    print(f"{'within' if ok else 'OVER'} the target of 1.2 x")
+    print(f"{'within' if ok else 'OVER'} the target of 1.2 x (pooled p99)")
     sys.exit(0 if ok else 1)
 
 
@@ -152,7 +172,7 @@ def main() -> None:
     tables: dict[str, dict[bool, list[float]]] = {
         name: {False: [], True: []} for name in ("loop", "whole run", "whole CPU")
     }
-    opens, closes = [], []
+    opens, ends, closes = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         ticks = _run(Path(tmp) / "warm-up", True, duration_s)[3]
         for k in range(args.pairs):
@@ -162,7 +182,8 @@ def main() -> None:
                     table[record].append(value)
                 if record:
                     opens.append(measured[4])
-                    closes.append(measured[5])
+                    ends.append(measured[5])
+                    closes.append(measured[6])
         rrd_bytes = (Path(tmp) / "0-True" / "run.rrd").stat().st_size
     print(f"load average after:  {_load()}")
     print(
@@ -180,8 +201,9 @@ def main() -> None:
         )
     print(
         f"  of the whole run's difference: the recorder's open (stream, blueprint, scene) "
-        f"{statistics.median(opens) * 1e3:.1f} ms, its close (the last batch, the flush) "
-        f"{statistics.median(closes) * 1e3:.1f} ms"
+        f"{statistics.median(opens) * 1e3:.1f} ms, the loop's end (the last batch "
+        f"recorded, the flush started) {statistics.median(ends) * 1e3:.1f} ms, its close (the "
+        f"events, the rest of the flush) {statistics.median(closes) * 1e3:.1f} ms"
     )
     ok = slowdowns["loop"] <= TARGET_SLOWDOWN
     print(

@@ -6,10 +6,12 @@ shares one):
 
 * ``serial``: ``run_point`` for each point, one after another, after one warm-up point
   (the floor a sweep's machinery is measured against);
-* ``2 processes``: the floor of any 2-worker speed-up on this machine: two fresh
-  processes, each running half the points as ``serial`` does, released together once
-  both have run their warm-up point (their time is the later one's); two independent
-  processes on two cores already run each point slower than one alone;
+* ``2 processes``: the floor, two workers with no executor at all: two fresh
+  processes, each running half the points (every other one) as ``serial`` does,
+  released together once both have run their warm-up point (their time is the later
+  one's). A reference rather than a bound: its halves are fixed where a pool balances
+  its points as they go, and it has no start-up; two independent processes on two
+  cores already run each point slower than one alone;
 * ``local:1`` and ``local:2``: ``run_sweep`` on a process pool, whose start counts;
 * ``dask-local:2``: ``run_sweep`` on ``--executor dask-local:2`` (started outside the
   timing, as a long-lived cluster would be; its start-up, which includes each worker's
@@ -143,24 +145,30 @@ def _half(points: int, out: Path, half: int) -> subprocess.Popen[str]:
 
 
 def _two_processes(points: int, out: Path) -> dict[str, float]:
-    """The floor: two halves in two fresh processes, released together; the later one's time."""
+    """The floor: two halves in two fresh processes, released together; the later one's
+    time. A half that fails stops the other (none is left waiting for its go)."""
     halves = [_half(points, out, k) for k in (0, 1)]
     walls = []
     try:
         for half in halves:
             assert half.stdout is not None
             if half.stdout.readline().strip() != "ready":
-                raise RuntimeError("a floor process did not get ready")
+                raise SystemExit(f"a floor process did not get ready (exit {half.wait()})")
         for half in halves:
             assert half.stdin is not None
             half.stdin.write("go\n")
-            half.stdin.flush()
+            half.stdin.close()
         for half in halves:
             assert half.stdout is not None
-            walls.append(json.loads(half.stdout.read().strip().splitlines()[-1])["wall_s"])
+            lines = half.stdout.read().strip().splitlines()
+            if half.wait() != 0 or not lines:
+                raise SystemExit(f"a floor process failed (exit {half.returncode})")
+            walls.append(json.loads(lines[-1])["wall_s"])
     finally:
         for half in halves:
-            half.wait(timeout=600)
+            if half.poll() is None:
+                half.kill()
+            half.wait()
     return {"wall_s": max(walls)}
 
 

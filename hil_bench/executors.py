@@ -50,7 +50,7 @@ _RUN_MODULES = ("hil_bench.runner", "hil_bench.telemetry.timing_report")
 #: with its monitors woken less often (the event loop's health tick every 1 s, not
 #: 20 ms; the memory monitor every 1 s, not 100 ms; the system monitor every 5 s, not
 #: 0.5 s): each wake-up takes the GIL from the task or a core from the workers, and
-#: the three together cost about 6 % of a 2-worker sweep's time here
+#: the three together cost about 7 % of a 2-worker sweep's time here
 #: (docs/scaling.md); remote workers are started with the same settings
 DASK_QUIET_CONFIG = {
     "distributed.worker.profile.enabled": False,

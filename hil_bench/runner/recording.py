@@ -20,6 +20,7 @@ without importing it, so a run without a recording never loads it.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib.util
 import os
@@ -436,18 +437,18 @@ class TickRecorder:
         self._hand_over(time.monotonic())
 
     def loop_ended(self) -> None:
-        """The loop is done: a lockstep run hands its last ticks over now and starts the
-        recording's flush without waiting for it, so rerun writes the file while the
-        run's end (summary, verdicts, figures) runs; :meth:`close` then waits for less.
-        (A real-time run's last ticks are still on the thread's queue: its close
-        flushes.)"""
+        """The loop is done: a lockstep run records its last ticks now (on this thread,
+        as every lockstep batch) and starts rerun's flush without waiting for it, so
+        rerun writes the file while the run's end (summary, verdicts, figures) runs;
+        :meth:`close` then has less to do. A real-time run leaves its last ticks in
+        the pending batch for :meth:`close` to hand to its thread (the loop's thread
+        stays free of the recording's work)."""
         if isinstance(self._worker, InlineBatches):
             self._hand_over(time.monotonic())
             if self._sink is not None and self._worker.failure is None:
-                try:
+                # (a flush that cannot start fails again at the close, which says why)
+                with contextlib.suppress(Exception):
                     self._sink.start_flush()
-                except Exception as exc:  # a recording must never take the run down
-                    self._worker.failure = f"{type(exc).__name__}: {exc}"
 
     def close(self, meta: Mapping[str, Any] | None = None) -> None:
         """Hand over the last ticks, wait for the thread, log the run's events from

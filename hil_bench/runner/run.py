@@ -310,8 +310,6 @@ def run_scenario(
                 bar.close()
             wall_s = time.perf_counter() - started
             writer.close()
-            if recorder is not None:
-                recorder.loop_ended()
             meta["counts"] = _counts(driver, controller, rows)
             if "realtime" in meta:  # what the waits cost and how late the sleeps woke
                 meta["counts"]["waits"] = clock.wait_stats().to_dict()
@@ -324,7 +322,11 @@ def run_scenario(
             columns = None
             if kept is not None and kept.intact and len(kept) == writer.rows_written:
                 columns = kept.columns()
-            result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures, columns)
+            try:  # (the recording's last ticks and its flush start; the run's end runs anyway)
+                if recorder is not None:
+                    recorder.loop_ended()
+            finally:
+                result = finish_run(out, log_path, scenario, meta, reason, wall_s, figures, columns)
             result.loop = loop_result
             result.stop = stop
             result.counts = meta["counts"]
