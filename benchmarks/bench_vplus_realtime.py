@@ -14,7 +14,7 @@ medians per server, and the normal server's own spread (its max - min), which is
 the scale any difference is read against. It exits 1 unless the medians of the
 tail RMS error are within 0.5 px and the median settling samples within one sample.
 
-    .venv/bin/python benchmarks/bench_vplus_realtime.py [--pairs 5] [--duration-s 12]
+    .venv/bin/python benchmarks/bench_vplus_realtime.py [--pairs 9] [--duration-s 12] [--hold-ms MS]
 
 Not a test: real time on a shared machine. The lockstep comparison is a test
 (``tests/drivers/socket/test_vplus_runs.py``).
@@ -40,9 +40,13 @@ TARGET_PX = 0.5
 TARGET_SAMPLES = 1
 
 
-def _run(arm: str, duration_s: float, out: Path) -> dict[str, float]:
+def _run(arm: str, duration_s: float, out: Path, hold_ms: float | None) -> dict[str, float]:
     """One real-time run against a fresh plant server of ``arm``."""
-    dialect = ("--robot-dialect", "vplus") if arm == "vplus" else ()
+    dialect: tuple[str, ...] = ()
+    if arm == "vplus":
+        dialect = ("--robot-dialect", "vplus")
+        if hold_ms is not None:
+            dialect += ("--vplus-hold-ms", f"{hold_ms:g}")
     with socket_plant("--watchdog-ms", "100", "--scenario", "paper-static", *dialect) as uri:
         overrides = [
             'run.time_mode="realtime"',
@@ -71,8 +75,11 @@ def _load() -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--pairs", type=int, default=5)
+    parser.add_argument("--pairs", type=int, default=9)
     parser.add_argument("--duration-s", type=float, default=12.0)
+    parser.add_argument(
+        "--hold-ms", type=float, help="the dialect's --vplus-hold-ms (default: the dialect's)"
+    )
     args = parser.parse_args()
     load_before = _load()
     runs: dict[str, list[dict[str, float]]] = {arm: [] for arm in ARMS}
@@ -83,7 +90,7 @@ def main() -> None:
         for k in range(args.pairs):
             order = ARMS if k % 2 == 0 else ARMS[::-1]
             for arm in order:
-                m = _run(arm, args.duration_s, Path(tmp) / f"{k}-{arm}")
+                m = _run(arm, args.duration_s, Path(tmp) / f"{k}-{arm}", args.hold_ms)
                 runs[arm].append(m)
                 print(f"{k:4d} {arm:7s} {m['final_px']:9.2f}  {m['tail_rms_px']:11.3f}  "
                       f"{m['settle']:10.0f}  {m['stale']:5.0f}  {m['lost']:4.0f}")  # fmt: skip

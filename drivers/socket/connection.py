@@ -110,14 +110,36 @@ class Connection:
                     self.sock.sendall(data)
                 else:
                     push = isinstance(message, State) and message.re == -1
-                    for k, piece in enumerate(self._fragments.pieces(data, push=push)):
-                        if k:
-                            time.sleep(FRAGMENT_PAUSE_S)  # the peer reads half a line
-                        self.sock.sendall(piece)
+                    pieces = self._fragments.pieces(data, push=push)
+                    if not pieces:  # held: sent with the next line, or alone in hold_s
+                        self._release_later(self._fragments.held)
+                    self._send_pieces(pieces)
         except OSError:
             self.kill()
             return False
         return True
+
+    def _send_pieces(self, pieces: list[bytes]) -> None:
+        """Send a line's pieces, pausing between them (the send lock held)."""
+        for k, piece in enumerate(pieces):
+            if k:
+                time.sleep(FRAGMENT_PAUSE_S)  # the peer reads half a line
+            self.sock.sendall(piece)
+
+    def _release_later(self, hold: int) -> None:
+        assert self.dialect is not None
+        timer = threading.Timer(self.dialect.hold_s, self._release, args=(hold,))
+        timer.daemon = True
+        timer.start()
+
+    def _release(self, hold: int) -> None:
+        """Send push hold number ``hold`` alone if no line has taken it along."""
+        assert self._fragments is not None
+        try:
+            with self._lock:
+                self._send_pieces(self._fragments.release(hold))
+        except OSError:
+            self.kill()
 
     def kill(self) -> None:
         """Shut the socket down; the connection thread then sees EOF and closes the session."""

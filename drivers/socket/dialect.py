@@ -15,9 +15,13 @@ the server sends and how it reads:
 * **CR LF** ends every line (V+ ``WRITE`` ends a record so).
 * **Fragments and coalescing.** Each line goes to TCP in 2 or 3 pieces cut at seeded
   random points, a pause of :data:`FRAGMENT_PAUSE_S` between them, so the controller
-  reads half lines; now and then a pushed STATE is held back and sent with the next
-  line (never twice in a row: a push is at most one message late), so it reads several
-  lines in one segment.
+  reads half lines; now and then a pushed STATE is held back, as a TCP stack holds a
+  small write back (Nagle), and sent with the next line if one comes within
+  ``hold_s`` (the controller then reads several lines in one segment), else alone
+  once ``hold_s`` has passed (never two held at once: a push is at most ``hold_s``
+  late). The default :data:`HOLD_S`, 2 ms, is a segment waiting for the one before
+  it to be acknowledged on a cell's LAN; a robot whose stack also delays its ACKs
+  holds writes for up to 40 ms or more, which ``--vplus-hold-ms`` models.
 * **Requests as one V+ string.** A request longer than
   :data:`~drivers.socket.tokens.MAX_REQUEST_BYTES` (128) bytes with its newline is
   refused ``oversized``.
@@ -45,7 +49,9 @@ from .tokens import MAX_REQUEST_BYTES, MAX_SEQ, NONFINITE, MessageError
 __all__ = [
     "FRAGMENT_PAUSE_S",
     "HOLD_PROBABILITY",
+    "HOLD_S",
     "MAX_DECIMALS",
+    "MAX_HOLD_S",
     "Fragmenter",
     "VplusDialect",
     "real",
@@ -57,7 +63,12 @@ magnitude from 1e-5 up keeps all of them)."""
 FRAGMENT_PAUSE_S = 1e-4
 """Pause between the pieces of one line, s: the controller wakes between them."""
 HOLD_PROBABILITY = 0.2
-"""Chance that a pushed STATE is held back and sent with the next line."""
+"""Chance that a pushed STATE is held back (sent with the next line, or alone after
+:data:`HOLD_S`)."""
+HOLD_S = 2e-3
+"""Longest a held push waits for the next line, s."""
+MAX_HOLD_S = 1.0
+"""Longest hold a dialect accepts, s (a push held longer is a lost link, not a slow one)."""
 
 _M = TypeVar("_M", bound=Message)
 
@@ -100,23 +111,30 @@ class VplusDialect:
         seq_start: the server's first message seq on each connection (0 .. 16,777,215;
             16777000 crosses the wrap within a few hundred messages).
         seed: seeds each connection's cut points and holds (with its connection number).
+        hold_s: longest a held push waits for the next line, s (0 .. :data:`MAX_HOLD_S`).
     """
 
     seq_start: int = 0
     seed: int = 0
+    hold_s: float = HOLD_S
     #: longest request read, newline included, bytes (one V+ string)
     max_request_bytes: int = MAX_REQUEST_BYTES
 
     def __post_init__(self) -> None:
         if not 0 <= self.seq_start <= MAX_SEQ:
             raise ConfigError(f"vplus seq_start = {self.seq_start}: must be in 0..{MAX_SEQ}")
+        if not 0.0 <= self.hold_s <= MAX_HOLD_S:  # (NaN fails too)
+            raise ConfigError(
+                f"vplus hold = {self.hold_s * 1e3:g} ms: must be in 0..{MAX_HOLD_S * 1e3:g} ms"
+            )
 
     @property
     def description(self) -> str:
         """One line for the user."""
         return (
-            f"robot dialect vplus: float32 numbers, CR LF, lines in fragments, requests "
-            f"of at most {self.max_request_bytes} bytes, seqs from {self.seq_start} modulo 2^24"
+            f"robot dialect vplus: float32 numbers, CR LF, lines in fragments, pushes held "
+            f"up to {self.hold_s * 1e3:g} ms, requests of at most {self.max_request_bytes} "
+            f"bytes, seqs from {self.seq_start} modulo 2^24"
         )
 
     def encode(self, message: Message) -> bytes:
@@ -142,18 +160,32 @@ class Fragmenter:
         self._rng = rng
         self.hold_probability = hold_probability
         self._held = b""
-        #: pushes held back and sent with the next line
+        #: pushes held back (sent with the next line, or alone by :meth:`release`)
         self.held = 0
+        #: held pushes that no line came for in time, sent alone
+        self.released = 0
 
     def pieces(self, data: bytes, *, push: bool) -> list[bytes]:
         """The pieces to send now for the line ``data`` (after a held one, if any); none
-        when ``data`` is a ``push`` held back for the next line."""
+        when ``data`` is a ``push`` held back (then :attr:`held` counts it: pass that
+        count to :meth:`release` once the hold's time is up)."""
         held, self._held = self._held, b""
         if push and not held and self._rng.random() < self.hold_probability:
             self._held = data
             self.held += 1
             return []
-        data = held + data
+        return self._cut(held + data)
+
+    def release(self, hold: int) -> list[bytes]:
+        """The pieces of hold number ``hold`` (:attr:`held` when it was held) if it is
+        still held, to be sent alone; none if a line has taken it along already."""
+        if not self._held or hold != self.held:
+            return []
+        data, self._held = self._held, b""
+        self.released += 1
+        return self._cut(data)
+
+    def _cut(self, data: bytes) -> list[bytes]:
         cuts = min(self._rng.randint(1, 2), len(data) - 1)
         points = sorted(self._rng.sample(range(1, len(data)), cuts))
         bounds = [0, *points, len(data)]

@@ -43,8 +43,11 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     vplus = args.robot_dialect == "vplus"
     if vplus and args.transport != "socket":
         raise ConfigError("--robot-dialect vplus needs --transport socket")
-    if not vplus and (args.vplus_seq_start is not None or args.vplus_seed is not None):
-        raise ConfigError("--vplus-seq-start and --vplus-seed need --robot-dialect vplus")
+    given = (args.vplus_seq_start, args.vplus_seed, args.vplus_hold_ms)
+    if not vplus and any(option is not None for option in given):
+        raise ConfigError(
+            "--vplus-seq-start, --vplus-seed and --vplus-hold-ms need --robot-dialect vplus"
+        )
     scenario, path = load_scenario(args.scenario, list(args.set))
     service = service_config_from_scenario(
         scenario,
@@ -81,11 +84,15 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     try:
         if args.transport == "socket":
             from drivers.socket.auth import load_token
-            from drivers.socket.dialect import VplusDialect
+            from drivers.socket.dialect import HOLD_S, VplusDialect
             from drivers.socket.server import serve_socket
 
             dialect = (
-                VplusDialect(seq_start=args.vplus_seq_start or 0, seed=args.vplus_seed or 0)
+                VplusDialect(
+                    seq_start=args.vplus_seq_start or 0,
+                    seed=args.vplus_seed or 0,
+                    hold_s=HOLD_S if args.vplus_hold_ms is None else args.vplus_hold_ms / 1e3,
+                )
                 if vplus
                 else None
             )
@@ -209,6 +216,13 @@ def add_plant(sub: Subcommands) -> None:
         "--vplus-seed",
         type=int,
         help="vplus: seeds where lines are cut and which pushes are held back (default 0)",
+    )
+    plant.add_argument(
+        "--vplus-hold-ms",
+        type=float,
+        help="vplus: longest a held-back push waits for the next line before it is sent "
+        "alone, 0..1000 ms (default 2: a LAN's Nagle wait; 40 or more: a robot whose TCP "
+        "stack also delays its ACKs)",
     )
     plant.add_argument(
         "--servo-rate-hz",

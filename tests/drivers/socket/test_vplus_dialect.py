@@ -86,6 +86,46 @@ def test_the_fragmenter_cuts_lines_in_two_or_three_and_holds_a_push_at_most_one_
     assert 30 < fragmenter.held < 80  # about a fifth of the 266 pushes
 
 
+def test_a_held_push_is_released_alone_unless_a_line_took_it_along() -> None:
+    fragmenter = Fragmenter(random.Random(3), hold_probability=1.0)
+    first, second, ack = b"STATE 1 0.1 -1\r\n", b"STATE 2 0.2 -1\r\n", b"ACK 3 0.2 9\r\n"
+    assert fragmenter.pieces(first, push=True) == []
+    assert b"".join(fragmenter.release(fragmenter.held)) == first  # no line came: alone
+    assert fragmenter.release(1) == []  # (once)
+    assert fragmenter.pieces(second, push=True) == []
+    assert b"".join(fragmenter.pieces(ack, push=False)) == second + ack  # taken along
+    assert fragmenter.release(2) == []  # the timer of a hold already sent does nothing
+    assert (fragmenter.held, fragmenter.released) == (2, 1)
+
+
+def test_a_held_push_reaches_the_peer_alone_once_its_hold_is_up() -> None:
+    import socket
+
+    from drivers.socket.connection import Connection
+
+    server_end, client_end = socket.socketpair()
+    conn = Connection(server_end, "peer", dialect=VplusDialect(hold_s=0.0))
+    assert conn._fragments is not None
+    conn._fragments.hold_probability = 1.0  # hold every push
+    try:
+        assert conn.send(_state())
+        client_end.settimeout(5.0)
+        data = b""
+        while not data.endswith(b"\r\n"):
+            data += client_end.recv(4096)
+        assert data.startswith(b"STATE 0 ")
+        assert conn._fragments.released == 1
+    finally:
+        client_end.close()
+        server_end.close()
+
+
+@pytest.mark.parametrize("hold_ms", [-1.0, 1001.0, float("nan")])
+def test_a_hold_outside_0_to_1000_ms_is_one_clear_error(hold_ms: float) -> None:
+    with pytest.raises(ConfigError, match=r"vplus hold = .* ms: must be in 0\.\.1000 ms"):
+        VplusDialect(hold_s=hold_ms / 1e3)
+
+
 def test_a_seeded_fragmenter_cuts_the_same_pieces_on_every_run() -> None:
     lines = [f"ACK {k} 0.5 {k}\r\n".encode() for k in range(50)]
 
@@ -165,7 +205,9 @@ def test_the_server_accepts_requests_ending_in_crlf(dialect: VplusDialect | None
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--vplus-seq-start", "5"], "--vplus-seq-start and --vplus-seed need --robot-dialect"),
+        (["--vplus-seq-start", "5"], "--vplus-hold-ms need --robot-dialect vplus"),
+        (["--vplus-hold-ms", "5"], "--vplus-hold-ms need --robot-dialect vplus"),
+        (["--robot-dialect", "vplus", "--vplus-hold-ms", "-1"], "must be in 0..1000 ms"),
         (["--robot-dialect", "vplus", "--transport", "can"], "vplus needs --transport socket"),
     ],
 )
