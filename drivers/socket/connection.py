@@ -102,6 +102,7 @@ class Connection:
         # that cannot be encoded raises here and takes no number
         bare = message if message.seq == 0 else dataclasses.replace(message, seq=0)
         line = p.encode(bare) if self.dialect is None else self.dialect.encode(bare)
+        hold: int | None = None  # a push held back: its release is timed after the lock
         try:
             with self._lock:
                 data = p.numbered(line, self._sent % p.SEQ_MODULUS)
@@ -111,12 +112,14 @@ class Connection:
                 else:
                     push = isinstance(message, State) and message.re == -1
                     pieces = self._fragments.pieces(data, push=push)
-                    if not pieces:  # held: sent with the next line, or alone in hold_s
-                        self._release_later(self._fragments.held)
+                    if not pieces:  # held: sent with the next line, or alone after hold_s
+                        hold = self._fragments.held
                     self._send_pieces(pieces)
         except OSError:
             self.kill()
             return False
+        if hold is not None:
+            self._release_later(hold)
         return True
 
     def _send_pieces(self, pieces: list[bytes]) -> None:

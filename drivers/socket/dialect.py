@@ -17,11 +17,17 @@ the server sends and how it reads:
   random points, a pause of :data:`FRAGMENT_PAUSE_S` between them, so the controller
   reads half lines; now and then a pushed STATE is held back, as a TCP stack holds a
   small write back (Nagle), and sent with the next line if one comes within
-  ``hold_s`` (the controller then reads several lines in one segment), else alone
-  once ``hold_s`` has passed (never two held at once: a push is at most ``hold_s``
-  late). The default :data:`HOLD_S`, 2 ms, is a segment waiting for the one before
-  it to be acknowledged on a cell's LAN; a robot whose stack also delays its ACKs
-  holds writes for up to 40 ms or more, which ``--vplus-hold-ms`` models.
+  ``hold_s`` (the controller then reads several lines in one segment), else alone by
+  a timer about ``hold_s`` later (never two held at once; the timer's thread must
+  still be scheduled, so a busy machine delays it further). The default
+  :data:`HOLD_S`, 2 ms, is a segment waiting for the one before it to be
+  acknowledged on a cell's LAN: at a 16 ms servo cycle the next line seldom comes so
+  soon, so most held pushes go alone and few reads hold several lines (the link's
+  tests feed coalesced lines directly). A robot whose stack also delays its ACKs
+  holds small writes for 40 ms or more, which ``--vplus-hold-ms 40`` models, and
+  then most held pushes go with the next line. The cut points and holds are drawn
+  from a seeded generator in the order lines are sent, so in real time, where a
+  timer or a line may take a held push first, the pieces differ between runs.
 * **Requests as one V+ string.** A request longer than
   :data:`~drivers.socket.tokens.MAX_REQUEST_BYTES` (128) bytes with its newline is
   refused ``oversized``.
@@ -152,7 +158,8 @@ class Fragmenter:
     """Cuts one connection's outgoing lines into pieces and sometimes holds a push back.
 
     Args:
-        rng: the cut points and holds (seeded: the same pieces on every run).
+        rng: the cut points and holds (seeded: the same pieces for the same sequence of
+            lines, holds and releases).
         hold_probability: chance that a push is held back for the next line.
     """
 

@@ -26,6 +26,19 @@ def _seq_start(text: str) -> int:
     return value
 
 
+def _hold_ms(text: str) -> float:
+    """``--vplus-hold-ms``: a number of ms in 0..1000 (refused before anything starts)."""
+    from drivers.socket.dialect import MAX_HOLD_S
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0.0 <= value <= MAX_HOLD_S * 1e3:  # (NaN fails too)
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of ms in 0..1000")
+    return value
+
+
 def _cmd_plant(args: argparse.Namespace) -> int:
     import signal
     import sys
@@ -215,11 +228,12 @@ def add_plant(sub: Subcommands) -> None:
     plant.add_argument(
         "--vplus-seed",
         type=int,
-        help="vplus: seeds where lines are cut and which pushes are held back (default 0)",
+        help="vplus: seeds where lines are cut and which pushes are held back (default 0; "
+        "in real time the pieces also depend on timing)",
     )
     plant.add_argument(
         "--vplus-hold-ms",
-        type=float,
+        type=_hold_ms,
         help="vplus: longest a held-back push waits for the next line before it is sent "
         "alone, 0..1000 ms (default 2: a LAN's Nagle wait; 40 or more: a robot whose TCP "
         "stack also delays its ACKs)",

@@ -207,7 +207,6 @@ def test_the_server_accepts_requests_ending_in_crlf(dialect: VplusDialect | None
     [
         (["--vplus-seq-start", "5"], "--vplus-hold-ms need --robot-dialect vplus"),
         (["--vplus-hold-ms", "5"], "--vplus-hold-ms need --robot-dialect vplus"),
-        (["--robot-dialect", "vplus", "--vplus-hold-ms", "-1"], "must be in 0..1000 ms"),
         (["--robot-dialect", "vplus", "--transport", "can"], "vplus needs --transport socket"),
     ],
 )
@@ -219,6 +218,19 @@ def test_a_vplus_option_out_of_place_is_one_error_line_and_exit_2(
     assert err.count("\n") == 1
     assert err.startswith("hil-bench: error: ")
     assert message in err
+
+
+@pytest.mark.parametrize("value", ["-1", "1000.5", "nan", "inf", "soon"])
+def test_a_bad_vplus_hold_is_a_usage_error_before_anything_starts(
+    value: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["plant", "--robot-dialect", "vplus", "--vplus-hold-ms", value])
+    assert exit_info.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == ""  # (no banner: nothing was built)
+    last = err.strip().splitlines()[-1]
+    assert last.endswith(f"argument --vplus-hold-ms: {value!r} is not a number of ms in 0..1000")
 
 
 @pytest.mark.parametrize("value", ["16777216", "-1", "near"])
