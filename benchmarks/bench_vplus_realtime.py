@@ -12,7 +12,8 @@ tail RMS error (the last ``run.tail_s``, 2 s: 100 samples, so the image noise
 averages out), the settling sample, stale observations and lost commands; then the
 medians per server, and the normal server's own spread (its max - min), which is
 the scale any difference is read against. It exits 1 unless the medians of the
-tail RMS error are within 0.5 px and the median settling samples within one sample.
+tail RMS error are within 0.5 px and the median settling samples within one sample,
+and when any run failed (its end and why are printed) or never settled.
 
     .venv/bin/python benchmarks/bench_vplus_realtime.py [--pairs 9] [--duration-s 12] [--hold-ms MS]
 
@@ -58,7 +59,11 @@ def _run(arm: str, duration_s: float, out: Path, hold_ms: float | None) -> dict[
         result = run_scenario(scenario, out, base_dir=path.parent, figures=False)
     summary = result.summary
     settle = summary.samples_to_settle
+    if result.exit_code != 0:  # (a run that did not do its job says why, and the script fails)
+        why = result.stop.message if result.stop is not None else result.reason
+        print(f"     {arm} run ended {result.reason} (exit {result.exit_code}): {why}")
     return {
+        "exit": float(result.exit_code),
         "final_px": float("nan") if summary.final_error_px is None else summary.final_error_px,
         "tail_rms_px": float("nan")
         if summary.rms_error_tail_px is None
@@ -94,9 +99,10 @@ def main() -> None:
                 runs[arm].append(m)
                 print(f"{k:4d} {arm:7s} {m['final_px']:9.2f}  {m['tail_rms_px']:11.3f}  "
                       f"{m['settle']:10.0f}  {m['stale']:5.0f}  {m['lost']:4.0f}")  # fmt: skip
+    failed = {arm: sum(r["exit"] != 0 for r in runs[arm]) for arm in ARMS}
     unsettled = {arm: sum(math.isnan(r["settle"]) for r in runs[arm]) for arm in ARMS}
-    if any(unsettled.values()):  # (a median over NaN has no meaning: say so, and fail)
-        print(f"runs that never settled: {unsettled}")
+    if any(failed.values()) or any(unsettled.values()):  # (no median over those: fail)
+        print(f"runs that failed: {failed}; runs that never settled: {unsettled}")
         sys.exit(1)
     medians = {
         arm: {key: statistics.median(r[key] for r in runs[arm]) for key in runs[arm][0]}
