@@ -35,7 +35,6 @@ exits 1 when not.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import tempfile
@@ -45,6 +44,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from _load import load_average
 
 from hil_bench.runner import run_scenario
 from hil_bench.runner.recording import RecordingScene, TickRecorder, require_rerun
@@ -125,7 +125,7 @@ def _realtime_errors_us(out: Path, record: bool, duration_s: float) -> npt.NDArr
 
 def realtime(pairs: int, duration_s: float) -> None:
     """The real-time comparison (see the module docstring)."""
-    print(f"load average before: {_load()}")
+    print(f"load average before: {load_average()}")
     arms: dict[bool, list[npt.NDArray[Any]]] = {False: [], True: []}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(pairs):
@@ -133,7 +133,7 @@ def realtime(pairs: int, duration_s: float) -> None:
                 arms[record].append(
                     _realtime_errors_us(Path(tmp) / f"{k}-{record}", record, duration_s)
                 )
-    print(f"load average after:  {_load()}")
+    print(f"load average after:  {load_average()}")
     runs = {arm: [float(np.percentile(e, 99)) for e in errors] for arm, errors in arms.items()}
     pooled = {arm: float(np.percentile(np.concatenate(e), 99)) for arm, e in arms.items()}
     bare, recorded = statistics.median(runs[False]), statistics.median(runs[True])
@@ -151,11 +151,6 @@ def realtime(pairs: int, duration_s: float) -> None:
     sys.exit(0 if ok else 1)
 
 
-def _load() -> str:
-    one, five, fifteen = os.getloadavg()
-    return f"{one:.2f} {five:.2f} {fifteen:.2f} (1, 5, 15 min; {os.cpu_count()} CPUs)"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=5, help="interleaved pairs of runs")
@@ -168,7 +163,7 @@ def main() -> None:
     if args.realtime:
         realtime(args.pairs, 15.0 if args.duration_s is None else args.duration_s)
     duration_s = LOCKSTEP_DURATION_S if args.duration_s is None else args.duration_s
-    print(f"load average before: {_load()}")
+    print(f"load average before: {load_average()}")
     tables: dict[str, dict[bool, list[float]]] = {
         name: {False: [], True: []} for name in ("loop", "whole run", "whole CPU")
     }
@@ -185,7 +180,7 @@ def main() -> None:
                     ends.append(measured[5])
                     closes.append(measured[6])
         rrd_bytes = (Path(tmp) / "0-True" / "run.rrd").stat().st_size
-    print(f"load average after:  {_load()}")
+    print(f"load average after:  {load_average()}")
     print(
         f"paper-static, sim, lockstep, analytic, {ticks} ticks ({duration_s:g} s simulated), "
         f"{args.pairs} interleaved pairs, medians; recording {rrd_bytes / 1e6:.2f} MB"

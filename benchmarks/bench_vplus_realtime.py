@@ -25,12 +25,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import statistics
 import sys
 import tempfile
 from pathlib import Path
 
+from _load import load_average
 from _servers import socket_plant
 
 from hil_bench.runner import run_scenario
@@ -74,10 +74,6 @@ def _run(arm: str, duration_s: float, out: Path, hold_ms: float | None) -> dict[
     }
 
 
-def _load() -> str:
-    return " ".join(f"{v:.2f}" for v in os.getloadavg())
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--pairs", type=int, default=9)
@@ -86,7 +82,7 @@ def main() -> None:
         "--hold-ms", type=float, help="the dialect's --vplus-hold-ms (default: the dialect's)"
     )
     args = parser.parse_args()
-    load_before = _load()
+    load_before = load_average()
     runs: dict[str, list[dict[str, float]]] = {arm: [] for arm in ARMS}
     print(f"paper-static, real time at 50 Hz, analytic, {args.duration_s:g} s a run, "
           f"{args.pairs} pairs")  # fmt: skip
@@ -126,8 +122,7 @@ def main() -> None:
     print(f"vplus - normal, medians: tail RMS {d_tail:.3f} px, final {d_final:.2f} px, "
           f"settling {d_settle:.0f} samples: {'within' if ok else 'NOT within'} "
           f"{TARGET_PX} px and {TARGET_SAMPLES} sample (tail RMS, settling)")  # fmt: skip
-    print(f"load average before: {load_before}; after: {_load()} (1, 5, 15 min; "
-          f"{os.cpu_count()} CPUs)")  # fmt: skip
+    print(f"load average before: {load_before}; after: {load_average()}")
     sys.exit(0 if ok else 1)
 
 

@@ -21,5 +21,5 @@ def test_the_benchmark_imports(path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     module = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, name, module)
     spec.loader.exec_module(module)  # runs its imports and definitions, not main()
-    if path.stem != "_servers":
+    if not path.stem.startswith("_"):  # (a helper module has no main)
         assert callable(getattr(module, "main", None))
