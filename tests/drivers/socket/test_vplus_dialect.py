@@ -220,25 +220,21 @@ def test_a_vplus_option_out_of_place_is_one_error_line_and_exit_2(
     assert message in err
 
 
-@pytest.mark.parametrize("value", ["-1", "1000.5", "nan", "inf", "soon"])
-def test_a_bad_vplus_hold_is_a_usage_error_before_anything_starts(
-    value: str, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize(
+    ("option", "value", "refusal"),
+    [
+        *(("--vplus-hold-ms", v, "is not a number of ms in 0..1000")
+          for v in ("-1", "1000.5", "nan", "inf", "soon")),
+        *(("--vplus-seq-start", v, "is not an integer in 0..16777215")
+          for v in ("16777216", "-1", "near")),
+    ],
+)  # fmt: skip
+def test_a_bad_vplus_value_is_a_usage_error_before_anything_starts(
+    option: str, value: str, refusal: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
     with pytest.raises(SystemExit) as exit_info:
-        main(["plant", "--robot-dialect", "vplus", "--vplus-hold-ms", value])
+        main(["plant", "--robot-dialect", "vplus", option, value])
     assert exit_info.value.code == 2
     out, err = capsys.readouterr()
     assert out == ""  # (no banner: nothing was built)
-    last = err.strip().splitlines()[-1]
-    assert last.endswith(f"argument --vplus-hold-ms: {value!r} is not a number of ms in 0..1000")
-
-
-@pytest.mark.parametrize("value", ["16777216", "-1", "near"])
-def test_a_bad_vplus_seq_start_is_a_usage_error(
-    value: str, capsys: pytest.CaptureFixture[str]
-) -> None:
-    with pytest.raises(SystemExit) as exit_info:
-        main(["plant", "--robot-dialect", "vplus", "--vplus-seq-start", value])
-    assert exit_info.value.code == 2
-    last = capsys.readouterr().err.strip().splitlines()[-1]
-    assert last.endswith(f"argument --vplus-seq-start: {value!r} is not an integer in 0..16777215")
+    assert err.strip().splitlines()[-1].endswith(f"argument {option}: {value!r} {refusal}")
