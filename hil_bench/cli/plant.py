@@ -27,15 +27,16 @@ def _seq_start(text: str) -> int:
 
 
 def _hold_ms(text: str) -> float:
-    """``--vplus-hold-ms``: a number of ms in 0..1000 (refused before anything starts)."""
-    from drivers.socket.dialect import MAX_HOLD_S
+    """``--vplus-hold-ms``: a hold the dialect accepts, ms (refused before anything starts)."""
+    from drivers.socket.dialect import MAX_HOLD_S, VplusDialect
 
     try:
         value = float(text)
-    except ValueError:
-        value = -1.0
-    if not 0.0 <= value <= MAX_HOLD_S * 1e3:  # (NaN fails too)
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of ms in 0..1000")
+        VplusDialect(hold_s=value / 1e3)  # (its range, checked in one place: a ConfigError)
+    except ValueError:  # (ConfigError is one)
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a number of ms in 0..{MAX_HOLD_S * 1e3:g}"
+        ) from None
     return value
 
 

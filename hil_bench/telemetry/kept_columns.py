@@ -90,7 +90,9 @@ class KeptColumns:
         constant = (bits == bits[0]).all(axis=0)  # (bit for bit: NaN, and the sign of 0)
         for k, stretches in enumerate(self._stretches):
             if not constant[k]:
-                stretches.append(cells[:, k].copy())
+                stretch = cells[:, k].copy()
+                stretch.setflags(write=False)  # (a one-stretch column is handed out as is)
+                stretches.append(stretch)
                 continue
             value = float(cells[0, k])
             last = stretches[-1] if stretches else None
@@ -131,7 +133,7 @@ class KeptColumns:
                 kept[name] = np.broadcast_to(np.float64(value), (n,))
                 continue
             if len(stretches) == 1 and not isinstance(stretches[0], tuple):
-                kept[name] = stretches[0]  # (joined by an earlier call)
+                kept[name] = stretches[0]  # (one pack's, or joined by an earlier call)
                 continue
             parts = [np.full(s[1], s[0]) if isinstance(s, tuple) else s for s in stretches]
             joined = np.concatenate(parts) if parts else np.empty(0)
