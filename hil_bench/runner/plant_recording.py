@@ -5,8 +5,9 @@
 transport's threads tell it each state report, each command accepted or refused and
 each session's open and close, and it only appends them to a list; every
 :data:`~hil_bench.runner.recording.BATCH_S` of wall time (or
-:data:`~hil_bench.runner.recording.BATCH_ROWS` reports) the list goes to one worker
-thread (:class:`~hil_bench.runner.recording.BatchThread`, as the run's recorder does),
+:data:`~hil_bench.runner.recording.BATCH_ROWS` reports) the list goes to a child
+process (:class:`~hil_bench.runner.work_process.WorkProcess`, as a real-time run's
+recording does: the servo cycle never waits for the GIL while a batch is converted),
 which sends it to rerun (:meth:`~hil_bench.runner.rerun_sink.RerunSink.send_plant`).
 
 Timelines: ``sample``, the plant's state reports counted over the server's life (0,
@@ -24,21 +25,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hil_bench.errors import ConfigError
-from hil_bench.runner.recording import (
-    BATCH_ROWS,
-    BATCH_S,
-    BatchThread,
-    RecordingScene,
-    require_rerun,
-)
+from hil_bench.runner.recording import BATCH_ROWS, BATCH_S, RecordingScene, require_rerun
+from hil_bench.runner.work_process import WorkProcess, WorkResult
 from hil_bench.server.sample import PlantSample
 from hil_bench.types import RobotStatus, Vector3
 
 if TYPE_CHECKING:
-    from hil_bench.runner.rerun_sink import RerunSink
     from hil_bench.server.core import SessionOptions
 
-__all__ = ["PlantBatch", "PlantRecorder"]
+__all__ = ["PlantBatch", "PlantRecorder", "PlantWork"]
 
 
 @dataclass
@@ -64,21 +59,52 @@ class PlantBatch:
     events: list[tuple[int, float, str, str]] = field(default_factory=list)
 
 
-class PlantRecorder:
-    """The plant server's recording, made on a thread; a :class:`PlantObserver`.
+class PlantWork:
+    """What the plant's recording does with its batches, in the child process.
 
     Args:
         scene: the plant's static scene (camera, robot).
         path: the ``.rrd`` file to write.
-        batch_s: wall time, s, between hand-overs to the thread.
+
+    Raises:
+        ConfigError: the recording could not be opened (one line: why).
+    """
+
+    def __init__(self, scene: RecordingScene, path: str) -> None:
+        from hil_bench.runner.rerun_sink import RerunSink
+
+        try:
+            self._sink = RerunSink(scene, path=Path(path), view=False, layout="plant")
+        except Exception as exc:
+            raise ConfigError(f"the recording could not be opened: {exc}") from None
+        self._reports = 0
+
+    def record(self, batch: PlantBatch) -> None:
+        """Send the batch to rerun."""
+        self._sink.send_plant(batch)
+        self._reports += len(batch.reports)
+
+    def close(self, failure: str | None) -> WorkResult:
+        """Flush and close the file."""
+        self._sink.close()
+        return WorkResult(failure, {"reports": self._reports})
+
+
+class PlantRecorder:
+    """The plant server's recording, made in a child process; a :class:`PlantObserver`.
+
+    Args:
+        scene: the plant's static scene (camera, robot).
+        path: the ``.rrd`` file to write.
+        batch_s: wall time, s, between hand-overs to the child.
         batch_rows: the most reports per hand-over.
 
     Raises:
         ConfigError: rerun-sdk is not installed (the install command), or the recording
             could not be opened.
 
-    Opened here (the stream, the blueprint and the scene), before the server serves;
-    call :meth:`close` after the server stopped (its sessions closed).
+    Opened here (the child, the stream, the blueprint and the scene; about 1.5 s), before
+    the server serves; call :meth:`close` after the server stopped (its sessions closed).
     """
 
     def __init__(
@@ -90,15 +116,11 @@ class PlantRecorder:
         batch_rows: int = BATCH_ROWS,
     ) -> None:
         require_rerun("--record")
-        from hil_bench.runner.rerun_sink import RerunSink
-
         self.path = Path(path)
-        try:
-            self._sink: RerunSink | None = RerunSink(
-                scene, path=self.path, view=False, layout="plant"
-            )
-        except Exception as exc:
-            raise ConfigError(f"the recording could not be opened: {exc}") from None
+        self._work = WorkProcess(
+            PlantWork, {"scene": scene, "path": str(self.path)}, name="hil-bench-plant-rec"
+        )
+        self._result: WorkResult | None = None
         self._batch_s, self._batch_rows = batch_s, batch_rows
         self._lock = threading.Lock()
         self._batch = PlantBatch(0)
@@ -107,9 +129,6 @@ class PlantRecorder:
         self._end_s = 0.0  # the latest plant time recorded, s
         self._status: RobotStatus | None = None
         self._stop_reason = ""
-        self._worker: BatchThread[PlantBatch] = BatchThread(self._record, "hil-bench-plant-rec")
-        #: reports recorded
-        self.reports = 0
 
     @property
     def _samples(self) -> int:
@@ -118,8 +137,13 @@ class PlantRecorder:
 
     @property
     def failure(self) -> str | None:
-        """Why the recording stopped early, or None."""
-        return self._worker.failure
+        """Why the recording stopped early, or None (known at :meth:`close`)."""
+        return None if self._result is None else self._result.failure
+
+    @property
+    def reports(self) -> int:
+        """Reports recorded (known at :meth:`close`)."""
+        return 0 if self._result is None else self._result.counts.get("reports", 0)
 
     # ----- the observer (any thread; only appends) -------------------------------------
     def _event(self, plant_time_s: float, text: str, level: str = "INFO") -> None:
@@ -174,24 +198,17 @@ class PlantRecorder:
     def _hand_over(self, now_s: float) -> None:
         batch = self._batch
         if batch.reports or batch.commands or batch.events:
-            self._worker.put(batch)
+            self._work.call("record", batch)
             self._batch = PlantBatch(self._samples)
         self._handed_s = now_s
 
-    # ----- the thread ----------------------------------------------------------------
-    def _record(self, batch: PlantBatch) -> None:
-        if self._sink is not None:
-            self._sink.send_plant(batch)
-            self.reports += len(batch.reports)
-
     def close(self) -> None:
-        """Hand over the rest, wait for the thread, flush and close the file (idempotent)."""
+        """Hand over the rest, wait for the child to record it, flush and close the file
+        (idempotent)."""
         with self._lock:
             self._hand_over(time.monotonic())
-        self._worker.close()
-        sink, self._sink = self._sink, None
-        if sink is not None:
-            sink.close()
+        if self._result is None:
+            self._result = self._work.close()
 
     def __enter__(self) -> PlantRecorder:
         return self

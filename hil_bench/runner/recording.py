@@ -3,15 +3,19 @@
 :class:`TickRecorder` is the hook :func:`~hil_bench.runner.run.run_scenario` hands each
 tick to (its ``recorder``). Per tick it only appends the log row and the observation
 to a list; every :data:`BATCH_S` of wall time (or :data:`BATCH_ROWS` rows) it hands
-the list to one worker thread, which encodes the frames (JPEG) and sends the batch as
-columns to rerun (:mod:`.rerun_sink`) and/or writes the frames into the run folder
-(``frames/NNNNNN.jpg``, numbered by the row of ``run.csv``). A real-time loop never
-waits for the recording: the queue is unbounded, and a worker that fails stops
-recording and says why at :meth:`TickRecorder.close`. A lockstep loop, which never
-waits for anything, records each batch itself as it hands it over (a thread beside it
-would only take turns at the GIL with it: :class:`InlineBatches`). The run
-log is the same with or without a recording (``tests/runner/test_recording.py``);
-only the timing columns differ.
+the list to its :class:`TickWork`, which encodes the frames (JPEG) and sends the batch
+as columns to rerun (:mod:`.rerun_sink`) and/or writes the frames into the run folder
+(``frames/NNNNNN.jpg``, numbered by the row of ``run.csv``).
+
+Where the work runs depends on the loop (:mod:`.work_process`). A real-time run's
+runs in a child process: converting a batch takes 7-10 ms of Python, which on a thread
+would hold the GIL that a tick waking meanwhile needs; the loop only queues the batch
+(a sender thread pickles it to the child), never waits for the recording, and a
+recording that fails stops and says why at :meth:`TickRecorder.close`. A lockstep
+loop, which never waits for anything, records each batch itself as it hands it over
+(a child would only add the pickling, and on two cores it takes turns with the loop
+anyway). The run log is the same with or without a recording
+(``tests/runner/test_recording.py``); only the timing columns differ.
 
 rerun (the optional ``view`` extra, ``docs/viewing.md``) is imported only by
 :mod:`.rerun_sink` and :mod:`.rerun_layout`; this module checks that it is there
@@ -24,19 +28,18 @@ import contextlib
 import dataclasses
 import importlib.util
 import os
-import queue
-import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Final, Generic, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Final, Protocol
 
 import cv2
 import numpy as np
 
 from hil_bench.errors import ConfigError
 from hil_bench.plant.display import require_display
+from hil_bench.runner.work_process import LocalWork, WorkProcess, WorkResult, WorkRunner
 from hil_bench.scenarios.schema import Scenario
 from hil_bench.types import FrameU8
 from hil_bench.vision.camera import CameraModel
@@ -57,11 +60,10 @@ __all__ = [
     "RECORDING_FILENAME",
     "SIGNAL_SUFFIXES",
     "VIEW_INSTALL",
-    "BatchThread",
-    "InlineBatches",
     "RecordingScene",
     "RunRecorder",
     "TickRecorder",
+    "TickWork",
     "column_entity",
     "encode_jpeg",
     "frame_path",
@@ -152,84 +154,6 @@ def encode_jpeg(frame: FrameU8) -> bytes:
     return bytes(np.asarray(data).tobytes())
 
 
-B = TypeVar("B")
-
-
-class BatchThread(Generic[B]):
-    """One worker thread that hands each batch put to it to ``record``, in order.
-
-    The queue is unbounded (a recording that falls behind grows memory, never blocks
-    whoever puts); a ``record`` that raises stops the recording: the rest is dropped
-    and :attr:`failure` says why (one line). The run's and the plant's recorders both
-    use it.
-
-    Args:
-        record: what to do with a batch (on the thread).
-        name: the thread's name.
-    """
-
-    def __init__(self, record: Callable[[B], None], name: str) -> None:
-        self._record = record
-        self._queue: queue.SimpleQueue[B | None] = queue.SimpleQueue()
-        self._thread: threading.Thread | None = threading.Thread(
-            target=self._work, name=name, daemon=True
-        )
-        #: why the recording stopped early, or None
-        self.failure: str | None = None
-        self._thread.start()
-
-    def put(self, batch: B) -> None:
-        """Queue ``batch`` (never blocks)."""
-        self._queue.put(batch)
-
-    def close(self) -> None:
-        """Wait until every batch put so far is recorded (or dropped); idempotent."""
-        thread, self._thread = self._thread, None
-        if thread is not None:
-            self._queue.put(None)
-            thread.join()
-
-    def _work(self) -> None:
-        while True:
-            batch = self._queue.get()
-            if batch is None:
-                return
-            if self.failure is not None:
-                continue  # failed: drop the rest, keep draining
-            try:
-                self._record(batch)
-            except Exception as exc:  # a recording must never take the run down: say why at close
-                self.failure = f"{type(exc).__name__}: {exc}"
-
-
-class InlineBatches(Generic[B]):
-    """:class:`BatchThread`'s contract on the caller's thread: each batch put is recorded
-    at once, a ``record`` that raises stops the recording (:attr:`failure` says why).
-
-    A lockstep run records this way, a batch every 0.25 s: its loop never waits,
-    so a thread would only take the GIL from it (on this machine a worker thread beside
-    a lockstep loop cost the loop 14-21 % and the whole run 23-29 % over 60 s
-    simulated, recording per batch on the loop's own thread 2-4 % and 13-16 %).
-    """
-
-    def __init__(self, record: Callable[[B], None]) -> None:
-        self._record = record
-        #: why the recording stopped early, or None
-        self.failure: str | None = None
-
-    def put(self, batch: B) -> None:
-        """Record ``batch`` now (dropped once the recording has failed)."""
-        if self.failure is not None:
-            return
-        try:
-            self._record(batch)
-        except Exception as exc:  # a recording must never take the run down: say why at close
-            self.failure = f"{type(exc).__name__}: {exc}"
-
-    def close(self) -> None:
-        """Nothing is pending (for :class:`BatchThread`'s contract)."""
-
-
 @dataclass(frozen=True)
 class RecordingScene:
     """What a recording shows that does not change over a run.
@@ -297,8 +221,87 @@ class TickBatch:
     stop: tuple[str, str] | None = None
 
 
+class TickWork:
+    """What a recording does with its batches, where it runs (:mod:`.work_process`): this
+    process for a lockstep run, a child process for a real-time one.
+
+    Args:
+        scene: the static scene (camera, robot).
+        path: write a rerun recording to this ``.rrd`` file (None: no file).
+        view: also stream it to a viewer (spawned, or the one on rerun's port).
+        frames_of: the run folder whose ``frames/`` (made) gets each frame (``--save-frames``),
+            or None.
+
+    Raises:
+        ConfigError: the recording could not be opened (one line: why).
+    """
+
+    def __init__(
+        self, scene: RecordingScene, path: str | None, view: bool, frames_of: str | None
+    ) -> None:
+        self._sink: RerunSink | None = None
+        if path is not None or view:
+            from hil_bench.runner.rerun_sink import RerunSink
+
+            try:
+                self._sink = RerunSink(scene, path=None if path is None else Path(path), view=view)
+            except Exception as exc:
+                raise ConfigError(f"the recording could not be opened: {exc}") from None
+        self._frames_of = None if frames_of is None else Path(frames_of)
+        self._last_sample: int | None = None
+        self._frames_saved = 0
+
+    def record(self, batch: TickBatch) -> None:
+        """Encode the batch's frames, save them, send the batch (and its stop) to rerun."""
+        if self._sink is not None or self._frames_of is not None:
+            batch.frames = [
+                (batch.first_row + k, encode_jpeg(image))
+                for k, image in enumerate(batch.images)
+                if image is not None
+            ]
+        if self._frames_of is not None:
+            for row, data in batch.frames:
+                path = frame_path(self._frames_of, row)
+                tmp = path.with_suffix(".tmp")
+                tmp.write_bytes(data)
+                os.replace(tmp, path)  # a killed run leaves whole frames only
+                self._frames_saved += 1
+        sample = batch.rows[-1].get("sample") if batch.rows else None
+        if isinstance(sample, int):
+            self._last_sample = sample
+        if self._sink is not None:
+            self._sink.send_ticks(batch)
+            if batch.stop is not None:
+                self._sink.send_stop(*batch.stop, self._last_sample)
+
+    def start_flush(self) -> None:
+        """Start rerun's flush without waiting for it (one that cannot start fails again
+        at the close, which says why)."""
+        if self._sink is not None:
+            with contextlib.suppress(Exception):
+                self._sink.start_flush()
+
+    def close(
+        self,
+        failure: str | None,
+        meta: Mapping[str, Any] | None = None,
+        supervisor: bool = True,
+    ) -> WorkResult:
+        """Log the run's events from ``meta`` (meta.json: the supervisor's stop unless
+        ``supervisor`` is False, the verdicts) unless the recording failed, then flush and
+        close the recording."""
+        sink, self._sink = self._sink, None
+        if sink is not None:
+            try:
+                if meta is not None and failure is None:
+                    sink.send_events(meta, self._last_sample, supervisor=supervisor)
+            finally:
+                sink.close()
+        return WorkResult(failure, {"frames_saved": self._frames_saved})
+
+
 class TickRecorder:
-    """The run's recording hook: a rerun recording and/or the frames, made on a thread.
+    """The run's recording hook: a rerun recording and/or the frames, made off the loop.
 
     Args:
         scene: the static scene (camera, robot).
@@ -309,12 +312,12 @@ class TickRecorder:
         frames_for_recording: the driver hands on frames for the recording alone (a
             rendered sim run's ``deliver_frames``): :meth:`detect_stage` keeps them off
             the loop, so the loop sees what it would see unrecorded.
-        batch_s: wall time, s, between hand-overs to the thread.
+        batch_s: wall time, s, between hand-overs to the work.
         batch_rows: the most ticks per hand-over.
 
     ``--record`` and ``--view`` need rerun (:func:`require_rerun`); ``--save-frames``
-    does not. The stream and the static scene are made in :meth:`open`, each batch on
-    the thread. Use as a context manager, or call :meth:`close`.
+    does not. The work (its stream, blueprint and static scene) is made in :meth:`open`,
+    before the loop starts. Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(
@@ -340,58 +343,61 @@ class TickRecorder:
         self._batch_rows = batch_rows
         self._new_batch(0)
         self._handed_s = time.monotonic()
-        self._worker: BatchThread[TickBatch] | InlineBatches[TickBatch] | None = None
-        self._sink: RerunSink | None = None
-        self._run_dir: Path | None = None
-        self._last_sample: int | None = None
+        self._work: WorkRunner | None = None
+        self._result: WorkResult | None = None
         self._stop_sent = False
         #: the recording file, once open
         self.path: Path | None = None
-        #: frames written into the run folder
-        self.frames_saved = 0
 
     def _new_batch(self, first_row: int) -> None:
         self._batch = TickBatch(first_row, [], [])
 
     # ----- the hook ---------------------------------------------------------------
     def open(self, run_dir: Path, *, lockstep: bool = False) -> dict[str, Any]:
-        """Open the file and the viewer, start the thread; what meta.json records.
+        """Open the recording (the file, the viewer, the frames' folder) and its work;
+        what meta.json records.
 
         ``lockstep``: record each batch on the loop's thread as it is handed over
-        (:class:`InlineBatches`) instead of on a thread.
-
-        The stream, the blueprint and the static scene are made here, before the loop
-        starts, not on the thread: the thread's Python work holds the GIL, and the
-        loop would wait for it.
+        (:class:`~.work_process.LocalWork`); else in a child process
+        (:class:`~.work_process.WorkProcess`, about 1.5 s to start here). Either way
+        the stream, the blueprint and the static scene are made here, before the loop
+        starts.
 
         Raises:
             ConfigError: the recording could not be opened (one line: why).
         """
-        self._run_dir = run_dir
         info: dict[str, Any] = {}
         if self._record_path is not None:
             self.path = Path(self._record_path or run_dir / RECORDING_FILENAME)
             info["rrd"] = str(self.path)
-        if self.path is not None or self._view:
-            from hil_bench.runner.rerun_sink import RerunSink
-
-            try:
-                self._sink = RerunSink(self.scene, path=self.path, view=self._view)
-            except Exception as exc:
-                raise ConfigError(f"the recording could not be opened: {exc}") from None
         if self._save_frames:
             (run_dir / FRAMES_DIRNAME).mkdir(exist_ok=True)
             info["frames"] = FRAMES_DIRNAME
+        kwargs: dict[str, Any] = {
+            "scene": self.scene,
+            "path": None if self.path is None else str(self.path),
+            "view": self._view,
+            "frames_of": str(run_dir) if self._save_frames else None,
+        }
         if lockstep:
-            self._worker = InlineBatches(self._record)
+            self._work = LocalWork(TickWork(**kwargs))
         else:
-            self._worker = BatchThread(self._record, "hil-bench-recorder")
+            self._work = WorkProcess(TickWork, kwargs, name="hil-bench-recorder")
+        self._handed_s = time.monotonic()  # (the first batch's wall time starts now)
+        info["made_in"] = "the loop's thread" if lockstep else "a child process"
         return info
 
     @property
     def failure(self) -> str | None:
-        """Why the recording stopped early, or None."""
-        return None if self._worker is None else self._worker.failure
+        """Why the recording stopped early, or None (a child's: known at :meth:`close`)."""
+        if self._result is not None:
+            return self._result.failure
+        return self._work.failure if isinstance(self._work, LocalWork) else None
+
+    @property
+    def frames_saved(self) -> int:
+        """Frames written into the run folder (known at :meth:`close`)."""
+        return 0 if self._result is None else self._result.counts.get("frames_saved", 0)
 
     def detect_stage(self, detect: DetectFn) -> DetectFn:
         """``detect``, or where the frames are for the recording alone, a stage that keeps
@@ -421,8 +427,8 @@ class TickRecorder:
 
     def _hand_over(self, now_s: float) -> None:
         batch = self._batch
-        if batch.rows and self._worker is not None:
-            self._worker.put(batch)
+        if batch.rows and self._work is not None:
+            self._work.call("record", batch)
             self._new_batch(batch.first_row + len(batch.rows))
         self._handed_s = now_s
 
@@ -437,60 +443,25 @@ class TickRecorder:
         self._hand_over(time.monotonic())
 
     def loop_ended(self) -> None:
-        """The loop is done: a lockstep run records its last ticks now (on this thread,
-        as every lockstep batch) and starts rerun's flush without waiting for it, so
-        rerun writes the file while the run's end (summary, verdicts, figures) runs;
-        :meth:`close` then has less to do. A real-time run leaves its last ticks in
-        the pending batch for :meth:`close` to hand to its thread (the loop's thread
-        stays free of the recording's work)."""
-        if isinstance(self._worker, InlineBatches):
+        """The loop is done: hand over its last ticks and start rerun's flush without
+        waiting for it, so rerun writes the file while the run's end (summary, verdicts,
+        figures) runs; :meth:`close` then has less to do. (A lockstep run records them
+        here, on this thread, as every lockstep batch; a real-time one queues them.)"""
+        if self._work is not None:
             self._hand_over(time.monotonic())
-            if self._sink is not None and self._worker.failure is None:
-                # (a flush that cannot start fails again at the close, which says why)
-                with contextlib.suppress(Exception):
-                    self._sink.start_flush()
+            self._work.call("start_flush")
 
     def close(self, meta: Mapping[str, Any] | None = None) -> None:
-        """Hand over the last ticks, wait for the thread, log the run's events from
-        ``meta`` (meta.json: the supervisor's stop, the verdicts) and close the sinks."""
-        worker = self._worker
-        if worker is not None:
-            self._hand_over(time.monotonic())
-            worker.close()
-        sink, self._sink = self._sink, None
-        if sink is None:
+        """Hand over the last ticks, wait for the work, log the run's events from ``meta``
+        (meta.json: the supervisor's stop, the verdicts) and close the recording."""
+        work = self._work
+        if work is None or self._result is not None:
             return
-        try:
-            if meta is not None and self.failure is None:
-                sink.send_events(meta, self._last_sample, supervisor=not self._stop_sent)
-        finally:
-            sink.close()
+        self._hand_over(time.monotonic())
+        self._result = work.close(meta, not self._stop_sent)
 
     def __enter__(self) -> TickRecorder:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-    # ----- the thread -------------------------------------------------------------
-    def _record(self, batch: TickBatch) -> None:
-        if self._sink is not None or self._save_frames:
-            batch.frames = [
-                (batch.first_row + k, encode_jpeg(image))
-                for k, image in enumerate(batch.images)
-                if image is not None
-            ]
-        if self._save_frames and self._run_dir is not None:
-            for row, data in batch.frames:
-                path = frame_path(self._run_dir, row)
-                tmp = path.with_suffix(".tmp")
-                tmp.write_bytes(data)
-                os.replace(tmp, path)  # a killed run leaves whole frames only
-                self.frames_saved += 1
-        sample = batch.rows[-1].get("sample")
-        if isinstance(sample, int):
-            self._last_sample = sample
-        if self._sink is not None:
-            self._sink.send_ticks(batch)
-            if batch.stop is not None:
-                self._sink.send_stop(*batch.stop, self._last_sample)

@@ -131,7 +131,11 @@ def test_a_recording_holds_a_series_per_logged_column_with_its_samples(recorded:
         assert len(_column(entities[f"/world/joints/{joint}"], "sample")) == n
     assert len(_column(entities["/world/hand"], "sample")) == n
     meta = read_run_meta(recorded)
-    assert meta["recording"] == {"rrd": str(recorded / "recording.rrd"), "frames": "frames"}
+    assert meta["recording"] == {
+        "rrd": str(recorded / "recording.rrd"),
+        "frames": "frames",
+        "made_in": "the loop's thread",  # (lockstep)
+    }
 
 
 def test_a_recorded_run_logs_what_an_unrecorded_one_does(recorded: Path, unrecorded: Path) -> None:
@@ -237,6 +241,30 @@ def _frame_tick(recorder: TickRecorder, sample: int) -> None:
     obs = Observation(sample, 0.0, (1.0, 2.0), (3.0, 4.0), frame)
     timing = TickTiming(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     recorder.tick(TickOutcome(tick, obs, None, timing), {"sample": sample, "t_s": 0.02 * sample})
+
+
+@needs_rerun
+def test_a_real_time_recording_is_made_in_a_child_process(tmp_path: Path) -> None:
+    scenario, _ = load_scenario("paper-static")
+    recorder = TickRecorder(
+        RecordingScene.of(scenario), record_path=tmp_path / "r.rrd", save_frames=True
+    )
+    info = recorder.open(tmp_path)  # (not lockstep)
+    assert info["made_in"] == "a child process"
+    # no thread here converts batches: only the sender that pickles them to the child
+    assert [t.name for t in threading.enumerate() if t.name.startswith("hil-bench")] == [
+        "hil-bench-recorder"
+    ]
+    for sample in range(3):
+        _frame_tick(recorder, sample)
+    recorder.close({"stop_reason": "duration"})
+    assert recorder.failure is None
+    assert recorder.frames_saved == 3
+    assert all(frame_path(tmp_path, row).exists() for row in range(3))
+    entities = _entities(tmp_path / "r.rrd")
+    assert sorted(_column(entities["/world/camera/image"], "sample")) == [0, 1, 2]
+    events = _column(entities["/events"], "TextLog:text")
+    assert any("run ended: duration" in str(e) for e in events)
 
 
 def test_a_lockstep_recording_records_each_batch_on_the_loop_s_thread(tmp_path: Path) -> None:

@@ -1,0 +1,46 @@
+"""Works for ``tests/runner/test_work_process.py``, importable by the child process."""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+from hil_bench.errors import ConfigError
+from hil_bench.runner.work_process import WorkResult
+
+
+class LineWork:
+    """Appends each call's text as a line to ``path``; its close writes ``closed``."""
+
+    def __init__(self, path: str) -> None:
+        if not Path(path).parent.is_dir():
+            raise ConfigError(f"{path}: its folder does not exist")
+        self._path = Path(path)
+        self._lines = 0
+
+    def _write(self, text: str) -> None:
+        with self._path.open("a") as out:
+            out.write(text + "\n")
+
+    def record(self, text: str) -> None:
+        """One line (and a print to stdout, which must not reach the replies)."""
+        print("noise on the child's stdout")
+        self._write(text)
+        self._lines += 1
+
+    def fail(self) -> None:
+        """A call that raises."""
+        raise ValueError("a bad batch")
+
+    def die(self) -> None:
+        """The child is killed."""
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    def interrupt(self) -> None:
+        """The child gets ^C (as a terminal's process group does)."""
+        os.kill(os.getpid(), signal.SIGINT)
+
+    def close(self, failure: str | None, last: str = "closed") -> WorkResult:
+        self._write(last)
+        return WorkResult(failure, {"lines": self._lines})
