@@ -189,7 +189,7 @@ class PlantRecorder:
             self._event(plant_time_s, f"command {seq} refused: {why}", "WARN")
 
     def session_closed(self, client: str, plant_time_s: float) -> None:
-        """The session ended: its events go to the thread now."""
+        """The session ended: its events go to the child now."""
         with self._lock:
             self._end_s = max(self._end_s, self._offset_s + plant_time_s)
             self._event(plant_time_s, f"session of {client} closed; robot stopped")

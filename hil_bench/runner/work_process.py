@@ -3,26 +3,29 @@
 A real-time loop (the run's, the plant server's servo cycle) hands its recording a
 batch every 0.25 s. Converting a batch for rerun takes 7-10 ms of Python; on a thread
 that holds the GIL for as long, and a tick that wakes meanwhile waits for it
-(docs/viewing.md). :class:`WorkProcess` builds the work object in a child process
-(``python -m hil_bench.runner.work_process``) and sends it each call, pickled, from a
-sender thread: the caller only queues (it never blocks), and the sender holds the GIL
-for the pickling alone (tens of us a batch) while the child does the rest on the other
-core. :class:`LocalWork` has the same interface and runs the work in this process (a
+(docs/viewing.md). :class:`WorkProcess` builds the work object in a child process and
+sends it each call, pickled, from a sender thread: the caller only queues (it never
+blocks), and the sender holds the GIL for the pickling alone (about 40 us for a batch
+of 13 log rows; frames travel out of band, not copied) while the child does the rest.
+:class:`LocalWork` has the same interface and runs the work in this process (a
 lockstep run, whose loop never waits, records on its own thread).
 
 A work object has methods that take the calls, and a ``close(failure, *args)`` that
 returns a :class:`WorkResult`. Both runners run the calls in order; a call that raises
-stops the recording (the calls after it are dropped) and its one-line reason is handed
-to the work's close, which still runs (to keep what was recorded). The child ignores
-SIGINT (the caller decides when the recording ends) and, when the caller dies without
-closing it (its requests end), closes the work, so a killed run's recording holds every
-batch that was sent.
+(or, in the child, does not pickle) stops the recording (the calls after it are
+dropped) and its one-line reason is handed to the work's close, which still runs (to
+keep what was recorded). The child takes no ^C, SIGTERM or SIGHUP (the caller decides
+when the recording ends, also when a terminal or a service manager signals the whole
+process group); when the caller dies without closing it (its requests end), it closes
+the work, so a killed run's recording holds every batch that was sent.
 
-The wire (both ways): a 4-byte big-endian length, then a pickle. Requests come on the
-child's stdin: ``("open", factory, kwargs)``, ``("call", name, args)``, ``("close",
-args)``; replies go to the file descriptor named on its command line: ``("ready",
-None)`` or ``("error", why)`` to the open, ``("closed", WorkResult)`` to the close. The
-child's stdout goes nowhere (a library that prints there cannot corrupt the replies).
+The wire (both ways): a head (``!II``: the pickle's length, the number of out-of-band
+buffers; then ``!Q`` per buffer: its length), the protocol-5 pickle, the buffers.
+Requests come on the child's stdin: ``("open", factory, kwargs)``, ``("call", name,
+args)``, ``("close", args)``; replies go to the file descriptor named on its command
+line: ``("ready", None)`` or ``("error", why)`` to the open, ``("closed", WorkResult)``
+to the close. The child's stdout goes nowhere (a library that prints there cannot
+corrupt the replies).
 """
 
 from __future__ import annotations
@@ -31,7 +34,6 @@ import contextlib
 import os
 import pickle
 import select
-import signal
 import struct
 import subprocess
 import sys
@@ -53,7 +55,20 @@ START_TIMEOUT_S: Final = 60.0
 CLOSE_TIMEOUT_S: Final = 120.0
 """How long, s, the child may take to finish the calls queued and close its work."""
 
-_LENGTH: Final = struct.Struct("!I")
+_HEAD: Final = struct.Struct("!II")  # the pickle's length, the number of buffers
+_SIZE: Final = struct.Struct("!Q")  # one out-of-band buffer's length
+
+_BOOT: Final = (
+    "import signal, sys\n"
+    "for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):\n"
+    "    signal.signal(s, lambda *_: None)\n"
+    "sys.path[0] = {here!r}\n"
+    "from hil_bench.runner.work_process import main\n"
+    "sys.exit(main(sys.argv[1:]))\n"
+)
+"""The child's start: it takes no ^C, SIGTERM or SIGHUP (a handler that does nothing,
+not an ignore, which a viewer it spawns would inherit), imports the caller's hil-bench
+first, and serves."""
 
 
 @dataclass(frozen=True)
@@ -117,38 +132,89 @@ class LocalWork:
         """The work's ``close(failure, *args)`` (once; later closes return its result)."""
         work, self._work = self._work, None
         if work is not None:
+            self._result = WorkResult(self.failure)  # (what a close that raises leaves)
             self._result = work.close(self.failure, *args)
         return self._result
 
 
+def _pack(message: object) -> list[bytes | memoryview]:
+    """``message`` as the wire's pieces: its head, its pickle, its out-of-band buffers.
+
+    Arrays (the frames) travel as protocol-5 out-of-band buffers: not copied into the
+    pickle while the GIL is held, written from where they are (the write releases it).
+    """
+    buffers: list[pickle.PickleBuffer] = []
+    data = pickle.dumps(message, protocol=5, buffer_callback=buffers.append)
+    raws = [buffer.raw() for buffer in buffers]
+    head = _HEAD.pack(len(data), len(raws)) + b"".join(_SIZE.pack(r.nbytes) for r in raws)
+    return [head, data, *raws]
+
+
 def _send(stream: IO[bytes], message: object) -> None:
-    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(_LENGTH.pack(len(data)) + data)
+    for piece in _pack(message):
+        stream.write(piece)
     stream.flush()
 
 
+def _read_exact(stream: IO[bytes], size: int) -> bytearray | None:
+    """``size`` bytes of ``stream``, or None where it ends first."""
+    data = bytearray(size)
+    view, got = memoryview(data), 0
+    while got < size:
+        n = stream.readinto(view[got:])  # type: ignore[attr-defined]
+        if not n:
+            return None
+        got += n
+    return data
+
+
+class _GarbledError(Exception):
+    """A whole message arrived that could not be unpickled (the stream stays in step)."""
+
+
 def _receive(stream: IO[bytes]) -> Any:
-    """The next message, or None at the end of the stream (a cut message is an end)."""
-    head = stream.read(_LENGTH.size)
-    if len(head) < _LENGTH.size:
+    """The next message, or None at the end of the stream (a cut message is an end).
+
+    Raises:
+        _GarbledError: a whole message that did not unpickle (its one line).
+    """
+    head = _read_exact(stream, _HEAD.size)
+    if head is None:
         return None
-    (size,) = _LENGTH.unpack(head)
-    data = stream.read(size)
-    if len(data) < size:
+    size, count = _HEAD.unpack(head)
+    sizes = _read_exact(stream, _SIZE.size * count)
+    data = _read_exact(stream, size)
+    if sizes is None or data is None:
         return None
-    return pickle.loads(data)  # (our own parent's or child's messages, over a pipe)
+    buffers = []
+    for k in range(count):
+        buffer = _read_exact(stream, _SIZE.unpack_from(sizes, _SIZE.size * k)[0])
+        if buffer is None:
+            return None
+        buffers.append(buffer)
+    try:  # (our own parent's or child's messages, over a pipe)
+        return pickle.loads(data, buffers=buffers)
+    except Exception as exc:
+        raise _GarbledError(f"a message could not be read: {_failure(exc)}") from None
 
 
 def _receive_within(stream: IO[bytes], timeout_s: float) -> Any:
-    """The next reply on ``stream``, or None at its end.
+    """The next reply on ``stream`` (unbuffered), or None at its end.
 
     Raises:
         TimeoutError: none came within ``timeout_s``.
+        _GarbledError: the reply did not unpickle.
     """
     ready, _, _ = select.select([stream.fileno()], [], [], timeout_s)
     if not ready:
         raise TimeoutError
     return _receive(stream)
+
+
+def _joined(*failures: str | None) -> str | None:
+    """The failures that happened, in order, as one line (None: none)."""
+    said = [f for f in failures if f]
+    return "; then ".join(said) if said else None
 
 
 class WorkProcess:
@@ -174,35 +240,37 @@ class WorkProcess:
         start_timeout_s: float = START_TIMEOUT_S,
     ) -> None:
         reply_r, reply_w = os.pipe()
-        env = dict(os.environ)
-        # the child imports this hil-bench, wherever the caller found it
+        # the child imports this hil-bench, wherever the caller found it (first on its
+        # path, before its working folder), and takes no signal before it can ignore it
         here = str(Path(hil_bench.__file__).resolve().parents[1])
-        env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH")) if p)
         try:
             self._child = subprocess.Popen(
-                [sys.executable, "-m", __name__, str(reply_w)],
+                [sys.executable, "-c", _BOOT.format(here=here), str(reply_w)],
                 stdin=subprocess.PIPE,
                 stdout=subprocess.DEVNULL,
                 pass_fds=(reply_w,),
-                env=env,
             )
         except OSError as exc:
             os.close(reply_r)
-            os.close(reply_w)
             raise ConfigError(f"the recording process could not start: {exc}") from None
-        os.close(reply_w)
-        self._replies = os.fdopen(reply_r, "rb")
+        finally:
+            os.close(reply_w)
+        self._replies = os.fdopen(reply_r, "rb", buffering=0)
         assert self._child.stdin is not None
         self._requests: IO[bytes] = self._child.stdin
         self._result: WorkResult | None = None
         self._lost: str | None = None  # not None: the child can no longer be reached
+        self._failure: str | None = None  # a call that could not be sent (its one line)
         try:
             _send(self._requests, ("open", factory, dict(kwargs)))
             reply = _receive_within(self._replies, start_timeout_s)
         except TimeoutError:
             reply = ("error", f"the recording process did not start within {start_timeout_s:g} s")
-        except OSError:
+        except (OSError, _GarbledError):
             reply = None
+        except BaseException:
+            self._end_child()
+            raise
         if reply is None or reply[0] != "ready":
             self._end_child()
             why = reply[1] if reply is not None else self._why_ended("as it started")
@@ -210,6 +278,7 @@ class WorkProcess:
         # (the requests' one writer: the sender thread, then, once it ended, the close)
         self._queue: deque[tuple[str, tuple[Any, ...]] | None] = deque()
         self._wake = threading.Condition()
+        self._stopping = False
         self._sender: threading.Thread | None = threading.Thread(
             target=self._send_queued, name=name, daemon=True
         )
@@ -218,7 +287,7 @@ class WorkProcess:
     def call(self, name: str, *args: Any) -> None:
         """Queue the work's ``name(*args)`` for the child (never blocks on the child)."""
         with self._wake:
-            if self._sender is None:
+            if self._stopping:
                 return
             self._queue.append((name, args))
             self._wake.notify()
@@ -231,10 +300,17 @@ class WorkProcess:
                 item = self._queue.popleft()
             if item is None:
                 return
-            if self._lost is not None:
-                continue  # the child is gone: drop the rest
+            if self._lost is not None or self._failure is not None:
+                continue  # the child is gone, or a call could not be sent: drop the rest
             try:
-                _send(self._requests, ("call", *item))
+                pieces = _pack(("call", *item))
+            except Exception as exc:  # a batch that does not pickle: said at the close
+                self._failure = _failure(exc)
+                continue
+            try:
+                for piece in pieces:
+                    self._requests.write(piece)
+                self._requests.flush()
             except (OSError, ValueError):  # the child died (a broken pipe): said at the close
                 self._lost = ""
 
@@ -251,24 +327,34 @@ class WorkProcess:
                 reply = _receive_within(self._replies, CLOSE_TIMEOUT_S)
             except TimeoutError:
                 self._lost = f"the recording process did not close within {CLOSE_TIMEOUT_S:g} s"
-            except OSError:
-                pass  # (the child is gone: said below)
+            except (OSError, _GarbledError):
+                pass  # (the child is gone, or its reply unreadable: said below)
         self._end_child()
         if reply is not None and reply[0] == "closed" and isinstance(reply[1], WorkResult):
-            self._result = reply[1]
-        else:
-            self._result = WorkResult(self._lost or self._why_ended("early"))  # ("": gone)
+            result: WorkResult = reply[1]
+            self._result = WorkResult(_joined(self._failure, result.failure), result.counts)
+        else:  # ("" lost: the child died; say how)
+            lost = self._lost or self._why_ended("early")
+            self._result = WorkResult(_joined(self._failure, lost))
         return self._result
 
     def _stop_sender(self) -> None:
-        """Send what is queued, then end the sender thread (later calls are dropped)."""
+        """Send what is queued, then end the sender thread (later calls are dropped); a
+        child that takes nothing for :data:`CLOSE_TIMEOUT_S` is killed."""
+        sender = self._sender
+        if sender is None:
+            return
         with self._wake:
-            sender, self._sender = self._sender, None
-            if sender is None:
-                return
-            self._queue.append(None)
-            self._wake.notify()
-        sender.join()
+            if not self._stopping:
+                self._stopping = True
+                self._queue.append(None)
+                self._wake.notify()
+        sender.join(CLOSE_TIMEOUT_S)
+        if sender.is_alive():  # blocked on a full pipe: the child reads nothing
+            self._lost = f"the recording process took no batch for {CLOSE_TIMEOUT_S:g} s"
+            self._child.kill()
+            sender.join()
+        self._sender = None
 
     def _why_ended(self, when: str) -> str:
         """Why the child ended ``when`` (after :meth:`_end_child`): its exit status."""
@@ -290,7 +376,11 @@ class WorkProcess:
 
 # ----- the child ------------------------------------------------------------------------
 def _serve(requests: IO[bytes], replies: IO[bytes]) -> None:
-    message = _receive(requests)
+    try:
+        message = _receive(requests)
+    except _GarbledError as exc:
+        _send(replies, ("error", str(exc)))
+        return
     if message is None or message[0] != "open":
         return
     _, factory, kwargs = message
@@ -302,13 +392,18 @@ def _serve(requests: IO[bytes], replies: IO[bytes]) -> None:
     _send(replies, ("ready", None))
     failure: str | None = None
     while True:
-        message = _receive(requests)
+        try:
+            message = _receive(requests)
+        except _GarbledError as exc:  # (dropped; the stream stays in step)
+            failure = failure or str(exc)
+            continue
         if message is None or message[0] == "close":
             args = () if message is None else message[1]
             try:
                 result = work.close(failure, *args)
             except Exception as exc:
-                result = WorkResult(f"the recording could not be closed: {_failure(exc)}")
+                closing = f"the recording could not be closed: {_failure(exc)}"
+                result = WorkResult(_joined(failure, closing))
             if message is not None:  # (None: the caller died without closing; kept anyway)
                 _send(replies, ("closed", result))
             return
@@ -322,13 +417,6 @@ def _serve(requests: IO[bytes], replies: IO[bytes]) -> None:
 
 def main(argv: list[str]) -> int:
     """The child: serve one work, requests on stdin, replies to the fd ``argv[0]``."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller ends the recording, not ^C
     with os.fdopen(int(argv[0]), "wb") as replies:
         _serve(sys.stdin.buffer, replies)
     return 0
-
-
-if __name__ == "__main__":  # (run as the module itself, so what it pickles names it)
-    from hil_bench.runner.work_process import main as module_main
-
-    sys.exit(module_main(sys.argv[1:]))

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hil_bench.errors import ConfigError
@@ -68,12 +69,42 @@ def test_a_child_killed_mid_recording_is_told_at_the_close_and_never_raises(
     assert _lines(tmp_path / "lines.txt") == ["kept"]
 
 
-def test_a_child_ignores_interrupts_the_caller_decides_when_it_ends(tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_a_child_takes_no_group_signal_the_caller_decides_when_it_ends(
+    tmp_path: Path, name: str
+) -> None:
     work = WorkProcess(LineWork, {"path": str(tmp_path / "lines.txt")}, name="test-work")
-    work.call("interrupt")
-    work.call("record", "after the ^C")
+    work.call("signal", name)
+    work.call("record", f"after {name}")
     assert work.close().failure is None
-    assert _lines(tmp_path / "lines.txt") == ["after the ^C", "closed"]
+    assert _lines(tmp_path / "lines.txt") == [f"after {name}", "closed"]
+
+
+def test_a_call_that_does_not_pickle_stops_the_recording_and_the_close_says_why(
+    tmp_path: Path,
+) -> None:
+    work = WorkProcess(LineWork, {"path": str(tmp_path / "lines.txt")}, name="test-work")
+    work.call("record", "kept")
+    work.call("record", lambda: "no pickle")
+    work.call("record", "dropped")
+    result = work.close()
+    assert result.failure is not None
+    assert "lambda" in result.failure
+    assert "\n" not in result.failure
+    assert _lines(tmp_path / "lines.txt") == ["kept", "closed"]
+
+
+def test_arrays_reach_the_child_whole_and_writable_out_of_band(tmp_path: Path) -> None:
+    frame = np.arange(480 * 640 * 3, dtype=np.uint32).astype(np.uint8).reshape(480, 640, 3)
+    work = WorkProcess(LineWork, {"path": str(tmp_path / "lines.txt")}, name="test-work")
+    work.call("array", frame)
+    work.call("array", frame[:, ::2])  # (not contiguous: in the pickle itself)
+    assert work.close().failure is None
+    assert _lines(tmp_path / "lines.txt") == [
+        f"(480, 640, 3) {int(frame.sum())} True",
+        f"(480, 320, 3) {int(frame[:, ::2].sum())} True",
+        "closed",
+    ]
 
 
 def test_a_child_whose_caller_died_closes_its_work_keeping_every_call_sent(

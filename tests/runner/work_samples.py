@@ -6,6 +6,9 @@ import os
 import signal
 from pathlib import Path
 
+import numpy as np
+import numpy.typing as npt
+
 from hil_bench.errors import ConfigError
 from hil_bench.runner.work_process import WorkResult
 
@@ -37,9 +40,13 @@ class LineWork:
         """The child is killed."""
         os.kill(os.getpid(), signal.SIGKILL)
 
-    def interrupt(self) -> None:
-        """The child gets ^C (as a terminal's process group does)."""
-        os.kill(os.getpid(), signal.SIGINT)
+    def signal(self, name: str) -> None:
+        """The child gets the signal ``name`` (as a terminal's or service's group does)."""
+        os.kill(os.getpid(), getattr(signal, name))
+
+    def array(self, values: npt.NDArray[np.uint8]) -> None:
+        """One line: the array's shape, sum and whether it can be written."""
+        self._write(f"{values.shape} {int(values.sum())} {values.flags.writeable}")
 
     def close(self, failure: str | None, last: str = "closed") -> WorkResult:
         self._write(last)
