@@ -27,7 +27,10 @@ recording: each run's, their medians per arm, and the p99 of each arm's ticks po
 over its runs. A run's p99 rests on its few worst ticks (6 of 600 at 12 s), so single
 runs here scatter by 10 x either way; the pooled p99 rests on ``pairs`` times as many.
 Target (issue 19): with ``--record`` within 1.2 x of without, by the pooled p99;
-exits 1 when not.
+exits 1 when not. It also prints, within the recorded runs, the p99 of the two ticks
+after each batch's hand-over (when the sender pickles the batch and the child converts
+it) against the other ticks of the same runs: a comparison the machine's drift between
+runs does not move.
 
     .venv/bin/python benchmarks/bench_record_cost.py --realtime [--pairs N] [--duration-s S]
 """
@@ -52,6 +55,9 @@ from hil_bench.scenarios import load_scenario
 
 TARGET_SLOWDOWN = 0.25
 
+LATE_US = 200.0
+"""A real-time tick whose |period error| exceeds this, us, is counted as a stall."""
+
 
 class _TimedRecorder(TickRecorder):
     """A recorder that times its ``open`` (the stream, the blueprint, the static scene)
@@ -70,6 +76,19 @@ class _TimedRecorder(TickRecorder):
         started = time.perf_counter()
         super().loop_ended()
         self.ended_s = time.perf_counter() - started
+
+
+class _HandOverRecorder(TickRecorder):
+    """A recorder that notes the run-log row each batch hand-over came before."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.hand_over_rows: list[int] = []
+
+    def _hand_over(self, now_s: float) -> None:
+        if self._batch.rows:
+            self.hand_over_rows.append(self._batch.first_row + len(self._batch.rows))
+        super()._hand_over(now_s)
 
 
 LOCKSTEP_DURATION_S = 12.0
@@ -101,8 +120,11 @@ def _run(
     return result.wall_s, whole_s, cpu_s, ticks, open_s, ended_s, ended - close_started
 
 
-def _realtime_errors_us(out: Path, record: bool, duration_s: float) -> npt.NDArray[Any]:
-    """|period error| of every tick of one real-time run in ``out``, us."""
+def _realtime_errors_us(
+    out: Path, record: bool, duration_s: float
+) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
+    """|period error| of every tick of one real-time run in ``out``, us (NaN: none), and
+    which ticks were the two after a batch's hand-over (none where not recorded)."""
 
     from hil_bench.telemetry import read_run_log
 
@@ -110,29 +132,36 @@ def _realtime_errors_us(out: Path, record: bool, duration_s: float) -> npt.NDArr
     scenario, path = load_scenario("paper-static", overrides)
     recorder = None
     if record:
-        recorder = TickRecorder(RecordingScene.of(scenario), record_path=out / "run.rrd")
+        recorder = _HandOverRecorder(RecordingScene.of(scenario), record_path=out / "run.rrd")
     result = run_scenario(scenario, out, base_dir=path.parent, figures=False, recorder=recorder)
     if recorder is not None:
         recorder.close()
         if recorder.failure is not None:
             raise SystemExit(f"the recording failed: {recorder.failure}")
     errors = np.abs(np.asarray(read_run_log(result.log_path)["period_error_s"], dtype=float))
-    finite: npt.NDArray[Any] = errors[np.isfinite(errors)] * 1e6
-    if not finite.size:
+    if not np.isfinite(errors).any():
         raise SystemExit(f"the run in {out} logged no period error")
-    return finite
+    after = np.zeros(errors.shape, dtype=bool)
+    for row in [] if recorder is None else recorder.hand_over_rows:
+        after[row : row + 2] = True
+    return errors * 1e6, after
 
 
 def realtime(pairs: int, duration_s: float) -> None:
     """The real-time comparison (see the module docstring)."""
     print(f"load average before: {load_average()}")
     arms: dict[bool, list[npt.NDArray[Any]]] = {False: [], True: []}
+    near: list[npt.NDArray[Any]] = []  # recorded ticks right after a hand-over
+    rest: list[npt.NDArray[Any]] = []  # the other recorded ticks
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(pairs):
             for record in (False, True) if k % 2 == 0 else (True, False):
-                arms[record].append(
-                    _realtime_errors_us(Path(tmp) / f"{k}-{record}", record, duration_s)
-                )
+                errors, after = _realtime_errors_us(Path(tmp) / f"{k}-{record}", record, duration_s)
+                finite = np.isfinite(errors)
+                arms[record].append(errors[finite])
+                if record:
+                    near.append(errors[finite & after])
+                    rest.append(errors[finite & ~after])
     print(f"load average after:  {load_average()}")
     runs = {arm: [float(np.percentile(e, 99)) for e in errors] for arm, errors in arms.items()}
     pooled = {arm: float(np.percentile(np.concatenate(e), 99)) for arm, e in arms.items()}
@@ -145,6 +174,23 @@ def realtime(pairs: int, duration_s: float) -> None:
         f"{', '.join(f'{v:.0f}' for v in runs[True])} us; medians {bare:.0f} and "
         f"{recorded:.0f} us ({recorded / bare:.2f} x); the ticks pooled per arm: "
         f"{pooled[False]:.0f} and {pooled[True]:.0f} us: with / without {ratio:.2f}"
+    )
+    late = {arm: np.concatenate(e) for arm, e in arms.items()}
+    print(
+        "ticks off by more than "
+        f"{LATE_US:.0f} us (the VM's stalls, which set a p99 where they are near 1 % of "
+        "the ticks): "
+        + ", ".join(
+            f"{'with' if arm else 'without'} {int((t > LATE_US).sum())} of {t.size} "
+            f"({100 * float((t > LATE_US).mean()):.2f} %)"
+            for arm, t in sorted(late.items())
+        )
+    )
+    ticks_near, ticks_rest = np.concatenate(near), np.concatenate(rest)
+    print(
+        f"within the recorded runs, the machine's drift aside: the two ticks after each "
+        f"hand-over p99 {np.percentile(ticks_near, 99):.0f} us ({ticks_near.size} ticks), "
+        f"the others {np.percentile(ticks_rest, 99):.0f} us ({ticks_rest.size})"
     )
     ok = ratio <= 1.2
     print(f"{'within' if ok else 'OVER'} the target of 1.2 x (pooled p99)")
