@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import re
+import select
 import shutil
 import subprocess
 import sys
@@ -265,6 +267,49 @@ def test_a_real_time_recording_is_made_in_a_child_process(tmp_path: Path) -> Non
     assert sorted(_column(entities["/world/camera/image"], "sample")) == [0, 1, 2]
     events = _column(entities["/events"], "TextLog:text")
     assert any("run ended: duration" in str(e) for e in events)
+
+
+_KILLED_MID_RUN = """
+import os, signal, sys
+from pathlib import Path
+from hil_bench.scenarios import load_scenario
+from hil_bench.runner.recording import RecordingScene, TickRecorder
+from tests.runner.test_recording import _frame_tick
+
+out = Path(sys.argv[1])
+scenario, _ = load_scenario("paper-static")
+recorder = TickRecorder(RecordingScene.of(scenario), record_path=out / "r.rrd", batch_rows=1)
+recorder.open(out)  # (real time: the child records)
+for sample in range(4):
+    _frame_tick(recorder, sample)
+recorder._work._stop_sender()  # every batch is on the pipe to the child
+print(recorder._work._child.pid, flush=True)
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+@needs_rerun
+def test_a_killed_real_time_run_s_recording_keeps_every_batch_sent(tmp_path: Path) -> None:
+    killed = subprocess.run(
+        [sys.executable, "-c", _KILLED_MID_RUN, str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert killed.returncode == -9
+    # the orphaned child sees its requests end and closes the file: wait for it to exit
+    try:
+        child = os.pidfd_open(int(killed.stdout))
+    except ProcessLookupError:  # already gone
+        pass
+    else:
+        try:
+            assert select.select([child], [], [], 60.0)[0], "the recording process did not end"
+        finally:
+            os.close(child)
+    entities = _entities(tmp_path / "r.rrd")
+    assert sorted(_column(entities["/world/camera/image"], "sample")) == [0, 1, 2, 3]
 
 
 def test_a_lockstep_recording_records_each_batch_on_the_loop_s_thread(tmp_path: Path) -> None:
