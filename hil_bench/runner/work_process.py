@@ -14,10 +14,13 @@ A work object has methods that take the calls, and a ``close(failure, *args)`` t
 returns a :class:`WorkResult`. Both runners run the calls in order; a call that raises
 (or, in the child, does not pickle) stops the recording (the calls after it are
 dropped) and its one-line reason is handed to the work's close, which still runs (to
-keep what was recorded). The child takes no ^C, SIGTERM or SIGHUP (the caller decides
-when the recording ends, also when a terminal or a service manager signals the whole
-process group); when the caller dies without closing it (its requests end), it closes
-the work, so a killed run's recording holds every batch that was sent.
+keep what was recorded). The child runs in a session of its own and takes no ^C,
+SIGTERM or SIGHUP (the caller decides when the recording ends, also when a terminal or
+a service manager signals them all); when the caller dies without closing it (its
+requests end), it closes the work, so a killed run's recording holds every batch that
+was sent. A child that falls :data:`MAX_QUEUED_CALLS` calls behind, or takes more than
+:data:`CLOSE_TIMEOUT_S` in all to take the rest and close, stops the recording (said at
+the close; the second is killed).
 
 The wire (both ways): a head (``!II``: the pickle's length, the number of out-of-band
 buffers; then ``!Q`` per buffer: its length), the protocol-5 pickle, the buffers.
@@ -38,6 +41,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -53,7 +57,12 @@ START_TIMEOUT_S: Final = 60.0
 """How long, s, a child may take to import and open its work (1.5 s on a quiet machine here)."""
 
 CLOSE_TIMEOUT_S: Final = 120.0
-"""How long, s, the child may take to finish the calls queued and close its work."""
+"""How long, s, the child may take, in all, to take the calls queued and close its work."""
+
+MAX_QUEUED_CALLS: Final = 64
+"""Calls queued for the child at most (16 s of batches): past it, the child is taken to
+have fallen behind, and the recording stops (said at the close) rather than grow the
+caller's memory without bound."""
 
 _HEAD: Final = struct.Struct("!II")  # the pickle's length, the number of buffers
 _SIZE: Final = struct.Struct("!Q")  # one out-of-band buffer's length
@@ -62,13 +71,14 @@ _BOOT: Final = (
     "import signal, sys\n"
     "for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):\n"
     "    signal.signal(s, lambda *_: None)\n"
-    "sys.path[0] = {here!r}\n"
+    "sys.path.insert(0, {here!r})\n"
     "from hil_bench.runner.work_process import main\n"
     "sys.exit(main(sys.argv[1:]))\n"
 )
-"""The child's start: it takes no ^C, SIGTERM or SIGHUP (a handler that does nothing,
-not an ignore, which a viewer it spawns would inherit), imports the caller's hil-bench
-first, and serves."""
+"""The child's start: from here on it takes no ^C, SIGTERM or SIGHUP (a handler that
+does nothing, not an ignore, which a viewer it spawns would inherit; it runs in its own
+session, so a terminal's ^C and hang-up never reach it anyway), imports the caller's
+hil-bench first, and serves."""
 
 
 @dataclass(frozen=True)
@@ -241,7 +251,7 @@ class WorkProcess:
     ) -> None:
         reply_r, reply_w = os.pipe()
         # the child imports this hil-bench, wherever the caller found it (first on its
-        # path, before its working folder), and takes no signal before it can ignore it
+        # path), in a session of its own (no terminal's ^C or hang-up reaches it)
         here = str(Path(hil_bench.__file__).resolve().parents[1])
         try:
             self._child = subprocess.Popen(
@@ -249,6 +259,7 @@ class WorkProcess:
                 stdin=subprocess.PIPE,
                 stdout=subprocess.DEVNULL,
                 pass_fds=(reply_w,),
+                start_new_session=True,
             )
         except OSError as exc:
             os.close(reply_r)
@@ -261,6 +272,7 @@ class WorkProcess:
         self._result: WorkResult | None = None
         self._lost: str | None = None  # not None: the child can no longer be reached
         self._failure: str | None = None  # a call that could not be sent (its one line)
+        self._behind: str | None = None  # the child fell behind: calls since are dropped
         try:
             _send(self._requests, ("open", factory, dict(kwargs)))
             reply = _receive_within(self._replies, start_timeout_s)
@@ -275,8 +287,8 @@ class WorkProcess:
             self._end_child()
             why = reply[1] if reply is not None else self._why_ended("as it started")
             raise ConfigError(why)
-        # (the requests' one writer: the sender thread, then, once it ended, the close)
-        self._queue: deque[tuple[str, tuple[Any, ...]] | None] = deque()
+        # (the requests' one writer from here on: the sender thread; the close is its last)
+        self._queue: deque[tuple[Any, ...] | None] = deque()
         self._wake = threading.Condition()
         self._stopping = False
         self._sender: threading.Thread | None = threading.Thread(
@@ -287,9 +299,15 @@ class WorkProcess:
     def call(self, name: str, *args: Any) -> None:
         """Queue the work's ``name(*args)`` for the child (never blocks on the child)."""
         with self._wake:
-            if self._stopping:
+            if self._stopping or self._behind is not None:
                 return
-            self._queue.append((name, args))
+            if len(self._queue) >= MAX_QUEUED_CALLS:  # (what is queued still goes)
+                self._behind = (
+                    f"the recording process fell {MAX_QUEUED_CALLS} calls behind; "
+                    "the rest was dropped"
+                )
+                return
+            self._queue.append(("call", name, args))
             self._wake.notify()
 
     def _send_queued(self) -> None:
@@ -300,58 +318,75 @@ class WorkProcess:
                 item = self._queue.popleft()
             if item is None:
                 return
-            if self._lost is not None or self._failure is not None:
+            closing = item[0] == "close"
+            if self._lost is not None or (self._failure is not None and not closing):
                 continue  # the child is gone, or a call could not be sent: drop the rest
             try:
-                pieces = _pack(("call", *item))
+                pieces = _pack(item)
             except Exception as exc:  # a batch that does not pickle: said at the close
-                self._failure = _failure(exc)
-                continue
+                self._failure = self._failure or _failure(exc)
+                if closing:  # (the close's own arguments: close without them)
+                    pieces = _pack(("close", ()))
+                else:
+                    continue
             try:
                 for piece in pieces:
                     self._requests.write(piece)
                 self._requests.flush()
             except (OSError, ValueError):  # the child died (a broken pipe): said at the close
-                self._lost = ""
+                if self._lost is None:
+                    self._lost = ""
+            if closing:
+                return
 
     def close(self, *args: Any) -> WorkResult:
         """Send the calls queued, have the child close its work with ``args`` and end;
-        its result, or a failure saying why the child could not say it. Idempotent."""
+        its result, or a failure saying why the child could not say it. A second close
+        (after the first returned) returns the same result."""
         if self._result is not None:
             return self._result
-        self._stop_sender()
+        deadline_s = time.monotonic() + CLOSE_TIMEOUT_S
         reply = None
-        if self._lost is None:
-            try:
-                _send(self._requests, ("close", args))
-                reply = _receive_within(self._replies, CLOSE_TIMEOUT_S)
-            except TimeoutError:
-                self._lost = f"the recording process did not close within {CLOSE_TIMEOUT_S:g} s"
-            except (OSError, _GarbledError):
-                pass  # (the child is gone, or its reply unreadable: said below)
-        self._end_child()
-        if reply is not None and reply[0] == "closed" and isinstance(reply[1], WorkResult):
-            result: WorkResult = reply[1]
-            self._result = WorkResult(_joined(self._failure, result.failure), result.counts)
-        else:  # ("" lost: the child died; say how)
-            lost = self._lost or self._why_ended("early")
-            self._result = WorkResult(_joined(self._failure, lost))
+        try:
+            self._stop_sender(("close", args), deadline_s)
+            if self._lost is None:
+                try:
+                    left_s = max(0.0, deadline_s - time.monotonic())
+                    reply = _receive_within(self._replies, left_s)
+                except TimeoutError:
+                    self._lost = f"the recording process did not close within {CLOSE_TIMEOUT_S:g} s"
+                except (OSError, _GarbledError):
+                    pass  # (the child is gone, or its reply unreadable: said below)
+        finally:  # (also when interrupted: the child is ended, the result settled)
+            self._end_child()
+            if reply is not None and reply[0] == "closed" and isinstance(reply[1], WorkResult):
+                result: WorkResult = reply[1]
+                failure = _joined(self._failure, self._behind, result.failure)
+                self._result = WorkResult(failure, result.counts)
+            else:  # ("" lost: the child died; say how)
+                lost = self._lost or self._why_ended("early")
+                self._result = WorkResult(_joined(self._failure, self._behind, lost))
         return self._result
 
-    def _stop_sender(self) -> None:
-        """Send what is queued, then end the sender thread (later calls are dropped); a
-        child that takes nothing for :data:`CLOSE_TIMEOUT_S` is killed."""
+    def _stop_sender(
+        self, last: tuple[Any, ...] | None = None, deadline_s: float | None = None
+    ) -> None:
+        """Send what is queued and then ``last`` (the close, or nothing), then end the
+        sender thread (later calls are dropped); a child that has not taken it all by
+        ``deadline_s`` (monotonic; default :data:`CLOSE_TIMEOUT_S` from now) is killed."""
         sender = self._sender
         if sender is None:
             return
         with self._wake:
             if not self._stopping:
                 self._stopping = True
-                self._queue.append(None)
+                self._queue.append(last)
                 self._wake.notify()
-        sender.join(CLOSE_TIMEOUT_S)
+        if deadline_s is None:
+            deadline_s = time.monotonic() + CLOSE_TIMEOUT_S
+        sender.join(max(0.0, deadline_s - time.monotonic()))
         if sender.is_alive():  # blocked on a full pipe: the child reads nothing
-            self._lost = f"the recording process took no batch for {CLOSE_TIMEOUT_S:g} s"
+            self._lost = f"the recording process took its batches for over {CLOSE_TIMEOUT_S:g} s"
             self._child.kill()
             sender.join()
         self._sender = None
@@ -417,6 +452,8 @@ def _serve(requests: IO[bytes], replies: IO[bytes]) -> None:
 
 def main(argv: list[str]) -> int:
     """The child: serve one work, requests on stdin, replies to the fd ``argv[0]``."""
-    with os.fdopen(int(argv[0]), "wb") as replies:
+    reply_fd = int(argv[0])
+    os.set_inheritable(reply_fd, False)  # (a viewer it spawns must not hold the replies open)
+    with os.fdopen(reply_fd, "wb") as replies:
         _serve(sys.stdin.buffer, replies)
     return 0

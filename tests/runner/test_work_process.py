@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from hil_bench.errors import ConfigError
+from hil_bench.runner import work_process
 from hil_bench.runner.work_process import LocalWork, WorkProcess
 from tests.runner.work_samples import LineWork
 
@@ -116,3 +117,24 @@ def test_a_child_whose_caller_died_closes_its_work_keeping_every_call_sent(
     work._requests.close()
     assert work._child.wait(timeout=60) == 0
     assert _lines(tmp_path / "lines.txt") == ["sent", "closed"]
+
+
+def test_a_child_that_falls_behind_stops_the_recording_instead_of_growing_memory(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "lines.txt"
+    work = WorkProcess(LineWork, {"path": str(out)}, name="test-work")
+    # holding the queue's lock (re-entrant) keeps the sender from taking anything: the
+    # queue fills as it would behind a child that stopped reading
+    with work._wake:
+        for k in range(work_process.MAX_QUEUED_CALLS):
+            work.call("record", f"line {k}")
+        work.call("record", "one too many")  # the queue is full: dropped, failure kept
+        work.call("record", "after it")  # dropped too
+    result = work.close()
+    assert result.failure == (
+        f"the recording process fell {work_process.MAX_QUEUED_CALLS} calls behind; "
+        "the rest was dropped"
+    )
+    # what was queued before is kept, and the file closed
+    assert _lines(out) == [*(f"line {k}" for k in range(work_process.MAX_QUEUED_CALLS)), "closed"]
