@@ -30,9 +30,12 @@ Target (issue 19): with ``--record`` within 1.2 x of without, by the pooled p99;
 exits 1 when not. It also prints, within the recorded runs, the p99 of the two ticks
 after each batch's hand-over (when the sender pickles the batch and the child converts
 it) against the other ticks of the same runs: a comparison the machine's drift between
-runs does not move.
+runs does not move. ``--idle-child`` adds a third arm: a recorder whose child is
+started and whose file holds the static scene, but which is handed no tick (what the
+child's mere presence costs); the arms then take turns going first.
 
     .venv/bin/python benchmarks/bench_record_cost.py --realtime [--pairs N] [--duration-s S]
+        [--idle-child]
 """
 
 from __future__ import annotations
@@ -120,8 +123,20 @@ def _run(
     return result.wall_s, whole_s, cpu_s, ticks, open_s, ended_s, ended - close_started
 
 
+class _IdleRecorder(TickRecorder):
+    """A recorder opened (its child started, the file and the static scene written) but
+    handed no tick: what the child's presence alone costs a real-time loop."""
+
+    def tick(self, outcome: Any, row: Any) -> None:
+        """Keep nothing."""
+
+
+WITHOUT, WITH, IDLE = "without", "with --record", "child idle"
+"""The real-time arms: no recorder; recording; a recorder's child open but fed nothing."""
+
+
 def _realtime_errors_us(
-    out: Path, record: bool, duration_s: float
+    out: Path, arm: str, duration_s: float
 ) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
     """|period error| of every tick of one real-time run in ``out``, us (NaN: none), and
     which ticks were the two after a batch's hand-over (none where not recorded)."""
@@ -130,9 +145,11 @@ def _realtime_errors_us(
 
     overrides = ["run.mode=analytic", 'run.time_mode="realtime"', f"run.duration_s={duration_s}"]
     scenario, path = load_scenario("paper-static", overrides)
-    recorder = None
-    if record:
+    recorder: TickRecorder | None = None
+    if arm == WITH:
         recorder = _HandOverRecorder(RecordingScene.of(scenario), record_path=out / "run.rrd")
+    elif arm == IDLE:
+        recorder = _IdleRecorder(RecordingScene.of(scenario), record_path=out / "run.rrd")
     result = run_scenario(scenario, out, base_dir=path.parent, figures=False, recorder=recorder)
     if recorder is not None:
         recorder.close()
@@ -142,48 +159,54 @@ def _realtime_errors_us(
     if not np.isfinite(errors).any():
         raise SystemExit(f"the run in {out} logged no period error")
     after = np.zeros(errors.shape, dtype=bool)
-    for row in [] if recorder is None else recorder.hand_over_rows:
-        after[row : row + 2] = True
+    if isinstance(recorder, _HandOverRecorder):
+        for row in recorder.hand_over_rows:
+            after[row : row + 2] = True
     return errors * 1e6, after
 
 
-def realtime(pairs: int, duration_s: float) -> None:
-    """The real-time comparison (see the module docstring)."""
+def realtime(pairs: int, duration_s: float, idle: bool) -> None:
+    """The real-time comparison (see the module docstring); ``idle``: a third arm."""
     print(f"load average before: {load_average()}")
-    arms: dict[bool, list[npt.NDArray[Any]]] = {False: [], True: []}
+    names = [WITHOUT, WITH, *([IDLE] if idle else [])]
+    arms: dict[str, list[npt.NDArray[Any]]] = {name: [] for name in names}
     near: list[npt.NDArray[Any]] = []  # recorded ticks right after a hand-over
     rest: list[npt.NDArray[Any]] = []  # the other recorded ticks
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(pairs):
-            for record in (False, True) if k % 2 == 0 else (True, False):
-                errors, after = _realtime_errors_us(Path(tmp) / f"{k}-{record}", record, duration_s)
+            shift = k % len(names)  # which arm goes first turns round
+            for arm in names[shift:] + names[:shift]:
+                out = Path(tmp) / f"{k}-{names.index(arm)}"
+                errors, after = _realtime_errors_us(out, arm, duration_s)
                 finite = np.isfinite(errors)
-                arms[record].append(errors[finite])
-                if record:
+                arms[arm].append(errors[finite])
+                if arm == WITH:
                     near.append(errors[finite & after])
                     rest.append(errors[finite & ~after])
     print(f"load average after:  {load_average()}")
     runs = {arm: [float(np.percentile(e, 99)) for e in errors] for arm, errors in arms.items()}
     pooled = {arm: float(np.percentile(np.concatenate(e), 99)) for arm, e in arms.items()}
-    bare, recorded = statistics.median(runs[False]), statistics.median(runs[True])
-    ratio = pooled[True] / pooled[False]
+    ratio = pooled[WITH] / pooled[WITHOUT]
     print(
         f"paper-static, sim, real time at 50 Hz, analytic, {duration_s:g} s a run, {pairs} "
-        f"interleaved pairs: p99 |period error| without "
-        f"{', '.join(f'{v:.0f}' for v in runs[False])} us, with --record "
-        f"{', '.join(f'{v:.0f}' for v in runs[True])} us; medians {bare:.0f} and "
-        f"{recorded:.0f} us ({recorded / bare:.2f} x); the ticks pooled per arm: "
-        f"{pooled[False]:.0f} and {pooled[True]:.0f} us: with / without {ratio:.2f}"
+        f"interleaved rounds; p99 |period error| of each run, its median, and the ticks "
+        f"pooled per arm:"
     )
+    for arm in names:
+        print(
+            f"  {arm:13} {', '.join(f'{v:.0f}' for v in runs[arm])} us; median "
+            f"{statistics.median(runs[arm]):.0f} us; pooled {pooled[arm]:.0f} us"
+        )
+    print(f"  with / without (pooled) {ratio:.2f}")
     late = {arm: np.concatenate(e) for arm, e in arms.items()}
     print(
         "ticks off by more than "
         f"{LATE_US:.0f} us (the VM's stalls, which set a p99 where they are near 1 % of "
         "the ticks): "
         + ", ".join(
-            f"{'with' if arm else 'without'} {int((t > LATE_US).sum())} of {t.size} "
+            f"{arm} {int((t > LATE_US).sum())} of {t.size} "
             f"({100 * float((t > LATE_US).mean()):.2f} %)"
-            for arm, t in sorted(late.items())
+            for arm, t in late.items()
         )
     )
     ticks_near, ticks_rest = np.concatenate(near), np.concatenate(rest)
@@ -202,12 +225,17 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=5, help="interleaved pairs of runs")
     parser.add_argument("--realtime", action="store_true", help="the real-time comparison")
     parser.add_argument(
+        "--idle-child",
+        action="store_true",
+        help="--realtime: a third arm, a recorder's child open but handed no tick",
+    )
+    parser.add_argument(
         "--duration-s", type=float, help="simulated s per run (default 12; --realtime: 15)"
     )
     args = parser.parse_args()
     require_rerun("bench_record_cost")
     if args.realtime:
-        realtime(args.pairs, 15.0 if args.duration_s is None else args.duration_s)
+        realtime(args.pairs, 15.0 if args.duration_s is None else args.duration_s, args.idle_child)
     duration_s = LOCKSTEP_DURATION_S if args.duration_s is None else args.duration_s
     print(f"load average before: {load_average()}")
     tables: dict[str, dict[bool, list[float]]] = {
