@@ -51,7 +51,15 @@ from typing import IO, Any, Final, Protocol
 import hil_bench
 from hil_bench.errors import ConfigError
 
-__all__ = ["START_TIMEOUT_S", "LocalWork", "Work", "WorkProcess", "WorkResult", "WorkRunner"]
+__all__ = [
+    "START_TIMEOUT_S",
+    "WORK_NICENESS",
+    "LocalWork",
+    "Work",
+    "WorkProcess",
+    "WorkResult",
+    "WorkRunner",
+]
 
 START_TIMEOUT_S: Final = 60.0
 """How long, s, a child may take to import and open its work (1.5 s on a quiet machine here)."""
@@ -67,18 +75,24 @@ caller's memory without bound."""
 _HEAD: Final = struct.Struct("!II")  # the pickle's length, the number of buffers
 _SIZE: Final = struct.Struct("!Q")  # one out-of-band buffer's length
 
+WORK_NICENESS: Final = 10
+"""The child's niceness above its parent's: the recording gives way to the loop it records
+(its threads, rerun's encoder and writer among them, inherit it)."""
+
 _BOOT: Final = (
-    "import signal, sys\n"
+    "import os, signal, sys\n"
     "for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):\n"
     "    signal.signal(s, lambda *_: None)\n"
+    f"os.nice({WORK_NICENESS})\n"
     "sys.path.insert(0, {here!r})\n"
     "from hil_bench.runner.work_process import main\n"
     "sys.exit(main(sys.argv[1:]))\n"
 )
 """The child's start: from here on it takes no ^C, SIGTERM or SIGHUP (a handler that
 does nothing, not an ignore, which a viewer it spawns would inherit; it runs in its own
-session, so a terminal's ^C and hang-up never reach it anyway), imports the caller's
-hil-bench first, and serves."""
+session, so a terminal's ^C and hang-up never reach it anyway), lowers its priority by
+:data:`WORK_NICENESS` before any thread starts, imports the caller's hil-bench first,
+and serves."""
 
 
 @dataclass(frozen=True)

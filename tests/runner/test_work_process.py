@@ -4,6 +4,7 @@ process (:class:`LocalWork`)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ import pytest
 from hil_bench.errors import ConfigError
 from hil_bench.runner import work_process
 from hil_bench.runner.work_process import LocalWork, WorkProcess
-from tests.runner.work_samples import LineWork
+from tests.runner.work_samples import LineWork, NiceWork
 
 
 def _lines(path: Path) -> list[str]:
@@ -138,3 +139,10 @@ def test_a_child_that_falls_behind_stops_the_recording_instead_of_growing_memory
     )
     # what was queued before is kept, and the file closed
     assert _lines(out) == [*(f"line {k}" for k in range(work_process.MAX_QUEUED_CALLS)), "closed"]
+
+
+def test_a_child_runs_at_a_lower_priority_than_its_caller() -> None:
+    work = WorkProcess(NiceWork, {}, name="test-work")
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    expected = min(19, mine + work_process.WORK_NICENESS)
+    assert work.close().counts == {"niceness": expected}

@@ -51,3 +51,13 @@ class LineWork:
     def close(self, failure: str | None, last: str = "closed") -> WorkResult:
         self._write(last)
         return WorkResult(failure, {"lines": self._lines})
+
+
+class NiceWork:
+    """Says the child's niceness and its thread's (as ``close``'s counts)."""
+
+    def __init__(self) -> None:
+        self._niceness = os.getpriority(os.PRIO_PROCESS, 0)
+
+    def close(self, failure: str | None) -> WorkResult:
+        return WorkResult(failure, {"niceness": self._niceness})
