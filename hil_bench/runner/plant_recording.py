@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hil_bench.errors import ConfigError
 from hil_bench.runner.recording import BATCH_ROWS, BATCH_S, RecordingScene, require_rerun
 from hil_bench.runner.work_process import WorkProcess, WorkResult
 from hil_bench.server.sample import PlantSample
@@ -71,12 +70,9 @@ class PlantWork:
     """
 
     def __init__(self, scene: RecordingScene, path: str) -> None:
-        from hil_bench.runner.rerun_sink import RerunSink
+        from hil_bench.runner.rerun_sink import open_sink
 
-        try:
-            self._sink = RerunSink(scene, path=Path(path), view=False, layout="plant")
-        except Exception as exc:
-            raise ConfigError(f"the recording could not be opened: {exc}") from None
+        self._sink = open_sink(scene, path=Path(path), view=False, layout="plant")
         self._reports = 0
 
     def record(self, batch: PlantBatch) -> None:
@@ -207,8 +203,7 @@ class PlantRecorder:
         (idempotent)."""
         with self._lock:
             self._hand_over(time.monotonic())
-        if self._result is None:
-            self._result = self._work.close()
+        self._result = self._work.close()  # (a second close: the same result)
 
     def __enter__(self) -> PlantRecorder:
         return self

@@ -241,12 +241,9 @@ class TickWork:
     ) -> None:
         self._sink: RerunSink | None = None
         if path is not None or view:
-            from hil_bench.runner.rerun_sink import RerunSink
+            from hil_bench.runner.rerun_sink import open_sink
 
-            try:
-                self._sink = RerunSink(scene, path=None if path is None else Path(path), view=view)
-            except Exception as exc:
-                raise ConfigError(f"the recording could not be opened: {exc}") from None
+            self._sink = open_sink(scene, path=None if path is None else Path(path), view=view)
         self._frames_of = None if frames_of is None else Path(frames_of)
         self._last_sample: int | None = None
         self._frames_saved = 0
@@ -389,10 +386,8 @@ class TickRecorder:
 
     @property
     def failure(self) -> str | None:
-        """Why the recording stopped early, or None (a child's: known at :meth:`close`)."""
-        if self._result is not None:
-            return self._result.failure
-        return self._work.failure if isinstance(self._work, LocalWork) else None
+        """Why the recording stopped early, or None (known at :meth:`close`)."""
+        return None if self._result is None else self._result.failure
 
     @property
     def frames_saved(self) -> int:

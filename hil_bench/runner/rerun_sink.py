@@ -39,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 import rerun as rr
 
+from hil_bench.errors import ConfigError
 from hil_bench.runner.recording import (
     IMAGE_ENTITY,
     IMAGE_POINT_NAMES,
@@ -63,7 +64,7 @@ if TYPE_CHECKING:
     from hil_bench.runner.plant_recording import PlantBatch
     from hil_bench.server.sample import PlantSample
 
-__all__ = ["IMAGE_ENTITY", "IMAGE_POINTS", "RerunSink", "log_columns"]
+__all__ = ["IMAGE_ENTITY", "IMAGE_POINTS", "RerunSink", "log_columns", "open_sink"]
 
 APPLICATION_ID: Final = "hil-bench"
 
@@ -183,6 +184,21 @@ def log_columns(rows: Sequence[Mapping[str, object]]) -> dict[str, FloatArray]:
         except (TypeError, ValueError, OverflowError):  # text, or no float: not a series
             continue
     return columns
+
+
+def open_sink(
+    scene: RecordingScene,
+    *,
+    path: Path | None,
+    view: bool,
+    layout: Literal["run", "plant"] = "run",
+) -> RerunSink:
+    """A :class:`RerunSink` (its arguments), or a :class:`ConfigError` saying in one line
+    why it could not be opened."""
+    try:
+        return RerunSink(scene, path=path, view=view, layout=layout)
+    except Exception as exc:
+        raise ConfigError(f"the recording could not be opened: {exc}") from None
 
 
 class RerunSink:

@@ -140,24 +140,23 @@ class LocalWork:
     def __init__(self, work: Work) -> None:
         self._work: Work | None = work
         self._result = WorkResult()
-        #: why a call raised (the calls after it are dropped), or None
-        self.failure: str | None = None
+        self._failure: str | None = None  # why a call raised (the calls after it are dropped)
 
     def call(self, name: str, *args: Any) -> None:
         """Run the work's ``name(*args)`` now (dropped once a call has raised)."""
-        if self._work is None or self.failure is not None:
+        if self._work is None or self._failure is not None:
             return
         try:
             getattr(self._work, name)(*args)
         except Exception as exc:  # a recording must never take the run down: said at close
-            self.failure = _failure(exc)
+            self._failure = _failure(exc)
 
     def close(self, *args: Any) -> WorkResult:
         """The work's ``close(failure, *args)`` (once; later closes return its result)."""
         work, self._work = self._work, None
         if work is not None:
-            self._result = WorkResult(self.failure)  # (what a close that raises leaves)
-            self._result = work.close(self.failure, *args)
+            self._result = WorkResult(self._failure)  # (what a close that raises leaves)
+            self._result = work.close(self._failure, *args)
         return self._result
 
 
