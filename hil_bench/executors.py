@@ -29,7 +29,7 @@ from hil_bench.errors import ConfigError, LinkError
 
 __all__ = [
     "CHECKED_PACKAGES",
-    "DASK_QUIET_CONFIG",
+    "DASK_WORKER_CONFIG",
     "local_pool",
     "local_versions",
     "open_executor",
@@ -46,17 +46,22 @@ _DASK = re.compile(r"^dask://([^:/\s]+):(\d+)$")
 #: what a run imports, loaded once per worker before the first point (see :func:`warm`)
 _RUN_MODULES = ("hil_bench.runner", "hil_bench.telemetry.timing_report")
 #: a LocalCluster's processes run without Dask's statistical profiler (it samples the
-#: task thread's stack every 10 ms, which cost 13-17 % of a point's time here) and
-#: with its monitors woken less often (the event loop's health tick every 1 s, not
-#: 20 ms; the memory monitor every 1 s, not 100 ms; the system monitor every 5 s, not
-#: 0.5 s): each wake-up takes the GIL from the task or a core from the workers, and
-#: the three together cost about 7 % of a 2-worker sweep's time here
-#: (docs/scaling.md); remote workers are started with the same settings
-DASK_QUIET_CONFIG = {
+#: task thread's stack every 10 ms, which cost 13-17 % of a point's time here), with
+#: its monitors woken less often (the event loop's health tick every 1 s, not 20 ms;
+#: the memory monitor every 1 s, not 100 ms; the system monitor every 5 s, not
+#: 0.5 s: each wake-up takes the GIL from the task or a core from the workers, the
+#: three together about 7 % of a 2-worker sweep's time here), and with glibc's malloc
+#: left as it is: Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` in its workers'
+#: environment, which also stops glibc raising its mmap threshold, so every array
+#: over 128 KiB is mapped and unmapped afresh; that cost a point 16 ms of system time
+#: (docs/scaling.md). Workers started by hand read the same settings from
+#: ``examples/dask-worker.yaml``.
+DASK_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.admin.system-monitor.interval": "5s",
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
 }
 #: how long a client waits for a running scheduler's first worker to join
 WORKER_WAIT_S = 30.0
@@ -193,7 +198,7 @@ def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
     from distributed.comm.core import CommClosedError
 
     if kind == "dask-local":
-        with dask.config.set(DASK_QUIET_CONFIG):  # (the nannies pass it to their workers)
+        with dask.config.set(DASK_WORKER_CONFIG):  # (the nannies pass it to their workers)
             cluster = LocalCluster(  # type: ignore[no-untyped-call]
                 n_workers=value,
                 threads_per_worker=1,

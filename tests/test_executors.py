@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 import subprocess
 import sys
 import time
@@ -89,18 +90,28 @@ def test_a_worker_with_another_version_is_refused(monkeypatch: pytest.MonkeyPatc
 def _worker_config() -> dict[str, Any]:
     import dask
 
-    from hil_bench.executors import DASK_QUIET_CONFIG
+    from hil_bench.executors import DASK_WORKER_CONFIG
 
-    return {key: dask.config.get(key) for key in DASK_QUIET_CONFIG}
+    return {key: dask.config.get(key) for key in DASK_WORKER_CONFIG}
 
 
-def test_dask_local_workers_run_without_the_profiler_and_with_quiet_monitors() -> None:
+def _malloc_trim_threshold() -> str | None:
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_dask_local_workers_run_without_the_profiler_with_quiet_monitors_and_plain_malloc(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     pytest.importorskip("distributed")
-    from hil_bench.executors import DASK_QUIET_CONFIG
+    from hil_bench.executors import DASK_WORKER_CONFIG
 
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     with open_executor("dask-local:1") as executor:
         seen = executor.submit(_worker_config).result(timeout=30)
-    assert seen == DASK_QUIET_CONFIG
+        trim = executor.submit(_malloc_trim_threshold).result(timeout=30)
+    assert seen == DASK_WORKER_CONFIG
+    assert trim is None  # (Dask's nanny would set 65536, fixing glibc's mmap threshold)
+    assert "MALLOC_TRIM_THRESHOLD_" not in os.environ  # (nor leaked into this process)
 
 
 class _KilledAfter(InlineExecutor):
@@ -343,3 +354,22 @@ def test_a_lost_scheduler_stops_the_sweep_with_a_message_and_resume_finishes_it(
     assert 1 <= len(read_results(out)[1]) < 6
     assert main(["sweep", "--resume", str(out), "--executor", "local:1", "--no-progress"]) == 0
     assert _table(out) == _table(tmp_path / "clean")
+
+
+def test_the_shipped_dask_worker_config_file_holds_what_dask_local_applies() -> None:
+    yaml = pytest.importorskip("yaml")
+    from hil_bench.executors import DASK_WORKER_CONFIG
+
+    root = Path(__file__).resolve().parents[1]
+    shipped = yaml.safe_load((root / "examples" / "dask-worker.yaml").read_text())
+
+    def flat(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                out.update(flat(value, f"{prefix}{key}."))
+            else:
+                out[f"{prefix}{key}"] = value
+        return out
+
+    assert flat(shipped) == DASK_WORKER_CONFIG
