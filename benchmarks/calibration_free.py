@@ -118,26 +118,28 @@ def main() -> None:
     for r in rows:
         if r.get("message"):
             print(f"- {r['pose']}, {r['mode']}: {r['message']}")
-    import matplotlib
+    from hil_bench.telemetry.chart import Chart
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(5.5, 5.5))
-    ax = fig.add_subplot(projection="polar")
-    for mode, marker in (("pairing", "o"), ("decouple", "x")):
+    chart = Chart(6, 4.5, dpi=110)
+    panel = chart.panel(0.12, 0.12, 0.97, 0.9)
+    for k, (mode, marker) in enumerate((("pairing", "o"), ("decouple", "x"))):
         points = [
-            (math.radians(float(r["pose"].split()[1])), r["settle"] * 0.02)
+            (float(r["pose"].split()[1]), r["settle"] * 0.02)
             for r in rows
             if r["pose"].startswith("roll") and r["mode"] == mode and r["settle"] is not None
         ]
         if points:
-            ax.plot(*zip(*points, strict=True), marker, label=f"probe {mode}")
-    ax.set_title("paper-static: settle time (s, after the probe) against the camera's roll")
-    ax.legend(loc="lower left", fontsize=8)
+            angles, settle_s = zip(*points, strict=True)
+            panel.plot(angles, settle_s, linestyle="", marker=marker, color=f"C{k}",
+                       label=f"probe {mode}")  # fmt: skip
+    panel.title("paper-static: settle time after the probe against the camera's roll")
+    panel.xlabel("camera roll (deg)")
+    panel.ylabel("settle time (s, after the probe)")
+    panel.grid()
+    panel.legend(loc="best", fontsize=8)
     args.out.mkdir(parents=True, exist_ok=True)
     target = args.out / "calibration_free_roll.png"
-    fig.savefig(target, dpi=110)
+    chart.save(target)
     print(f"figure: {target}")
 
 

@@ -473,14 +473,14 @@ def _plot_case(
     path: Path, case: Case, controllers: Sequence[ControllerEntry], seed: int, out: Path
 ) -> None:
     import numpy as np
-    from matplotlib.figure import Figure  # (no pyplot: a figure that is only saved)
 
     from hil_bench.controllers.law import JACOBIAN_COLUMNS, TRUE_JACOBIAN_COLUMNS
     from hil_bench.telemetry import read_run_log
+    from hil_bench.telemetry.chart import Chart
 
-    fig = Figure(figsize=(11, 4))
-    error_ax, jac_ax = fig.subplots(1, 2)
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.91, wspace=0.2)
+    chart = Chart(11, 4, dpi=100)
+    cells = chart.grid(1, 2, left=0.07, right=0.98, bottom=0.13, top=0.91, wspace=0.2)
+    error_ax, jac_ax = (chart.panel(*cell) for cell in cells[0])
     drawn_jacobian = False
     for k, c in enumerate(controllers):
         log = out / "runs" / case.name / f"{c.name}-seed{seed}" / "run.csv"
@@ -491,7 +491,8 @@ def _plot_case(
         t_s = np.asarray(columns["t_s"], dtype=float)[approach]
         error_name = "true_error_px" if "true_error_px" in columns else "error_px"
         error = np.asarray(columns[error_name], dtype=float)[approach]
-        error_ax.plot(t_s, error, label=c.name, linewidth=0.9, color=f"C{k}")
+        color = f"C{k % 10}"
+        error_ax.plot(t_s, error, label=c.name, linewidth=0.9, color=color)
         estimate = [np.asarray(columns[n], dtype=float)[approach] for n in JACOBIAN_COLUMNS]
         if any(np.isfinite(e).any() for e in estimate):
             for name, values, style in zip(
@@ -500,23 +501,23 @@ def _plot_case(
                 ("-", "--", ":", "-."),
                 strict=True,
             ):
-                jac_ax.plot(t_s, values, style, color=f"C{k}", linewidth=0.8,
+                jac_ax.plot(t_s, values, linestyle=style, color=color, linewidth=0.8,
                             label=f"{c.name} J{name}")  # fmt: skip
             drawn_jacobian = True
             true_j = [np.asarray(columns[n], dtype=float)[approach] for n in TRUE_JACOBIAN_COLUMNS]
             for values in (true_j[0], true_j[1], true_j[3], true_j[4]):
                 jac_ax.plot(t_s, values, color="k", linewidth=0.6, alpha=0.6)
-    error_ax.set_yscale("log")
-    error_ax.set_xlabel("t (s, after the probe)")
-    error_ax.set_ylabel("image error (px)")
-    error_ax.set_title(f"{case.name}: error, seed {seed}", fontsize=9)
-    error_ax.grid(True, linewidth=0.3)
+    error_ax.log_y()
+    error_ax.xlabel("t (s, after the probe)")
+    error_ax.ylabel("image error (px)")
+    error_ax.title(f"{case.name}: error, seed {seed}", fontsize=9)
+    error_ax.grid()
     error_ax.legend(fontsize=7)
-    jac_ax.set_title("Jacobian estimates (px/mm) against the true J (black)", fontsize=9)
-    jac_ax.set_xlabel("t (s)")
-    jac_ax.grid(True, linewidth=0.3)
+    jac_ax.title("Jacobian estimates (px/mm) against the true J (black)", fontsize=9)
+    jac_ax.xlabel("t (s)")
+    jac_ax.grid()
     if drawn_jacobian:
         jac_ax.legend(fontsize=6, ncol=2)
     else:
-        jac_ax.text(0.5, 0.5, "no Jacobian estimate", ha="center", transform=jac_ax.transAxes)
-    fig.savefig(path, dpi=100)
+        jac_ax.text(0.5, 0.5, "no Jacobian estimate", x_in="axes", y_in="axes", ha="center")
+    chart.save(path)

@@ -24,7 +24,6 @@ import json
 import math
 import re
 import shutil
-import threading
 import traceback
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor
@@ -299,11 +298,8 @@ def run_sweep(
     bar = tqdm(total=len(points), initial=len(done), desc="sweep", unit="run",
                disable=not progress)  # fmt: skip
     interrupted = complete = lost = False
-    plotter: threading.Thread | None = None
     try:
         for _attempt in range(_RETRIES + 1):
-            if plotter is not None:
-                plotter.join()  # (no fork while a thread may hold an import's lock)
             pool: Executor = executor or local_pool(jobs)
             pending = [i for i in range(len(points)) if i not in done]
             futures = {
@@ -312,9 +308,6 @@ def run_sweep(
                 ): i
                 for i in pending
             }
-            if plotter is None:  # import the plot's library while the points run, not after
-                plotter = threading.Thread(target=_import_plotting, daemon=True)
-                plotter.start()
             try:
                 for future in as_completed(futures):
                     record(futures[future], future.result())
@@ -346,8 +339,6 @@ def run_sweep(
     finally:
         bar.close()
         handle.close()
-        if plotter is not None:
-            plotter.join()  # (two threads importing matplotlib at once can meet half-loaded)
         if complete or interrupted or lost:
             report_sweep(out, plot=complete)
     return [r for r in read_results(out)[1] if r["status"] == "ok"]
@@ -364,11 +355,6 @@ def report_sweep(out_dir: str | Path, *, plot: bool = True) -> list[dict[str, An
     if plot and ok:
         _plot(out / "sweep.png", axes, ok)
     return ok
-
-
-def _import_plotting() -> None:
-    import matplotlib.backends.backend_agg
-    import matplotlib.figure  # noqa: F401
 
 
 def _write_table(path: Path, names: list[str], rows: list[dict[str, Any]]) -> None:
@@ -397,7 +383,7 @@ def axis_number(value: str, period_s: float) -> float:
 
 
 def _plot(path: Path, axes: Sequence[Axis], rows: list[dict[str, Any]]) -> None:
-    from matplotlib.figure import Figure  # (no pyplot: a figure that is only saved)
+    from hil_bench.telemetry.chart import Chart
 
     # a seed axis is not plotted along: each point shows the mean over its seeds, with
     # the min-max band
@@ -410,35 +396,35 @@ def _plot(path: Path, axes: Sequence[Axis], rows: list[dict[str, Any]]) -> None:
     for row in rows:
         groups.setdefault(str(row[second.name]) if second else "", []).append(row)
     metrics = ("samples_to_threshold", "rms_error_px", "iae_px_s", "peak_control_mm_s")
-    fig = Figure(figsize=(4 * len(metrics), 3.4))
-    panels = fig.subplots(1, len(metrics))
+    chart = Chart(4 * len(metrics), 3.4, dpi=90)
+    cells = chart.grid(1, len(metrics), left=0.045, right=0.99, bottom=0.16, top=0.82,
+                       wspace=0.28)  # fmt: skip
+    panels = [chart.panel(*cell) for cell in cells[0]]
     duration_like = any(_WITH_UNIT.match(v.strip('"')) for v in first.values)
-    for label, group in groups.items():
+    for k, (label, group) in enumerate(groups.items()):
+        color = f"C{k % 10}"
         by_x: dict[float, list[dict[str, Any]]] = {}
         for r in group:
             by_x.setdefault(axis_number(str(r[first.name]), r["period_s"]), []).append(r)
         xs = sorted(by_x)
-        for ax, metric in zip(panels, metrics, strict=True):
+        for panel, metric in zip(panels, metrics, strict=True):
             values = [
                 [math.nan if r.get(metric) is None else float(r[metric]) for r in by_x[x]]
                 for x in xs
             ]
             mean = [math.fsum(v) / len(v) for v in values]
             name = f"{second.name}={label}" if second else None
-            (line,) = ax.plot(xs, mean, marker="o", label=name)
+            panel.plot(xs, mean, marker="o", label=name, color=color, linewidth=1.5)
             if seeds:
-                ax.fill_between(
-                    xs, [min(v) for v in values], [max(v) for v in values],
-                    color=line.get_color(), alpha=0.2, linewidth=0,
-                )  # fmt: skip
-    for ax, metric in zip(panels, metrics, strict=True):
-        ax.set_title(metric.replace("_", " "), fontsize=10)
-        ax.set_xlabel(f"{first.name} (ms)" if duration_like else first.name)
-        ax.grid(alpha=0.3)
+                panel.fill_between(xs, [min(v) for v in values], [max(v) for v in values],
+                                   color=color, alpha=0.2)  # fmt: skip
+    for panel, metric in zip(panels, metrics, strict=True):
+        panel.title(metric.replace("_", " "), fontsize=10)
+        panel.xlabel(f"{first.name} (ms)" if duration_like else first.name, fontsize=9)
+        panel.grid()
     if second:
         panels[0].legend(fontsize=8)
     over = f", mean and range over {len(seeds[0].values)} seeds" if seeds else ""
-    fig.suptitle(f"control quality against {first.name}{over} (unsettled runs: threshold n/a)")
-    # a fixed layout: tight_layout drew the figure twice (0.37 s against 0.15 s here)
-    fig.subplots_adjust(left=0.045, right=0.99, bottom=0.16, top=0.82, wspace=0.28)
-    fig.savefig(path, dpi=90)
+    chart.title(f"control quality against {first.name}{over} (unsettled runs: threshold n/a)",
+                fontsize=11)  # fmt: skip
+    chart.save(path)

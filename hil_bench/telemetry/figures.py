@@ -1,8 +1,7 @@
 """PNG figures of a run, laid out as the paper's Figs. 2-8.
 
-Matplotlib is used through :class:`matplotlib.figure.Figure` and the Agg
-renderer only -- no ``pyplot``, no display, no process-wide backend switch -- and
-with fixed margins, no layout engine (:func:`_new_figure`).
+They are drawn with :mod:`hil_bench.telemetry.chart` (Pillow), with fixed margins:
+a ``paper-static`` run's five figures take about 0.2 s (docs/telemetry.md).
 
 Which figures a scenario gets (``kind`` of :func:`write_figures`):
 
@@ -21,18 +20,17 @@ missing or blank (ground truth on a real robot) only removes its trace.
 
 from __future__ import annotations
 
-import gc
 import os
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Final, Literal
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
 from hil_bench.errors import ConfigError
+from hil_bench.telemetry.chart import Chart, Panel, write_png
 from hil_bench.types import FloatArray
 
 __all__ = ["FIGURE_COLUMNS", "FIGURE_KINDS", "FigureKind", "write_figures", "write_probe_figure"]
@@ -130,33 +128,32 @@ def _thinned(n: int, max_points: int = MAX_LINE_POINTS) -> NDArray[np.intp]:
     return np.unique(np.linspace(0, n - 1, max_points).round().astype(np.intp))
 
 
-def _line(ax: Axes, x: FloatArray, y: FloatArray | None, label: str, **style: Any) -> bool:
+def _line(ax: Panel, x: FloatArray, y: FloatArray | None, label: str, **style: Any) -> bool:
     if y is None:
         return False
     x, y = envelope(x, y)
-    ax.plot(x, y, label=label, linewidth=style.pop("linewidth", 1.0), **style)
+    ax.plot(x, y, label=label, **style)
     return True
 
 
-def _shade_probe(ax: Axes, run: _Run) -> None:
+def _shade_probe(ax: Panel, run: _Run) -> None:
     """Grey the probe's part of a time or sample axis (before 0: the approach's start)."""
     if run.n and float(np.nanmin(run.x)) < 0.0:
-        ax.axvspan(float(np.nanmin(run.x)), 0.0, color="0.9", zorder=0, label="probe")
+        ax.axvspan(float(np.nanmin(run.x)), 0.0, color="0.9", label="probe")
 
 
-def _finish(ax: Axes, drawn: bool, title: str, x_label: str, y_label: str) -> None:
-    ax.set_title(title, fontsize=9)
-    ax.set_xlabel(x_label, fontsize=8)
-    ax.set_ylabel(y_label, fontsize=8)
-    ax.tick_params(labelsize=7)
-    ax.grid(True, linewidth=0.3)
+def _finish(ax: Panel, drawn: bool, title: str, x_label: str, y_label: str) -> None:
+    ax.title(title, fontsize=9)
+    ax.xlabel(x_label, fontsize=8)
+    ax.ylabel(y_label, fontsize=8)
+    ax.grid()
     if drawn:
         ax.legend(fontsize=7, loc="best")
     else:
-        ax.text(0.5, 0.5, "not logged", transform=ax.transAxes, ha="center", va="center")
+        ax.text(0.5, 0.5, "not logged", x_in="axes", y_in="axes", ha="center", va="center")
 
 
-def _io(ax: Axes, run: _Run, axis: str, title: str) -> None:
+def _io(ax: Panel, run: _Run, axis: str, title: str) -> None:
     """Input p*, output p (measured; true dashed) and noise w."""
     style = {"marker": "o", "markersize": 3} if run.x_label == "sample" else {}
     drawn = _line(ax, run.x, run.get(f"ref_{axis}_px"), "input p*", color="C0", **style)
@@ -175,28 +172,28 @@ def _io(ax: Axes, run: _Run, axis: str, title: str) -> None:
     _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
 
 
-def _control(ax: Axes, run: _Run, axis: str, title: str) -> None:
+def _control(ax: Panel, run: _Run, axis: str, title: str) -> None:
     style = {"marker": "o", "markersize": 3} if run.x_label == "sample" else {}
     drawn = _line(ax, run.x, run.get(f"u_{axis}_mm_s"), f"u{axis}", color="C3", **style)
     _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"u{axis} (mm/s)")
 
 
-def _td(ax: Axes, run: _Run, axis: str, title: str) -> None:
+def _td(ax: Panel, run: _Run, axis: str, title: str) -> None:
     drawn = _line(ax, run.x, run.get(f"ref_{axis}_px"), "input p*", color="C0")
     drawn |= _line(ax, run.x, run.get(f"td_x1_{axis}_px"), "TD x1", color="C4", linestyle="--")
     _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
 
 
-def _eso_state(ax: Axes, run: _Run, axis: str, title: str) -> None:
+def _eso_state(ax: Panel, run: _Run, axis: str, title: str) -> None:
     drawn = _line(ax, run.x, run.get(f"hand_{axis}_px"), "p", color="C1")
     drawn |= _line(ax, run.x, run.get(f"eso_z1_{axis}_px"), "ESO z1", color="C5", linestyle="--")
     _shade_probe(ax, run)
     _finish(ax, drawn, title, run.x_label, f"{axis} (px)")
 
 
-def _eso_dist(ax: Axes, run: _Run, axis: str, title: str) -> None:
+def _eso_dist(ax: Panel, run: _Run, axis: str, title: str) -> None:
     drawn = _line(
         ax,
         run.x,
@@ -210,7 +207,7 @@ def _eso_dist(ax: Axes, run: _Run, axis: str, title: str) -> None:
     _finish(ax, drawn, title, run.x_label, f"a{axis} (px/s)")
 
 
-def _trajectory(ax: Axes, run: _Run, title: str) -> None:
+def _trajectory(ax: Panel, run: _Run, title: str) -> None:
     """Image-plane paths of the approach, x right and y up, start (o) and end (s)
     marked; the hand's path over a probe before it in grey."""
     sample = run.get("sample")
@@ -249,104 +246,108 @@ def _trajectory(ax: Axes, run: _Run, title: str) -> None:
         if not ok.size:
             continue
         if not dashed:
-            ax.plot(x[ok[0]], y[ok[0]], "o", color=color, markersize=8, fillstyle="none")
-            ax.plot(x[ok[-1]], y[ok[-1]], "s", color=color, markersize=8, fillstyle="none")
+            for end, shape in ((ok[0], "o"), (ok[-1], "s")):
+                ax.plot(x[end : end + 1], y[end : end + 1], color=color, linestyle="",
+                        marker=shape, markersize=8, filled=False, zorder=4)  # fmt: skip
         if few and prefix == "hand":
             for k in ok:
-                ax.annotate(
+                ax.text(
+                    float(x[k]),
+                    float(y[k]),
                     str(int(numbers[k])) if run.x_label == "sample" else str(k),
-                    (x[k], y[k]),
                     fontsize=6,
-                    xytext=(3, 3),
-                    textcoords="offset points",
+                    offset_pt=(3.0, 3.0),
                 )
         drawn = True
-    ax.set_aspect("equal", adjustable="datalim")
-    _finish(ax, drawn, title + "  (o start, \u25a1 end)", "x (px)", "y (px)")
+    ax.equal_aspect()
+    _finish(ax, drawn, title + "  (o start, square end)", "x (px)", "y (px)")
 
 
-def _timing(ax: Axes, run: _Run) -> bool:
+def _timing(ax: Panel, run: _Run) -> bool:
     drawn = False
-    for name, label in (
-        ("period_s", "period"),
-        ("t_acquire_s", "acquire"),
-        ("t_detect_s", "detect"),
-        ("t_control_s", "control"),
-        ("t_send_s", "send"),
+    for k, (name, label) in enumerate(
+        (
+            ("period_s", "period"),
+            ("t_acquire_s", "acquire"),
+            ("t_detect_s", "detect"),
+            ("t_control_s", "control"),
+            ("t_send_s", "send"),
+        )
     ):
         values = run.get(name)
-        drawn |= _line(ax, run.x, None if values is None else values * 1e3, label, linewidth=0.6)
+        drawn |= _line(ax, run.x, None if values is None else values * 1e3, label,
+                       color=f"C{k}", linewidth=0.6)  # fmt: skip
     _shade_probe(ax, run)
     _finish(ax, drawn, "Loop period and stage durations", run.x_label, "ms")
     return drawn
-
-
-def _new_figure(width_in: float, height_in: float, dpi: int) -> Figure:
-    """A figure with a fixed layout: each builder places its axes with margins in figure
-    fractions. A layout engine measures every label first: "constrained" took 1.30-1.49 s
-    for a static run's four figures and "tight" 1.54-1.67 s, against 0.91-0.94 s
-    without (docs/benchmarks.md)."""
-    return Figure(figsize=(width_in, height_in), dpi=dpi)
 
 
 _SIDES: Final = {"left": 0.07, "right": 0.98, "wspace": 0.22}
 """Every figure's side margins and the gap between its columns (figure fractions)."""
 
 
-def _margins(fig: Figure, *, top: float, bottom: float, left: float = _SIDES["left"]) -> None:
-    """A one-row figure's margins (figure fractions)."""
-    fig.subplots_adjust(**{**_SIDES, "left": left}, bottom=bottom, top=top)
+def _row(
+    chart: Chart, cols: int, *, top: float, bottom: float, left: float = _SIDES["left"]
+) -> list[Panel]:
+    """A one-row figure's panels, with these margins (figure fractions)."""
+    cells = chart.grid(1, cols, left=left, right=_SIDES["right"], bottom=bottom, top=top,
+                       wspace=_SIDES["wspace"])  # fmt: skip
+    return [chart.panel(*cell) for cell in cells[0]]
 
 
-def _fig_axis(run: _Run, axis: str, number: int, dpi: int) -> Figure:
+def _fig_axis(run: _Run, axis: str, number: int, dpi: int) -> Chart:
     """Fig. 2 (x) / Fig. 3 (y): (a) io, (b) control, (c) TD, (d) ESO z1 and z2."""
-    fig = _new_figure(10, 7, dpi)
-    grid = fig.add_gridspec(2, 2, **_SIDES, bottom=0.07, top=0.91, hspace=0.32)
-    _io(fig.add_subplot(grid[0, 0]), run, axis, "(a) input, output, disturbance")
-    _control(fig.add_subplot(grid[0, 1]), run, axis, "(b) control")
-    _td(fig.add_subplot(grid[1, 0]), run, axis, "(c) TD output tracks input")
-    inner = grid[1, 1].subgridspec(2, 1, hspace=0.8)
-    _eso_state(fig.add_subplot(inner[0]), run, axis, "(d) ESO estimates state")
-    _eso_dist(fig.add_subplot(inner[1]), run, axis, "    and total disturbance")
-    fig.suptitle(f"Fig. {number}: system responses, {axis} direction", fontsize=10)
-    return fig
+    chart = Chart(10, 7, dpi)
+    cells = chart.grid(2, 2, left=_SIDES["left"], right=_SIDES["right"], wspace=_SIDES["wspace"],
+                       bottom=0.07, top=0.91, hspace=0.32)  # fmt: skip
+    _io(chart.panel(*cells[0][0]), run, axis, "(a) input, output, disturbance")
+    _control(chart.panel(*cells[0][1]), run, axis, "(b) control")
+    _td(chart.panel(*cells[1][0]), run, axis, "(c) TD output tracks input")
+    left, bottom, right, top = cells[1][1]
+    inner = chart.grid(2, 1, left=left, right=right, bottom=bottom, top=top, hspace=0.8)
+    _eso_state(chart.panel(*inner[0][0]), run, axis, "(d) ESO estimates state")
+    _eso_dist(chart.panel(*inner[1][0]), run, axis, "    and total disturbance")
+    chart.title(f"Fig. {number}: system responses, {axis} direction", fontsize=10)
+    return chart
 
 
-def _fig_tracking(run: _Run, dpi: int) -> Figure:
+def _fig_tracking(run: _Run, dpi: int) -> Chart:
     """Fig. 5: (a)/(c) io in x/y, (b)/(d) control in x/y, (e) image trajectory."""
-    fig = _new_figure(10, 11, dpi)
-    grid = fig.add_gridspec(
-        3, 2, height_ratios=(1, 1, 1.6), **_SIDES, bottom=0.05, top=0.94, hspace=0.3
-    )
-    _io(fig.add_subplot(grid[0, 0]), run, "x", "(a) x: input, output, disturbance")
-    _control(fig.add_subplot(grid[0, 1]), run, "x", "(b) x: control")
-    _io(fig.add_subplot(grid[1, 0]), run, "y", "(c) y: input, output, disturbance")
-    _control(fig.add_subplot(grid[1, 1]), run, "y", "(d) y: control")
-    _trajectory(fig.add_subplot(grid[2, :]), run, "(e) tracking trajectory in the image")
-    fig.suptitle("Fig. 5: tracking a moving target", fontsize=10)
-    return fig
+    chart = Chart(10, 11, dpi)
+    cells = chart.grid(3, 2, height_ratios=(1, 1, 1.6), left=_SIDES["left"],
+                       right=_SIDES["right"], wspace=_SIDES["wspace"], bottom=0.05, top=0.94,
+                       hspace=0.3)  # fmt: skip
+    _io(chart.panel(*cells[0][0]), run, "x", "(a) x: input, output, disturbance")
+    _control(chart.panel(*cells[0][1]), run, "x", "(b) x: control")
+    _io(chart.panel(*cells[1][0]), run, "y", "(c) y: input, output, disturbance")
+    _control(chart.panel(*cells[1][1]), run, "y", "(d) y: control")
+    left, bottom, _, top = cells[2][0]
+    _trajectory(chart.panel(left, bottom, cells[2][1][2], top), run,
+                "(e) tracking trajectory in the image")  # fmt: skip
+    chart.title("Fig. 5: tracking a moving target", fontsize=10)
+    return chart
 
 
 def _fig_pair(
-    run: _Run, draw: Callable[[Axes, _Run, str, str], None], title: str, dpi: int
-) -> Figure:
-    fig = _new_figure(10, 4, dpi)
-    _margins(fig, top=0.85, bottom=0.13)
-    draw(fig.add_subplot(1, 2, 1), run, "x", "(a) x direction")
-    draw(fig.add_subplot(1, 2, 2), run, "y", "(b) y direction")
-    fig.suptitle(title, fontsize=10)
-    return fig
+    run: _Run, draw: Callable[[Panel, _Run, str, str], None], title: str, dpi: int
+) -> Chart:
+    chart = Chart(10, 4, dpi)
+    x_panel, y_panel = _row(chart, 2, top=0.85, bottom=0.13)
+    draw(x_panel, run, "x", "(a) x direction")
+    draw(y_panel, run, "y", "(b) y direction")
+    chart.title(title, fontsize=10)
+    return chart
 
 
-def _fig_trajectory(run: _Run, title: str, dpi: int) -> Figure:
-    fig = _new_figure(7, 6, dpi)
-    _margins(fig, top=0.94, bottom=0.09, left=0.1)
-    _trajectory(fig.add_subplot(1, 1, 1), run, title)
-    return fig
+def _fig_trajectory(run: _Run, title: str, dpi: int) -> Chart:
+    chart = Chart(7, 6, dpi)
+    (panel,) = _row(chart, 1, top=0.94, bottom=0.09, left=0.1)
+    _trajectory(panel, run, title)
+    return chart
 
 
-def _build(name: str, run: _Run, dpi: int) -> Figure:
-    builders: dict[str, Callable[[], Figure]] = {
+def _build(name: str, run: _Run, dpi: int) -> Chart:
+    builders: dict[str, Callable[[], Chart]] = {
         "fig2_x": lambda: _fig_axis(run, "x", 2, dpi),
         "fig3_y": lambda: _fig_axis(run, "y", 3, dpi),
         "fig4_trajectory": lambda: _fig_trajectory(
@@ -383,29 +384,17 @@ def write_figures(
     run = _Run(log_columns, by_sample=kind == "experiment")
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    for name in FIGURE_KINDS[kind]:
-        path = folder / f"{name}.png"
-        _build(name, run, dpi).savefig(path, format="png")
-        written.append(path)
-        _free_figures(run.n)
-    timing = _new_figure(10, 3.5, dpi)
-    _margins(timing, top=0.9, bottom=0.15)
-    if _timing(timing.add_subplot(1, 1, 1), run):
-        path = folder / "timing.png"
-        timing.savefig(path, format="png")
-        written.append(path)
-    return written
-
-
-def _free_figures(n_samples: int) -> None:
-    """Free the figures drawn so far, for a long run (``n_samples`` above
-    :data:`MAX_LINE_POINTS`). A figure's artists hold one another in reference cycles,
-    so only the cyclic collector frees them; left to it, a 1200 s run's figures piled
-    up to 1.3 x a 60 s run's memory (docs/benchmarks.md). A collection takes about
-    50 ms here: a short run's few figures are left to the collector."""
-    if n_samples > MAX_LINE_POINTS:
-        gc.collect()
+    charts = [(_build(name, run, dpi), folder / f"{name}.png") for name in FIGURE_KINDS[kind]]
+    timing = Chart(10, 3.5, dpi)
+    (panel,) = _row(timing, 1, top=0.9, bottom=0.15)
+    if _timing(panel, run):
+        charts.append((timing, folder / "timing.png"))
+    # each PNG is encoded on a thread while the next figure is drawn (about 15 ms a figure)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="png") as writer:
+        writes = [writer.submit(write_png, chart.render(), path) for chart, path in charts]
+    for write in writes:
+        write.result()  # (a failed write raises here)
+    return [path for _, path in charts]
 
 
 def write_probe_figure(
@@ -421,26 +410,22 @@ def write_probe_figure(
     ticks = int(probe["ticks"])
     x = np.asarray(log_columns["hand_x_px"], dtype=float)[:ticks]
     y = np.asarray(log_columns["hand_y_px"], dtype=float)[:ticks]
-    fig = _new_figure(6, 5.5, dpi)
-    _margins(fig, top=0.93, bottom=0.1, left=0.13)
-    ax = fig.add_subplot(1, 1, 1)
-    ax.plot(x, y, ".", markersize=3, color="0.5", label="hand seen during the probe")
+    chart = Chart(6, 5.5, dpi)
+    (ax,) = _row(chart, 1, top=0.93, bottom=0.1, left=0.13)
+    ax.plot(x, y, linestyle="", marker=".", markersize=3, color="0.5",
+            label="hand seen during the probe")  # fmt: skip
     start = (float(np.nanmean(x[:4])), float(np.nanmean(y[:4])))
     response = np.asarray(probe["response_px_per_mm"], dtype=float)
     step_mm = float(probe.get("step_mm", 20.0))
     for k, axis in enumerate(probe["axes"]):
         dx, dy = response[0, k] * step_mm, response[1, k] * step_mm
         end = (start[0] + dx, start[1] + dy)
-        ax.annotate("", xy=end, xytext=start, arrowprops={"arrowstyle": "->", "color": f"C{k}"})
+        ax.arrow(start, end, color=f"C{k}")
         ax.text(*end, f" robot {'xyz'[axis]} +{step_mm:g} mm", color=f"C{k}", fontsize=8)
     chose = " / ".join(probe.get("map", []))
-    ax.set_title(
-        f"probe: {ticks} ticks, noise {probe['noise_px']:.2f} px; chose {chose}", fontsize=9
-    )
-    ax.set_xlabel("image x (px)")
-    ax.set_ylabel("image y (px)")
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.title(f"probe: {ticks} ticks, noise {probe['noise_px']:.2f} px; chose {chose}", fontsize=9)
+    ax.xlabel("image x (px)")
+    ax.ylabel("image y (px)")
+    ax.equal_aspect()
     ax.legend(loc="best", fontsize=8)
-    path = Path(out_dir) / "probe.png"
-    fig.savefig(path, format="png")
-    return path
+    return chart.save(Path(out_dir) / "probe.png")

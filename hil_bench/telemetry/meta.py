@@ -32,7 +32,7 @@ _DEFAULT_PACKAGES: Final = (
     "opencv-python-headless",
     "python-can",
     "pydantic",
-    "matplotlib",
+    "pillow",
 )
 
 

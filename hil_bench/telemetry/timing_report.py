@@ -230,7 +230,7 @@ def _json_default(value: object) -> object:
 
 
 def _plot(report: TimingReport, path: Path) -> Path:
-    from matplotlib.figure import Figure  # (no pyplot: a figure that is only saved)
+    from hil_bench.telemetry.chart import Chart
 
     names = [
         n
@@ -247,24 +247,20 @@ def _plot(report: TimingReport, path: Path) -> Path:
     cols = 3
     rows = max(1, math.ceil(len(names) / cols))
     height_in = 3.2 * rows
-    fig = Figure(figsize=(12, height_in))
-    axes = fig.subplots(rows, cols, squeeze=False)
-    # fixed margins, 0.6 in above and below (a layout engine measures every label first)
-    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.6 / height_in,
-                        top=1.0 - 0.6 / height_in, hspace=0.6, wspace=0.25)  # fmt: skip
-    for ax, name in zip(axes.flat, names, strict=False):
+    chart = Chart(12, height_in, dpi=90)
+    # fixed margins, 0.6 in above and below
+    cells = chart.grid(rows, cols, left=0.06, right=0.98, bottom=0.6 / height_in,
+                       top=1.0 - 0.6 / height_in, hspace=0.6, wspace=0.25)  # fmt: skip
+    for cell, name in zip([c for row in cells for c in row], names, strict=False):
+        panel = chart.panel(*cell)
         dist = report.distributions[name]
-        edges = np.asarray(dist.histogram_edges)
-        ax.stairs(dist.histogram_counts, edges, fill=True, alpha=0.6)
+        panel.stairs(dist.histogram_counts, np.asarray(dist.histogram_edges), alpha=0.6)
         for label, value in (("p50", dist.p50), ("p99", dist.p99)):
             if value is not None:
-                ax.axvline(value, linestyle="--", linewidth=1)
-                ax.text(value, ax.get_ylim()[1] * 0.9, f" {label}", fontsize=8)
-        ax.set_title(name.replace("_", " "), fontsize=10)
-        ax.set_xlabel(dist.unit)
-        ax.set_ylabel("samples")
-    for ax in list(axes.flat)[len(names) :]:
-        ax.axis("off")
-    fig.suptitle(f"timing report, h = {report.period_s * 1e3:g} ms")
-    fig.savefig(path, dpi=90)
-    return path
+                panel.axvline(value, linestyle="--", linewidth=1)
+                panel.text(value, 0.9, f" {label}", y_in="axes", fontsize=8)
+        panel.title(name.replace("_", " "), fontsize=10)
+        panel.xlabel(dist.unit, fontsize=9)
+        panel.ylabel("samples", fontsize=9)
+    chart.title(f"timing report, h = {report.period_s * 1e3:g} ms", fontsize=11)
+    return chart.save(path)

@@ -10,13 +10,13 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _modules_loaded(tmp_path: Path, *options: str) -> set[str]:
-    """Which of cv2, matplotlib, rerun, can a lockstep paper-static run loaded."""
+    """Which of cv2, PIL (the figures), rerun, can a lockstep paper-static run loaded."""
     code = (
         "import sys; from hil_bench.cli import main; "
         f"code = main(['run', 'paper-static', '--lockstep', *{list(options)!r}, "
         "'--set', 'run.duration_s=0.2', '--set', 'expect={}', '--no-figures', "
         f"'--no-progress', '--out', {str(tmp_path / 'run')!r}]); "
-        "heavy = ('cv2', 'matplotlib', 'rerun', 'can'); "
+        "heavy = ('cv2', 'PIL', 'rerun', 'can'); "
         "print('loaded:', *(m for m in heavy if m in sys.modules)); "
         "sys.exit(code)"
     )

@@ -23,7 +23,7 @@ MAIN_PACKAGES = (
     "opencv-python-headless",
     "python-can",
     "pydantic",
-    "matplotlib",
+    "pillow",
 )
 
 
