@@ -17,8 +17,8 @@ each pose's scenario gives their image positions in that camera (the camera mode
 sets the scenario up; the controller never sees it). Prints a markdown table (settle
 sample, counted from the approach's start after the probe; final error; the outcome:
 ``converged`` = settled inside 10 px with a final error under 2 px and a last-2-s RMS
-under 1.5 px, or the supervisor's stop; what the probe chose) and writes a polar plot
-of the settle time against the rotation.
+under 1.5 px, or the supervisor's stop; what the probe chose) and writes a plot of
+the settle time against the rotation.
 
     .venv/bin/python benchmarks/calibration_free.py [--out docs/figures]
 """
