@@ -477,8 +477,9 @@ def _plot_case(
     from hil_bench.controllers.law import JACOBIAN_COLUMNS, TRUE_JACOBIAN_COLUMNS
     from hil_bench.telemetry import read_run_log
     from hil_bench.telemetry.chart import Chart
+    from hil_bench.telemetry.figures import envelope
 
-    chart = Chart(11, 4, dpi=100)
+    chart = Chart(11, 4, dpi=100, tick_fontsize=9)
     cells = chart.grid(1, 2, left=0.07, right=0.98, bottom=0.13, top=0.91, wspace=0.2)
     error_ax, jac_ax = (chart.panel(*cell) for cell in cells[0])
     drawn_jacobian = False
@@ -492,7 +493,7 @@ def _plot_case(
         error_name = "true_error_px" if "true_error_px" in columns else "error_px"
         error = np.asarray(columns[error_name], dtype=float)[approach]
         color = f"C{k % 10}"
-        error_ax.plot(t_s, error, label=c.name, linewidth=0.9, color=color)
+        error_ax.plot(*envelope(t_s, error), label=c.name, linewidth=0.9, color=color)
         estimate = [np.asarray(columns[n], dtype=float)[approach] for n in JACOBIAN_COLUMNS]
         if any(np.isfinite(e).any() for e in estimate):
             for name, values, style in zip(
@@ -501,12 +502,12 @@ def _plot_case(
                 ("-", "--", ":", "-."),
                 strict=True,
             ):
-                jac_ax.plot(t_s, values, linestyle=style, color=color, linewidth=0.8,
+                jac_ax.plot(*envelope(t_s, values), linestyle=style, color=color, linewidth=0.8,
                             label=f"{c.name} J{name}")  # fmt: skip
             drawn_jacobian = True
             true_j = [np.asarray(columns[n], dtype=float)[approach] for n in TRUE_JACOBIAN_COLUMNS]
             for values in (true_j[0], true_j[1], true_j[3], true_j[4]):
-                jac_ax.plot(t_s, values, color="k", linewidth=0.6, alpha=0.6)
+                jac_ax.plot(*envelope(t_s, values), color="k", linewidth=0.6, alpha=0.6)
     error_ax.log_y()
     error_ax.xlabel("t (s, after the probe)")
     error_ax.ylabel("image error (px)")

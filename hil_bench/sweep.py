@@ -396,7 +396,7 @@ def _plot(path: Path, axes: Sequence[Axis], rows: list[dict[str, Any]]) -> None:
     for row in rows:
         groups.setdefault(str(row[second.name]) if second else "", []).append(row)
     metrics = ("samples_to_threshold", "rms_error_px", "iae_px_s", "peak_control_mm_s")
-    chart = Chart(4 * len(metrics), 3.4, dpi=90)
+    chart = Chart(4 * len(metrics), 3.4, dpi=90, tick_fontsize=9)
     cells = chart.grid(1, len(metrics), left=0.045, right=0.99, bottom=0.16, top=0.82,
                        wspace=0.28)  # fmt: skip
     panels = [chart.panel(*cell) for cell in cells[0]]

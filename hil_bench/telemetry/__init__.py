@@ -8,7 +8,8 @@
 * :mod:`~hil_bench.telemetry.summary` -- :func:`summarize_run` ->
   :class:`RunSummary`, :func:`format_summary`, :func:`summary_to_dict`.
 * :mod:`~hil_bench.telemetry.figures` -- :func:`write_figures` (the paper's
-  Figs. 2-8 as PNG). Imported lazily, so the loop never pays for matplotlib.
+  Figs. 2-8 as PNG, drawn by :mod:`~hil_bench.telemetry.chart` on Pillow). Imported
+  lazily, so the loop never pays for them.
 
 Column units and the summary's definitions: ``docs/telemetry.md``.
 """
@@ -65,7 +66,7 @@ _LAZY = frozenset({"FIGURE_KINDS", "FigureKind", "write_figures"})
 
 
 def __getattr__(name: str) -> Any:
-    """Import :mod:`hil_bench.telemetry.figures` (and matplotlib) on first use."""
+    """Import :mod:`hil_bench.telemetry.figures` (and Pillow) on first use."""
     if name in _LAZY:
         from hil_bench.telemetry import figures
 

@@ -52,7 +52,7 @@ _LEGEND_ORDER: Final[tuple[Loc, ...]] = (
     "upper right", "upper left", "lower left", "lower right", "right",
     "center left", "center right", "lower center", "upper center", "center",
 )  # fmt: skip
-_TICK_LABEL_PT: Final = 7.0
+_MAX_DASHES: Final = 3000  # a line's dashes at most, each drawn on its own
 _TICK_LENGTH_PT: Final = 3.5
 
 
@@ -81,29 +81,44 @@ def rgb(color: str | Sequence[float]) -> RGB:
 
 
 def nice_ticks(low: float, high: float, target: int = 6) -> list[float]:
-    """About ``target`` evenly spaced round values within ``[low, high]``: a step of 1,
-    2, 2.5 or 5 times a power of ten."""
-    if not (math.isfinite(low) and math.isfinite(high)) or high <= low:
+    """About ``target`` evenly spaced round values within ``[low, high]``, at least two
+    where the range is not flat: a step of 1, 2, 2.5 or 5 times a power of ten."""
+    span = high - low
+    if not (math.isfinite(low) and math.isfinite(high) and math.isfinite(span)) or span <= 0:
         return [low] if math.isfinite(low) else []
-    raw = (high - low) / max(target, 1)
+    raw = span / max(target, 2)
+    if raw <= 0.0 or not math.isfinite(math.log10(raw)):
+        return [low, high]
     power = 10.0 ** math.floor(math.log10(raw))
-    step = next(m * power for m in (1.0, 2.0, 2.5, 5.0, 10.0) if m * power >= raw * 0.999)
-    first = math.ceil(low / step - 1e-9)
-    last = math.floor(high / step + 1e-9)
-    return [k * step for k in range(first, last + 1)]
+    steps = [m * power for m in (0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 2.5, 5.0, 10.0)]
+    ticks: list[float] = []
+    for step in (s for s in reversed(steps) if s <= raw * 1.001 * 10):
+        if step < raw * 0.999 and len(ticks) >= 2:
+            break  # (the smallest round step not below the raw one, if it gives two)
+        first = math.ceil(low / step - 1e-9)
+        last = math.floor(high / step + 1e-9)
+        ticks = [k * step for k in range(first, last + 1)]
+        if step < raw * 0.999 and len(ticks) >= 2:
+            break
+    return ticks
 
 
 def _tick_labels(ticks: Sequence[float]) -> list[str]:
-    """Labels with one number of decimals, enough to tell the ticks apart."""
+    """Labels that tell every tick apart, with one format for all of them: fixed
+    decimals, or significant digits in ``e`` notation above 1e5 or below 1e-3."""
     if not ticks:
         return []
     big = max(abs(t) for t in ticks)
-    step = abs(ticks[1] - ticks[0]) if len(ticks) > 1 else max(big, 1.0)
-    if big >= 1e5 or (0 < big < 1e-3):
-        return [f"{t:.2g}" if t else "0" for t in ticks]
-    decimals = max(0, -math.floor(math.log10(step) + 1e-9))  # (2.5 x 10^k: one more, below)
+    step = abs(ticks[1] - ticks[0]) if len(ticks) > 1 else abs(ticks[0]) or 1.0
+    scientific = big >= 1e5 or 0 < big < 1e-3
+    if scientific:
+        digits = max(1, math.floor(math.log10(big)) - math.floor(math.log10(step) + 1e-9) + 1)
+        if not math.isclose(float(f"{step:.{digits}g}"), step, rel_tol=1e-6):
+            digits += 1  # (2.5 x 10^k: one digit more)
+        return [f"{t:.{digits - 1}e}" if t else "0" for t in ticks]
+    decimals = max(0, -math.floor(math.log10(step) + 1e-9))
     if not math.isclose(round(step, decimals), step, rel_tol=1e-6):
-        decimals += 1
+        decimals += 1  # (2.5 x 10^k: one decimal more than its power)
     return [f"{t + 0.0:.{decimals}f}" for t in ticks]
 
 
@@ -112,7 +127,7 @@ def _font(size_px: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
     return ImageFont.load_default(size=size_px)
 
 
-@dataclass
+@dataclass(eq=False)
 class _Line:
     x: FloatArray
     y: FloatArray
@@ -127,7 +142,7 @@ class _Line:
     zorder: float
 
 
-@dataclass
+@dataclass(eq=False)
 class _Fill:
     x: FloatArray
     low: FloatArray
@@ -137,7 +152,7 @@ class _Fill:
     label: str | None
 
 
-@dataclass
+@dataclass(eq=False)
 class _Span:
     x0: float
     x1: float
@@ -145,7 +160,7 @@ class _Span:
     label: str | None
 
 
-@dataclass
+@dataclass(eq=False)
 class _VLine:
     x: float
     color: RGB
@@ -153,7 +168,7 @@ class _VLine:
     style: str
 
 
-@dataclass
+@dataclass(eq=False)
 class _Text:
     x: float
     y: float
@@ -167,21 +182,21 @@ class _Text:
     offset_pt: tuple[float, float]
 
 
-@dataclass
+@dataclass(eq=False)
 class _Arrow:
     start: tuple[float, float]
     end: tuple[float, float]
     color: RGB
 
 
-@dataclass
+@dataclass(eq=False)
 class _Legend:
     loc: Loc
     size_pt: float
     ncol: int
 
 
-@dataclass
+@dataclass(eq=False)
 class Panel:
     """One set of axes on a :class:`Chart`: what is drawn on it, laid out at save."""
 
@@ -200,7 +215,6 @@ class Panel:
     _legend: _Legend | None = None
     _log_y: bool = False
     _equal: bool = False
-    _hidden: bool = False
     _limits: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)
 
     # -- what is drawn -------------------------------------------------------------
@@ -254,17 +268,15 @@ class Panel:
         alpha: float = 0.2,
         label: str | None = None,
     ) -> None:
-        """The band between ``low`` and ``high`` over ``x`` (shape ``(n,)`` each)."""
-        self._fills.append(
-            _Fill(
-                np.asarray(x, dtype=np.float64).reshape(-1),
-                np.asarray(low, dtype=np.float64).reshape(-1),
-                np.asarray(high, dtype=np.float64).reshape(-1),
-                rgb(color),
-                alpha,
-                label,
+        """The band between ``low`` and ``high`` over ``x`` (shape ``(n,)`` each; a NaN
+        breaks it)."""
+        xs, lows, highs = (np.asarray(v, dtype=np.float64).reshape(-1) for v in (x, low, high))
+        if not xs.shape == lows.shape == highs.shape:
+            raise ValueError(
+                f"fill_between: x, low and high have {xs.shape[0]}, {lows.shape[0]} and "
+                f"{highs.shape[0]} values"
             )
-        )
+        self._fills.append(_Fill(xs, lows, highs, rgb(color), alpha, label))
 
     def stairs(
         self, counts: ArrayLike, edges: ArrayLike, *, color: str = "C0", alpha: float = 0.6
@@ -288,6 +300,8 @@ class Panel:
         self, x: float, *, color: str = "C0", linestyle: str = "--", linewidth: float = 1.0
     ) -> None:
         """A vertical line at ``x``, the panel's full height."""
+        if linestyle not in _DASHES:
+            raise ValueError(f"line style {linestyle!r}: one of {', '.join(_DASHES)}")
         self._vlines.append(_VLine(float(x), rgb(color), linewidth, linestyle))
 
     def text(
@@ -343,10 +357,6 @@ class Panel:
         """One data unit as long on x as on y (the limits widen to fit)."""
         self._equal = True
 
-    def hide(self) -> None:
-        """Draw nothing of this panel (an unused slot of a grid)."""
-        self._hidden = True
-
     # -- layout ------------------------------------------------------------------
 
     def _ys(self, y: FloatArray) -> FloatArray:
@@ -391,15 +401,14 @@ class Panel:
         )
 
     def _draw(self, draw: ImageDraw.ImageDraw, image: Image.Image) -> None:
-        if self._hidden:
-            return
         self._autoscale()
         chart = self.chart
         left, top, right, bottom = self.box
         x0, x1, y0, y1 = self._limits
         x_ticks = nice_ticks(x0, x1, max(3, min(9, round((right - left) / chart.px(60)))))
         if self._log_y:
-            y_ticks = [float(k) for k in range(math.ceil(y0), math.floor(y1) + 1)]
+            every = max(1, math.ceil((math.floor(y1) - math.ceil(y0) + 1) / 8))  # (<= 8)
+            y_ticks = [float(k) for k in range(math.ceil(y0), math.floor(y1) + 1, every)]
             if len(y_ticks) < 2:
                 y_ticks = [math.log10(v) for v in nice_ticks(10**y0, 10**y1, 4) if v > 0]
             y_labels = [f"{10**t:g}" for t in y_ticks]
@@ -430,7 +439,7 @@ class Panel:
         # frame, ticks, labels
         draw.rectangle((left, top, right, bottom), outline=(0, 0, 0), width=chart.width(0.8))
         tick = chart.px(_TICK_LENGTH_PT)
-        font = chart.font(_TICK_LABEL_PT)
+        font = chart.font(chart.tick_pt)
         for gx, label in zip(tx, _tick_labels(x_ticks), strict=True):
             draw.line(
                 (float(gx), bottom, float(gx), bottom + tick),
@@ -458,7 +467,7 @@ class Panel:
             )
         if self._xlabel:
             text, size = self._xlabel
-            y = bottom + tick * 1.4 + chart.px(_TICK_LABEL_PT) * 1.25
+            y = bottom + tick * 1.4 + chart.px(chart.tick_pt) * 1.25
             draw.text(
                 ((left + right) / 2, y), text, font=chart.font(size), fill=(0, 0, 0), anchor="ma"
             )
@@ -480,15 +489,16 @@ class Panel:
             self.chart.markers(draw, pts, line.marker, line.marker_pt, line.color, line.filled)
 
     def _draw_fill(self, draw: ImageDraw.ImageDraw, fill: _Fill) -> None:
+        """The band, one polygon for each stretch between non-finite samples."""
         low, high = self._ys(fill.low), self._ys(fill.high)
-        ok = np.isfinite(fill.x) & np.isfinite(low) & np.isfinite(high)
-        if ok.sum() < 2:
-            return
-        xs, lo_px = self._px(fill.x[ok], low[ok])
-        _, hi_px = self._px(fill.x[ok], high[ok])
-        ring = np.concatenate([np.column_stack([xs, hi_px]), np.column_stack([xs, lo_px])[::-1]])
+        xs, lo_px = self._px(fill.x, low)
+        _, hi_px = self._px(fill.x, high)
         color = (*fill.color, round(255 * fill.alpha))
-        draw.polygon(ring.ravel().tolist(), fill=color)
+        for run in _finite_runs(np.column_stack([xs, hi_px, lo_px])):
+            if run.shape[0] < 2:
+                continue
+            ring = np.concatenate([run[:, [0, 1]], run[::-1][:, [0, 2]]])
+            draw.polygon(ring.ravel().tolist(), fill=color)
 
     def _draw_arrow(self, draw: ImageDraw.ImageDraw, arrow: _Arrow) -> None:
         sx, sy = self._px(
@@ -623,15 +633,18 @@ class Panel:
         return best
 
     def _data_points(self) -> FloatArray:
-        """Canvas points of the lines and bands (at most 2000 a series)."""
+        """Canvas points of the lines and bands (at most 2000 a series; a series of few
+        points is filled in along its segments, so a legend does not sit on a line)."""
         parts = []
-        for line in self._lines:
-            step = max(1, line.x.shape[0] // 2000)
-            parts.append(np.column_stack(self._px(line.x[::step], self._ys(line.y[::step]))))
-        for fill in self._fills:
-            step = max(1, fill.x.shape[0] // 2000)
-            for edge in (fill.low, fill.high):
-                parts.append(np.column_stack(self._px(fill.x[::step], self._ys(edge[::step]))))
+        series = [(line.x, line.y) for line in self._lines]
+        series += [(fill.x, edge) for fill in self._fills for edge in (fill.low, fill.high)]
+        for x, y in series:
+            n = x.shape[0]
+            if 1 < n < 200:
+                k = np.linspace(0.0, n - 1.0, 20 * (n - 1) + 1)
+                x, y = np.interp(k, np.arange(n), x), np.interp(k, np.arange(n), y)
+            step = max(1, x.shape[0] // 2000)
+            parts.append(np.column_stack(self._px(x[::step], self._ys(y[::step]))))
         if not parts:
             return np.zeros((0, 2))
         points = np.concatenate(parts)
@@ -656,13 +669,17 @@ def _range(parts: list[FloatArray]) -> tuple[float, float]:
 class Chart:
     """A canvas of ``width_in`` x ``height_in`` inches at ``dpi``, saved as one PNG."""
 
-    def __init__(self, width_in: float, height_in: float, dpi: int = 100) -> None:
+    def __init__(
+        self, width_in: float, height_in: float, dpi: int = 100, *, tick_fontsize: float = 7.0
+    ) -> None:
         self.dpi = dpi
+        self.tick_pt = tick_fontsize
         self._scale = dpi / 72.0 * _SUPERSAMPLE  # canvas px per point
         self.size_px = (round(width_in * dpi), round(height_in * dpi))
         self._canvas = (self.size_px[0] * _SUPERSAMPLE, self.size_px[1] * _SUPERSAMPLE)
         self.panels: list[Panel] = []
         self._title: tuple[str, float] | None = None
+        self._image: Image.Image | None = None  # (while rendering)
 
     # -- units -------------------------------------------------------------------
 
@@ -704,6 +721,8 @@ class Chart:
         grid's cells, row by row from the top; ``wspace`` / ``hspace`` are the gaps as
         fractions of a mean cell's width / height, as in matplotlib."""
         ratios = list(height_ratios or [1.0] * rows)
+        if len(ratios) != rows:
+            raise ValueError(f"grid: {len(ratios)} height ratios for {rows} rows")
         cell_w = (right - left) / (cols + wspace * (cols - 1))
         mean_h = (top - bottom) / (rows + hspace * (rows - 1))
         heights = [mean_h * rows * r / sum(ratios) for r in ratios]
@@ -732,22 +751,35 @@ class Chart:
         width_pt: float,
         style: str,
     ) -> None:
-        """``points`` (canvas px, shape ``(n, 2)``) joined, broken at non-finite ones."""
-        fill = color if alpha >= 1.0 else (*color, round(255 * alpha))
+        """``points`` (canvas px, shape ``(n, 2)``) joined, broken at non-finite ones. A
+        translucent line is drawn opaque on a mask and laid on once, so its segments'
+        overlaps do not darken it."""
         width = self.width(width_pt)
         pattern = [self.px(max(p * width_pt, 0.9)) for p in _DASHES[style]]
-        for run in _finite_runs(points):
-            if run.shape[0] < 2:
-                continue
-            pieces = _dashed(run, pattern) if pattern else [run]
-            for piece in pieces:
+        runs = [run for run in _finite_runs(points) if run.shape[0] >= 2]
+        if not runs:
+            return
+        target, origin = draw, np.zeros(2)
+        fill: int | RGB = color
+        mask: Image.Image | None = None
+        if alpha < 1.0:
+            ends = np.concatenate(runs)
+            low = np.floor(ends.min(axis=0)) - width
+            high = np.ceil(ends.max(axis=0)) + width
+            mask = Image.new("L", (int(high[0] - low[0]) + 1, int(high[1] - low[1]) + 1), 0)
+            target, fill, origin = ImageDraw.Draw(mask), 255, low
+        for run in runs:
+            for piece in _dashed(run, pattern) if pattern else [run]:
                 if piece.shape[0] >= 2:
-                    draw.line(
-                        piece.ravel().tolist(),
+                    target.line(
+                        (piece - origin).ravel().tolist(),
                         fill=fill,
                         width=width,
                         joint="curve" if width > 2 else None,
                     )
+        if mask is not None and self._image is not None:
+            mask = mask.point(lambda level: round(level * alpha))
+            self._image.paste(color, (int(origin[0]), int(origin[1])), mask)
 
     def markers(
         self,
@@ -780,24 +812,29 @@ class Chart:
                 raise ValueError(f"marker {marker!r}: one of o s x . ^")
 
     def vertical_text(
-        self, image: Image.Image, center: tuple[float, float], text: str, size_pt: float
+        self, image: Image.Image, anchor: tuple[float, float], text: str, size_pt: float
     ) -> None:
-        """``text`` read bottom to top, centred at ``center`` (canvas px)."""
+        """``text`` read bottom to top, its right edge at ``anchor[0]`` and its middle at
+        ``anchor[1]`` (canvas px)."""
         font = self.font(size_pt)
         left, top, right, bottom = font.getbbox(text)
         mask = Image.new("L", (int(right - left) + 2, int(bottom - top) + 2), 0)
         ImageDraw.Draw(mask).text((-left + 1, -top + 1), text, font=font, fill=255)
         mask = mask.rotate(90, expand=True)
-        x = round(center[0] - mask.width)
-        y = round(center[1] - mask.height / 2)
+        x = round(anchor[0] - mask.width)
+        y = round(anchor[1] - mask.height / 2)
         image.paste((0, 0, 0), (x, y), mask)
 
     def render(self) -> Image.Image:
         """Lay out and draw every panel: the finished RGB image, ``size_px`` large."""
         image = Image.new("RGB", self._canvas, (255, 255, 255))
         draw = ImageDraw.Draw(image, "RGBA")
-        for panel in self.panels:
-            panel._draw(draw, image)
+        self._image = image
+        try:
+            for panel in self.panels:
+                panel._draw(draw, image)
+        finally:
+            self._image = None
         if self._title:
             text, size = self._title
             draw.text(
@@ -817,14 +854,20 @@ class Chart:
 
 
 def write_png(image: Image.Image, path: Path) -> None:
-    """``image`` as a PNG at ``path``. Pillow's encoder lets go of the GIL, so a caller
-    may draw the next chart while a thread writes this one. (zlib level 6: 18 ms for a
-    1000 x 700 figure here; level 1 15 ms, for 14 % more bytes.)"""
-    image.save(path, format="PNG", compress_level=6)
+    """``image`` as a PNG at ``path``, whole or not at all (written beside it, then
+    renamed). Pillow's encoder lets go of the GIL, so a caller may draw the next chart
+    while a thread writes this one; zlib level 6 took 18 ms for a 1000 x 700 figure
+    here, level 1 15 ms for 14 % more bytes."""
+    partial = path.with_name(path.name + ".partial")
+    try:
+        image.save(partial, format="PNG", compress_level=6)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
 
 
 def _finite_runs(points: FloatArray) -> list[FloatArray]:
-    """The stretches of ``points`` (shape ``(n, 2)``) between non-finite ones."""
+    """The stretches of ``points`` (shape ``(n, k)``) between rows with a non-finite value."""
     ok = np.isfinite(points).all(axis=1)
     if ok.all():
         return [points]
@@ -841,6 +884,9 @@ def _dashed(points: FloatArray, pattern: Sequence[float]) -> list[FloatArray]:
     period = float(sum(pattern))
     if total <= 0.0 or period <= 0.0:
         return [points]
+    if total / period > _MAX_DASHES:  # (a long noisy path: longer dashes, not 10^5 of them)
+        pattern = [p * total / period / _MAX_DASHES for p in pattern]
+        period = float(sum(pattern))
     offsets = np.cumsum([0.0, *pattern[:-1]])[::2]  # where each "on" starts in a period
     lengths = np.asarray(pattern[::2])
     starts = (np.arange(0.0, total, period)[:, None] + offsets[None, :]).ravel()

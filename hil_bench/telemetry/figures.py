@@ -389,7 +389,7 @@ def write_figures(
     (panel,) = _row(timing, 1, top=0.9, bottom=0.15)
     if _timing(panel, run):
         charts.append((timing, folder / "timing.png"))
-    # each PNG is encoded on a thread while the next figure is drawn (about 15 ms a figure)
+    # each PNG is encoded on a thread while the next figure is drawn (about 18 ms a figure)
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="png") as writer:
         writes = [writer.submit(write_png, chart.render(), path) for chart, path in charts]
     for write in writes:

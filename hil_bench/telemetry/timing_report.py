@@ -247,7 +247,7 @@ def _plot(report: TimingReport, path: Path) -> Path:
     cols = 3
     rows = max(1, math.ceil(len(names) / cols))
     height_in = 3.2 * rows
-    chart = Chart(12, height_in, dpi=90)
+    chart = Chart(12, height_in, dpi=90, tick_fontsize=9)
     # fixed margins, 0.6 in above and below
     cells = chart.grid(rows, cols, left=0.06, right=0.98, bottom=0.6 / height_in,
                        top=1.0 - 0.6 / height_in, hspace=0.6, wspace=0.25)  # fmt: skip

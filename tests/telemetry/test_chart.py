@@ -159,3 +159,56 @@ def test_a_plot_of_unequal_lengths_or_an_unknown_style_is_refused() -> None:
         panel.plot([1, 2, 3], [1, 2])
     with pytest.raises(ValueError, match="line style '~'"):
         panel.plot([1, 2], [1, 2], linestyle="~")
+
+
+@pytest.mark.parametrize(
+    ("low", "high", "target"),
+    [(0.0102, 0.0132, 3), (1e6, 9e6, 3), (120_000.0, 130_000.0, 6), (1.99e7, 2.01e7, 6),
+     (1e-4, 1.1e-4, 6), (199.999, 200.001, 6)],
+)  # fmt: skip
+def test_every_range_gets_two_ticks_or_more_and_no_two_share_a_label(
+    low: float, high: float, target: int
+) -> None:
+    ticks = nice_ticks(low, high, target)
+    labels = _tick_labels(ticks)
+    assert len(ticks) >= 2
+    assert len(set(labels)) == len(labels), labels
+    assert all(math.isclose(float(label), tick, rel_tol=1e-6, abs_tol=1e-12)
+               for label, tick in zip(labels, ticks, strict=True))  # fmt: skip
+
+
+def test_a_translucent_line_is_as_light_where_it_folds_back_on_itself(tmp_path: Path) -> None:
+    chart = Chart(3, 2, dpi=100)
+    panel = chart.panel(0.1, 0.1, 0.9, 0.9)
+    x = np.tile([0.0, 1.0], 500)  # a thousand segments over the same stretch
+    panel.plot(x, np.full(1000, 0.5), color="k", alpha=0.6, linewidth=3.0)
+    panel.plot([0.0, 1.0], [0.0, 1.0], color="w")  # the limits
+    image = np.asarray(Image.open(chart.save(tmp_path / "a.png")).convert("L"))
+    line = image[80:120, 60:240]  # (inside the frame, about the line's row)
+    assert int(line.min()) < 200  # drawn
+    assert int(line.min()) >= 90  # 255 * 0.4 = 102 (one layer), not ~0 (a thousand)
+
+
+def test_a_band_is_broken_where_its_edges_are_missing(tmp_path: Path) -> None:
+    chart = Chart(4, 2, dpi=100)
+    panel = chart.panel(0.0, 0.0, 1.0, 1.0)
+    x = np.arange(11.0)
+    low, high = np.zeros(11), np.ones(11)
+    low[4:7] = np.nan
+    panel.fill_between(x, low, high, color="C3", alpha=1.0)
+    image = np.asarray(Image.open(chart.save(tmp_path / "band.png")).convert("RGB"))
+    columns = np.flatnonzero(_reddish(image).any(axis=0))
+    gap = np.arange(round((5 + 0.5) / 11 * 400) - 5, round((5 + 0.5) / 11 * 400) + 5)
+    assert columns.size
+    assert not np.isin(gap, columns).any()  # x = 5: no band drawn across the gap
+
+
+def test_a_png_is_written_whole_or_not_at_all(tmp_path: Path) -> None:
+    from hil_bench.telemetry.chart import write_png
+
+    path = tmp_path / "f.png"
+    write_png(Image.new("RGB", (4, 4)), path)
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.png"]  # no partial file left
+    with pytest.raises(FileNotFoundError, match="missing"):
+        write_png(Image.new("RGB", (4, 4)), tmp_path / "missing" / "f.png")
