@@ -41,7 +41,7 @@ from hil_bench.runner.detection import FrameDetector
 from hil_bench.runner.drivers import build_driver
 from hil_bench.runner.markers import marker_features
 from hil_bench.runner.outdir import claim_run_dir, new_run_dir
-from hil_bench.runner.result import RunResult, finish_run, run_end_columns
+from hil_bench.runner.result import RUN_END_COLUMNS, RunResult, finish_run, run_end_columns
 from hil_bench.runner.rows import RowBuilder, joint_columns, run_log_columns
 from hil_bench.runner.supervisor import Supervisor, link_stop, stop_robot
 from hil_bench.runtime.loop import (
@@ -241,8 +241,11 @@ def run_scenario(
     flush_s = LOCKSTEP_FLUSH_S if mode is TimeMode.LOCKSTEP else 0.0
     # lockstep: what the run's end reads is kept as it is written, not read back from the
     # log (6 % of a tick); real time: read back at the end, because keeping packs its
-    # rows every 256 ticks, 0.3-0.6 ms inside one tick, where a real-time loop waits anyway
-    kept = KeptColumns(run_end_columns(figures)) if mode is TimeMode.LOCKSTEP else None
+    # rows every 256 ticks, 0.3-0.6 ms inside one tick, where a real-time loop waits anyway;
+    # the columns only the figures read are kept as float32 (4 bytes a cell, not 8)
+    kept_names = run_end_columns(figures)
+    figure_only = kept_names - RUN_END_COLUMNS
+    kept = KeptColumns(kept_names, single=figure_only) if mode is TimeMode.LOCKSTEP else None
     with RunLogWriter(log_path, run_log_columns(robot_joints), flush_interval_s=flush_s) as writer:
 
         def on_tick(outcome: TickOutcome) -> None:
@@ -281,6 +284,7 @@ def run_scenario(
                     stop=supervisor.stop,
                     on_tick=on_tick,
                     duration_s=duration_s,
+                    keep_stamps=False,  # (the log's rows hold every tick's stage timings)
                 )
                 if recorder is not None:  # (frames asked for the recording stay off the loop)
                     loop.detect = recorder.detect_stage(loop.detect)

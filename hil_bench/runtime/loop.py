@@ -157,6 +157,9 @@ class FixedPeriodLoop:
         on_tick: called with each :class:`TickOutcome` at the end of a tick.
         max_ticks: run at most this many ticks.
         duration_s: run the deadlines before ``duration_s`` (nominal time), s.
+        keep_stamps: keep every tick's deadline and clock stamps in :attr:`record`
+            (64 bytes a tick); False keeps only the slots, for a caller that logs the
+            stage timings itself (``run_scenario``).
     """
 
     def __init__(
@@ -172,6 +175,7 @@ class FixedPeriodLoop:
         on_tick: TickHook | None = None,
         max_ticks: int | None = None,
         duration_s: float | None = None,
+        keep_stamps: bool = True,
     ) -> None:
         if not (math.isfinite(period_s) and period_s > 0.0):
             raise ConfigError(f"period_s = {period_s!r}: must be finite and > 0")
@@ -193,7 +197,8 @@ class FixedPeriodLoop:
         self.on_tick = on_tick
         self.max_ticks = max_ticks
         self.slot_limit = None if duration_s is None else math.ceil(duration_s / period_s - 1e-9)
-        self.record = TimingRecord(period_s, mode)
+        self.keep_stamps = keep_stamps
+        self.record = TimingRecord(period_s, mode, stamps=keep_stamps)
         self._last: Observation | None = None
         #: what stopped the run, when a stage raised :class:`RunStopped`
         self.stopped: RunStopped | None = None
@@ -206,7 +211,7 @@ class FixedPeriodLoop:
         """
         if self.driver.state is not DriverState.ACTIVE:
             raise LifecycleError(f"the loop needs an ACTIVE driver; {self.driver!r}")
-        rec = self.record = TimingRecord(self.period_s, self.mode)
+        rec = self.record = TimingRecord(self.period_s, self.mode, stamps=self.keep_stamps)
         self._last = None
         self.stopped = None
         try:

@@ -117,7 +117,7 @@ class TimingRecord:
 
     _WIDTH = 1 + len(STAMPS)  # deadline_s, then the stamps
 
-    def __init__(self, period_s: float, mode: TimeMode) -> None:
+    def __init__(self, period_s: float, mode: TimeMode, *, stamps: bool = True) -> None:
         self.period_s = period_s
         self.mode = mode
         self.t0_s = math.nan
@@ -125,6 +125,11 @@ class TimingRecord:
         self.skipped_deadlines = 0
         self.slot: array[int] = array("q")
         self._values: array[float] = array("d")  # (ticks, _WIDTH), row-major
+        #: whether the deadlines and stamps are kept (64 bytes a tick), or only the slots
+        #: (8): a run whose log holds its stage timings needs no second copy of them
+        self.stamps = stamps
+        if not stamps:
+            self.append = self._append_slot  # type: ignore[method-assign]
 
     def __len__(self) -> int:
         return len(self.slot)
@@ -137,8 +142,13 @@ class TimingRecord:
         self._values.extend(stamps)
         self.slot.append(slot)
 
+    def _append_slot(self, slot: int, deadline_s: float, stamps: tuple[float, ...]) -> None:
+        self.slot.append(slot)
+
     def truncate(self) -> None:
         """Cut every column to the shortest (after an interrupt mid-append)."""
+        if not self.stamps:
+            return
         n = min(len(self.slot), len(self._values) // self._WIDTH)
         del self.slot[n:]
         del self._values[n * self._WIDTH :]
@@ -148,6 +158,8 @@ class TimingRecord:
         if name == "slot":
             slots: FloatArray = np.array(self.slot, dtype=np.float64)
             return slots
+        if not self.stamps:
+            raise ValueError(f"column {name!r}: this record keeps only the slots (stamps=False)")
         index = 0 if name == "deadline_s" else 1 + STAMPS.index(name)
         n = len(self.slot)
         table = np.frombuffer(self._values, dtype=np.float64)[: n * self._WIDTH]

@@ -6,7 +6,8 @@ the end of a run computes them from memory instead of reading ``run.csv`` back
 (which cost about 10 us a row here, 6 % of an analytic lockstep tick; keeping costs
 about 2 us). Rows wait as tuples only until :data:`PACK_ROWS` of them are packed:
 each column's stretch of that many rows is kept as a float64 array (8 bytes a cell,
-as :func:`~hil_bench.telemetry.runlog.read_run_log`'s), or, where every cell of it is
+as :func:`~hil_bench.telemetry.runlog.read_run_log`'s; float32 for the columns only
+the figures read, if asked), or, where every cell of it is
 the same (bit for bit: a blank column, a flag that stayed 0, a fixed target), as that
 value and a count. A third of a simulated run's kept columns are constant, so a long
 run's memory grows by about two thirds of 8 bytes a kept cell.
@@ -23,35 +24,38 @@ its end instead.
 from __future__ import annotations
 
 from collections.abc import Collection, Mapping
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hil_bench.errors import ConfigError
 from hil_bench.telemetry.runlog import Cell
-from hil_bench.types import FloatArray
 
 __all__ = ["PACK_ROWS", "KeptColumns"]
 
 PACK_ROWS: Final = 256
 """Rows kept as tuples before they are packed, column by column."""
 
-_Stretch = FloatArray | tuple[float, int]
+_Stretch = NDArray[np.floating[Any]] | tuple[float, int]
 """A column's packed rows: their values, or one value and how many rows hold it."""
 
 
 class KeptColumns:
-    """Some columns of every row written, as float64 arrays.
+    """Some columns of every row written, as float64 arrays (float32 where asked).
 
     Parameters
     ----------
     columns : the names to keep (a row that lacks one keeps NaN for it).
+    single : those of ``columns`` kept as float32, half the memory a row: columns only
+        a figure reads, whose 7 significant digits are more than a pixel needs.
     """
 
-    def __init__(self, columns: Collection[str]) -> None:
-        if isinstance(columns, str):
+    def __init__(self, columns: Collection[str], *, single: Collection[str] = ()) -> None:
+        if isinstance(columns, str) or isinstance(single, str):
             raise ConfigError(f"kept columns {columns!r}: give a collection of names")
         self._names: tuple[str, ...] = tuple(sorted(columns))
+        self._dtypes = [np.float32 if n in single else np.float64 for n in self._names]
         self._stretches: list[list[_Stretch]] = [[] for _ in self._names]
         self._rows = 0
         self._waiting: list[tuple[Cell, ...]] = []
@@ -90,7 +94,7 @@ class KeptColumns:
         constant = (bits == bits[0]).all(axis=0)  # (bit for bit: NaN, and the sign of 0)
         for k, stretches in enumerate(self._stretches):
             if not constant[k]:
-                stretch = cells[:, k].copy()
+                stretch = cells[:, k].astype(self._dtypes[k])  # (a copy)
                 stretch.setflags(write=False)  # (a one-stretch column is handed out as is)
                 stretches.append(stretch)
                 continue
@@ -115,10 +119,10 @@ class KeptColumns:
     def __len__(self) -> int:
         return self._rows + len(self._waiting)
 
-    def columns(self) -> dict[str, FloatArray]:
-        """``{name: float64 array of shape (rows,)}``, every kept column, read-only. A
-        column that holds one value throughout is a view of that value (no memory a
-        row).
+    def columns(self) -> dict[str, NDArray[np.floating[Any]]]:
+        """``{name: float64 (or float32, ``single``) array of shape (rows,)}``, every kept
+        column, read-only. A column that holds one value throughout is a view of that
+        value (no memory a row).
 
         Raises:
             ConfigError: a row had a cell that is no number (:attr:`intact`).
@@ -126,17 +130,17 @@ class KeptColumns:
         self._pack()
         if self._refused is not None:
             raise ConfigError(self._refused)
-        kept: dict[str, FloatArray] = {}
-        for name, stretches in zip(self._names, self._stretches, strict=True):
+        kept: dict[str, NDArray[np.floating[Any]]] = {}
+        for name, dtype, stretches in zip(self._names, self._dtypes, self._stretches, strict=True):
             if len(stretches) == 1 and isinstance(stretches[0], tuple):
                 value, n = stretches[0]
-                kept[name] = np.broadcast_to(np.float64(value), (n,))
+                kept[name] = np.broadcast_to(dtype(value), (n,))
                 continue
             if len(stretches) == 1 and not isinstance(stretches[0], tuple):
                 kept[name] = stretches[0]  # (one pack's, or joined by an earlier call)
                 continue
-            parts = [np.full(s[1], s[0]) if isinstance(s, tuple) else s for s in stretches]
-            joined = np.concatenate(parts) if parts else np.empty(0)
+            parts = [np.full(s[1], s[0], dtype) if isinstance(s, tuple) else s for s in stretches]
+            joined = np.concatenate(parts) if parts else np.empty(0, dtype)
             joined.setflags(write=False)
             if stretches:  # (joined once: the stretches give way to the column)
                 stretches[:] = [joined]

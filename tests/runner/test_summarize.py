@@ -99,7 +99,7 @@ def test_a_runs_end_reads_the_columns_it_kept_equal_to_its_log(
     import numpy as np
     from numpy.testing import assert_array_equal
 
-    from hil_bench.runner.result import run_end_columns
+    from hil_bench.runner.result import RUN_END_COLUMNS, run_end_columns
     from hil_bench.telemetry import read_run_log
 
     result, _ = static_analytic  # (with figures: their columns are kept too)
@@ -108,4 +108,8 @@ def test_a_runs_end_reads_the_columns_it_kept_equal_to_its_log(
     logged = read_run_log(result.log_path, result.columns.keys())
     assert set(logged) == set(result.columns)
     for name, values in result.columns.items():
-        assert_array_equal(values, logged[name].astype(np.float64), err_msg=name)
+        if name in RUN_END_COLUMNS:  # (the summary's, verdicts' and timing's: bit for bit)
+            assert_array_equal(values, logged[name].astype(np.float64), err_msg=name)
+        else:  # (the figures' own: float32, 4 bytes a cell)
+            assert values.dtype == np.float32, name
+            assert_array_equal(values, logged[name].astype(np.float32), err_msg=name)

@@ -310,3 +310,13 @@ def test_a_lockstep_loop_refuses_a_real_time_driver() -> None:
     driver: Driver = _RealTimeDouble()
     with pytest.raises(ConfigError, match="lockstep driver"):
         FixedPeriodLoop(driver, _zero, period_s=H_S, max_ticks=1)
+
+
+def test_a_loop_that_keeps_no_stamps_keeps_its_slots_and_refuses_the_stamp_columns() -> None:
+    loop = FixedPeriodLoop(_active_loopback(), _zero, period_s=H_S, max_ticks=12, keep_stamps=False)
+    result = loop.run()
+    assert result.ticks == 12 == len(result.record)
+    assert list(result.record.slot) == list(range(12))
+    assert len(result.record._values) == 0  # (8 bytes a tick, not 64)
+    with pytest.raises(ValueError, match="keeps only the slots"):
+        result.record.column("end_s")

@@ -94,6 +94,23 @@ def test_a_column_of_one_value_takes_no_memory_a_row() -> None:
     assert columns["t_s"].nbytes == 8 * 60_000
 
 
+def test_a_single_precision_column_takes_half_the_memory_and_rounds_to_float32() -> None:
+    kept = KeptColumns({"eso_z1_x_px", "t_s", "flag"}, single={"eso_z1_x_px", "flag"})
+    values = np.random.default_rng(3).normal(100.0, 30.0, 1000)
+    for k, v in enumerate(values):
+        kept.add({"eso_z1_x_px": float(v), "t_s": k * 0.02, "flag": 1})
+    kept.add({"t_s": 20.0})  # (a row without the column: NaN, in float32 too)
+    columns = kept.columns()
+    assert columns["eso_z1_x_px"].dtype == np.float32
+    assert columns["eso_z1_x_px"].nbytes == 4 * 1001
+    assert_array_equal(columns["eso_z1_x_px"][:1000], values.astype(np.float32))
+    assert np.isnan(columns["eso_z1_x_px"][1000])
+    assert columns["t_s"].dtype == np.float64  # (the others as written, bit for bit)
+    assert columns["t_s"][999] == 999 * 0.02
+    assert columns["flag"].dtype == np.float32
+    assert_array_equal(columns["flag"][:1000], np.ones(1000, dtype=np.float32))
+
+
 @pytest.mark.parametrize(("cell", "shown"), [("yes", "'yes'"), (10**400, "1000")])
 def test_a_cell_that_is_no_float_stops_the_keeping_and_is_named(cell: object, shown: str) -> None:
     kept = KeptColumns(["stale", "t_s"])
