@@ -61,7 +61,8 @@ class RunResult:
     the supervisor, 130 interrupted."""
     columns: Mapping[str, NDArray[np.generic]] = field(default_factory=dict)
     """The log columns the run's end read (:func:`run_end_columns`), ``(n_rows,)`` each:
-    kept as the loop wrote them, or read back from ``run.csv``."""
+    kept as the loop wrote them (float64; the columns only the figures read float32),
+    or read back from ``run.csv`` (float64, int64 for an all-integer column)."""
     camera_mode: str = ""
     """Where the observations came from (meta.json's ``camera_mode``): "analytic
     projection", "in-process render", "frames over TCP", "video capture" or "features

@@ -284,7 +284,7 @@ def run_scenario(
                     stop=supervisor.stop,
                     on_tick=on_tick,
                     duration_s=duration_s,
-                    keep_stamps=False,  # (the log's rows hold every tick's stage timings)
+                    keep_stamps=False,  # (its rows log the period and four stages' durations)
                 )
                 if recorder is not None:  # (frames asked for the recording stay off the loop)
                     loop.detect = recorder.detect_stage(loop.detect)

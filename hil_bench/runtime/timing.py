@@ -126,23 +126,20 @@ class TimingRecord:
         self.slot: array[int] = array("q")
         self._values: array[float] = array("d")  # (ticks, _WIDTH), row-major
         #: whether the deadlines and stamps are kept (64 bytes a tick), or only the slots
-        #: (8): a run whose log holds its stage timings needs no second copy of them
+        #: (8), for a caller that logs the timings it needs itself
         self.stamps = stamps
-        if not stamps:
-            self.append = self._append_slot  # type: ignore[method-assign]
 
     def __len__(self) -> int:
         return len(self.slot)
 
     def append(self, slot: int, deadline_s: float, stamps: tuple[float, ...]) -> None:
-        """Add one tick; ``stamps`` relative to ``t0_s`` in :data:`STAMPS` order."""
-        if len(stamps) != self._WIDTH - 1:
-            raise ValueError(f"{len(stamps)} stamps for {self._WIDTH - 1} columns")
-        self._values.append(deadline_s)
-        self._values.extend(stamps)
-        self.slot.append(slot)
-
-    def _append_slot(self, slot: int, deadline_s: float, stamps: tuple[float, ...]) -> None:
+        """Add one tick; ``stamps`` relative to ``t0_s`` in :data:`STAMPS` order (only
+        the slot, for a record made with ``stamps=False``)."""
+        if self.stamps:
+            if len(stamps) != self._WIDTH - 1:
+                raise ValueError(f"{len(stamps)} stamps for {self._WIDTH - 1} columns")
+            self._values.append(deadline_s)
+            self._values.extend(stamps)
         self.slot.append(slot)
 
     def truncate(self) -> None:

@@ -10,7 +10,7 @@ as :func:`~hil_bench.telemetry.runlog.read_run_log`'s; float32 for the columns o
 the figures read, if asked), or, where every cell of it is
 the same (bit for bit: a blank column, a flag that stayed 0, a fixed target), as that
 value and a count. A third of a simulated run's kept columns are constant, so a long
-run's memory grows by about two thirds of 8 bytes a kept cell.
+run's memory grows by about two thirds of 8 bytes (4 for a float32 column) a kept cell.
 
 The values are those written: a float as it is (``repr`` round-trips it, so the read
 back value is the same), an integer or boolean as a float, ``None`` (an empty cell)
@@ -52,8 +52,9 @@ class KeptColumns:
     """
 
     def __init__(self, columns: Collection[str], *, single: Collection[str] = ()) -> None:
-        if isinstance(columns, str) or isinstance(single, str):
-            raise ConfigError(f"kept columns {columns!r}: give a collection of names")
+        for given in (columns, single):
+            if isinstance(given, str):
+                raise ConfigError(f"kept columns {given!r}: give a collection of names")
         self._names: tuple[str, ...] = tuple(sorted(columns))
         self._dtypes = [np.float32 if n in single else np.float64 for n in self._names]
         self._stretches: list[list[_Stretch]] = [[] for _ in self._names]
@@ -94,7 +95,8 @@ class KeptColumns:
         constant = (bits == bits[0]).all(axis=0)  # (bit for bit: NaN, and the sign of 0)
         for k, stretches in enumerate(self._stretches):
             if not constant[k]:
-                stretch = cells[:, k].astype(self._dtypes[k])  # (a copy)
+                with np.errstate(over="ignore"):  # (beyond float32: inf, as a figure shows it)
+                    stretch = cells[:, k].astype(self._dtypes[k])  # (a copy)
                 stretch.setflags(write=False)  # (a one-stretch column is handed out as is)
                 stretches.append(stretch)
                 continue
@@ -130,6 +132,10 @@ class KeptColumns:
         self._pack()
         if self._refused is not None:
             raise ConfigError(self._refused)
+        with np.errstate(over="ignore"):  # (a float32 column's value beyond it: inf)
+            return self._joined()
+
+    def _joined(self) -> dict[str, NDArray[np.floating[Any]]]:
         kept: dict[str, NDArray[np.floating[Any]]] = {}
         for name, dtype, stretches in zip(self._names, self._dtypes, self._stretches, strict=True):
             if len(stretches) == 1 and isinstance(stretches[0], tuple):

@@ -111,6 +111,25 @@ def test_a_single_precision_column_takes_half_the_memory_and_rounds_to_float32()
     assert_array_equal(columns["flag"][:1000], np.ones(1000, dtype=np.float32))
 
 
+def test_a_single_precision_column_joins_constant_and_varying_stretches_quietly() -> None:
+    import warnings
+
+    kept = KeptColumns({"z2"}, single={"z2"})
+    cells = [2.5] * PACK_ROWS + [float(k) for k in range(PACK_ROWS)] + [1e300] * PACK_ROWS
+    for cell in cells:
+        kept.add({"z2": cell})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (beyond float32 is inf, without a warning)
+        z2 = kept.columns()["z2"]
+    assert z2.dtype == np.float32
+    assert z2.shape == (3 * PACK_ROWS,)
+    assert_array_equal(z2[:PACK_ROWS], np.float32(2.5))
+    assert_array_equal(z2[PACK_ROWS : 2 * PACK_ROWS], np.arange(PACK_ROWS, dtype=np.float32))
+    assert np.isposinf(z2[2 * PACK_ROWS :]).all()
+    with pytest.raises(ConfigError, match="'z2'"):
+        KeptColumns({"z2"}, single="z2")
+
+
 @pytest.mark.parametrize(("cell", "shown"), [("yes", "'yes'"), (10**400, "1000")])
 def test_a_cell_that_is_no_float_stops_the_keeping_and_is_named(cell: object, shown: str) -> None:
     kept = KeptColumns(["stale", "t_s"])
