@@ -186,6 +186,27 @@ def open_executor(spec: str | None, jobs: int | None = None) -> Iterator[Executo
         yield from _open_dask(kind, value, spec)
 
 
+_MAIN_GUARD = (
+    "a script that opens dask-local must keep its code under "
+    'if __name__ == "__main__": (the workers are spawned, and each imports the script)'
+)
+
+
+def _refuse_in_a_starting_worker(spec: str | None) -> None:
+    """End a worker process that is importing a script without a main guard, which
+    would open a cluster of its own: one line and exit 2, where Dask would print the
+    tracebacks of every process it tried to start."""
+    import multiprocessing
+    import sys
+
+    # (multiprocessing marks a spawned child "inheriting" while it imports the parent's
+    # main script; its own check, which Dask would hit, raises a long RuntimeError)
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        print(f"hil-bench: error: --executor {spec}: opened by a worker process as it "
+              f"started; {_MAIN_GUARD}", file=sys.stderr)  # fmt: skip
+        raise SystemExit(2)
+
+
 def _ready(client: Any) -> None:
     """Refuse workers of other versions, then have each import what a run needs."""
     check_versions(client)
@@ -198,14 +219,19 @@ def _open_dask(kind: str, value: Any, spec: str | None) -> Iterator[Executor]:
     from distributed.comm.core import CommClosedError
 
     if kind == "dask-local":
-        with dask.config.set(DASK_WORKER_CONFIG):  # (the nannies pass it to their workers)
-            cluster = LocalCluster(  # type: ignore[no-untyped-call]
-                n_workers=value,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-            )
+        _refuse_in_a_starting_worker(spec)
+        try:
+            with dask.config.set(DASK_WORKER_CONFIG):  # (the nannies pass it to their workers)
+                cluster = LocalCluster(  # type: ignore[no-untyped-call]
+                    n_workers=value,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                )
+        except RuntimeError as exc:  # ("Nanny failed to start.")
+            raise ConfigError(f"--executor {spec}: its worker processes did not start ({exc}); "
+                              f"{_MAIN_GUARD}") from None  # fmt: skip
         with cluster, Client(cluster) as client:  # type: ignore[no-untyped-call]
             _ready(client)
             yield client.get_executor()

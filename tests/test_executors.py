@@ -373,3 +373,25 @@ def test_the_shipped_dask_worker_config_file_holds_what_dask_local_applies() -> 
         return out
 
     assert flat(shipped) == DASK_WORKER_CONFIG
+
+
+def test_a_script_without_a_main_guard_is_told_what_to_do_in_one_line(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    script = tmp_path / "no_guard.py"
+    script.write_text(
+        "from hil_bench.executors import open_executor\n"
+        "with open_executor('dask-local:1') as executor:\n"
+        "    print(executor.submit(sum, [1, 2]).result())\n",
+        encoding="utf-8",
+    )
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=120
+    )
+    assert done.returncode != 0
+    worker_line, *_ = [line for line in done.stderr.splitlines() if line.startswith("hil-bench:")]
+    assert "opened by a worker process as it started" in worker_line
+    assert 'if __name__ == "__main__":' in worker_line
+    assert "ConfigError: --executor dask-local:1: its worker processes did not start" in done.stderr
+    assert "_check_not_importing_main" not in done.stderr  # (not multiprocessing's own)
+    assert "Failed to start process" not in done.stderr  # (nor Dask's tracebacks)
+    assert done.stderr.count("Traceback") <= 1  # (the script's own uncaught error only)
