@@ -12,9 +12,10 @@ Arms, each a fresh process writing a fresh run folder, in turn over ``--rounds``
 Prints each arm's median and range of wall seconds (and CPU seconds, user + system),
 the figures' share (``ours`` minus ``no figures``, per round), the load average before
 and after, and whether ``ours`` met issue 16's target (<= 0.8 s) at its median and in
-how many rounds. Exit 0 if the median met it.
+how many rounds. Exit 0 if the median met it. ``--load N`` runs N busy-looping
+processes beside every arm (the machine loaded: on 2 cores, ``--load 1`` leaves one).
 
-    .venv/bin/python benchmarks/bench_whole_command.py [--rounds 8]
+    .venv/bin/python benchmarks/bench_whole_command.py [--rounds 8] [--load N]
 """
 
 from __future__ import annotations
@@ -54,11 +55,22 @@ def _line(name: str, values: list[float]) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rounds", type=int, default=8)
+    parser.add_argument("--load", type=int, default=0, help="busy-looping processes beside")
     args = parser.parse_args()
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.load)]
+    try:
+        return _measure(args.rounds, args.load)
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
+
+
+def _measure(rounds: int, load: int) -> int:
     load_before = os.getloadavg()
     arms: dict[str, list[tuple[float, float]]] = {"ours": [], "no figures": [], "python": []}
     with tempfile.TemporaryDirectory() as tmp:
-        for k in range(args.rounds):
+        for k in range(rounds):
             out = Path(tmp) / f"round-{k}"
             run = [str(HIL_BENCH), "run", "paper-static", "--no-progress"]
             arms["ours"].append(_timed([*run, "--out", str(out / "ours")]))
@@ -70,7 +82,8 @@ def main() -> int:
             if len(figures) != 5:
                 raise SystemExit(f"ours wrote {figures}, not the five figures")
     load_after = os.getloadavg()
-    print(f"hil-bench run paper-static, {args.rounds} interleaved rounds, wall (CPU) seconds:")
+    beside = f", beside {load} busy-looping processes" if load else ""
+    print(f"hil-bench run paper-static, {rounds} interleaved rounds{beside}, wall (CPU) seconds:")
     for name, values in arms.items():
         walls, cpus = [v[0] for v in values], [v[1] for v in values]
         print(f"  {name:11s} {_line(name, walls)}   CPU {_line(name, cpus)}")
