@@ -90,15 +90,14 @@ def nice_ticks(low: float, high: float, target: int = 6) -> list[float]:
     if raw <= 0.0 or not math.isfinite(math.log10(raw)):
         return [low, high]
     power = 10.0 ** math.floor(math.log10(raw))
-    steps = [m * power for m in (0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 2.5, 5.0, 10.0)]
+    steps = [m * power for m in (10.0, 5.0, 2.5, 2.0, 1.0, 0.5, 0.25, 0.2, 0.1)]
+    # the smallest round step not below the raw one; smaller ones until two ticks fit
+    start = max(k for k, step in enumerate(steps) if step >= raw * 0.999)
     ticks: list[float] = []
-    for step in (s for s in reversed(steps) if s <= raw * 1.001 * 10):
-        if step < raw * 0.999 and len(ticks) >= 2:
-            break  # (the smallest round step not below the raw one, if it gives two)
+    for step in steps[start:]:
         first = math.ceil(low / step - 1e-9)
-        last = math.floor(high / step + 1e-9)
-        ticks = [k * step for k in range(first, last + 1)]
-        if step < raw * 0.999 and len(ticks) >= 2:
+        ticks = [k * step for k in range(first, math.floor(high / step + 1e-9) + 1)]
+        if len(ticks) >= 2:
             break
     return ticks
 
@@ -400,7 +399,7 @@ class Panel:
             bottom - (y - y0) * ((bottom - top) / (y1 - y0)),
         )
 
-    def _draw(self, draw: ImageDraw.ImageDraw, image: Image.Image) -> None:
+    def _draw(self, draw: ImageDraw.ImageDraw) -> None:
         self._autoscale()
         chart = self.chart
         left, top, right, bottom = self.box
@@ -474,7 +473,7 @@ class Panel:
         if self._ylabel:
             text, size = self._ylabel
             x = left - tick * 1.4 - widest - chart.px(3)
-            chart.vertical_text(image, (x, (top + bottom) / 2), text, size)
+            chart.vertical_text((x, (top + bottom) / 2), text, size)
         for item in self._texts:
             self._draw_text(draw, item)
         if self._legend is not None:
@@ -615,22 +614,15 @@ class Panel:
         if loc != "best":
             return corner(loc)
         points = self._data_points()
-        best, fewest = corner(_LEGEND_ORDER[0]), math.inf
-        for where in _LEGEND_ORDER:
-            x, y = corner(where)
-            inside = int(
-                np.count_nonzero(
-                    (points[:, 0] >= x)
-                    & (points[:, 0] <= x + width)
-                    & (points[:, 1] >= y)
-                    & (points[:, 1] <= y + height)
-                )
+
+        def covered(place: tuple[float, float]) -> int:
+            x, y = place
+            inside = (points[:, 0] >= x) & (points[:, 0] <= x + width)
+            return int(
+                np.count_nonzero(inside & (points[:, 1] >= y) & (points[:, 1] <= y + height))
             )
-            if inside < fewest:
-                best, fewest = (x, y), inside
-            if inside == 0:
-                break
-        return best
+
+        return min((corner(where) for where in _LEGEND_ORDER), key=covered)  # (the first least)
 
     def _data_points(self) -> FloatArray:
         """Canvas points of the lines and bands (at most 2000 a series; a series of few
@@ -777,9 +769,9 @@ class Chart:
                         width=width,
                         joint="curve" if width > 2 else None,
                     )
-        if mask is not None and self._image is not None:
+        if mask is not None:
             mask = mask.point(lambda level: round(level * alpha))
-            self._image.paste(color, (int(origin[0]), int(origin[1])), mask)
+            self._rendering().paste(color, (int(origin[0]), int(origin[1])), mask)
 
     def markers(
         self,
@@ -811,9 +803,7 @@ class Chart:
             else:
                 raise ValueError(f"marker {marker!r}: one of o s x . ^")
 
-    def vertical_text(
-        self, image: Image.Image, anchor: tuple[float, float], text: str, size_pt: float
-    ) -> None:
+    def vertical_text(self, anchor: tuple[float, float], text: str, size_pt: float) -> None:
         """``text`` read bottom to top, its right edge at ``anchor[0]`` and its middle at
         ``anchor[1]`` (canvas px)."""
         font = self.font(size_pt)
@@ -823,7 +813,13 @@ class Chart:
         mask = mask.rotate(90, expand=True)
         x = round(anchor[0] - mask.width)
         y = round(anchor[1] - mask.height / 2)
-        image.paste((0, 0, 0), (x, y), mask)
+        self._rendering().paste((0, 0, 0), (x, y), mask)
+
+    def _rendering(self) -> Image.Image:
+        """The canvas being drawn (only inside :meth:`render`)."""
+        if self._image is None:
+            raise RuntimeError("a chart draws onto its canvas only while it renders")
+        return self._image
 
     def render(self) -> Image.Image:
         """Lay out and draw every panel: the finished RGB image, ``size_px`` large."""
@@ -832,7 +828,7 @@ class Chart:
         self._image = image
         try:
             for panel in self.panels:
-                panel._draw(draw, image)
+                panel._draw(draw)
         finally:
             self._image = None
         if self._title:
@@ -888,9 +884,9 @@ def _dashed(points: FloatArray, pattern: Sequence[float]) -> list[FloatArray]:
         pattern = [p * total / period / _MAX_DASHES for p in pattern]
         period = float(sum(pattern))
     offsets = np.cumsum([0.0, *pattern[:-1]])[::2]  # where each "on" starts in a period
-    lengths = np.asarray(pattern[::2])
-    starts = (np.arange(0.0, total, period)[:, None] + offsets[None, :]).ravel()
-    ends = np.minimum(starts + np.tile(lengths, starts.shape[0] // lengths.shape[0]), total)
+    begins = np.arange(0.0, total, period)[:, None] + offsets  # (periods, "on"s)
+    starts = begins.ravel()
+    ends = np.minimum((begins + pattern[::2]).ravel(), total)
     keep = starts < total
     starts, ends = starts[keep], ends[keep]
     x_at = np.interp(np.concatenate([starts, ends]), s, points[:, 0])
@@ -898,12 +894,7 @@ def _dashed(points: FloatArray, pattern: Sequence[float]) -> list[FloatArray]:
     n = starts.shape[0]
     first = np.searchsorted(s, starts, side="right")
     last = np.searchsorted(s, ends, side="left")
-    pieces = []
-    for k in range(n):
-        inner = points[first[k] : last[k]]
-        pieces.append(
-            np.vstack([[x_at[k], y_at[k]], inner, [x_at[n + k], y_at[n + k]]])
-            if inner.size
-            else np.array([[x_at[k], y_at[k]], [x_at[n + k], y_at[n + k]]])
-        )
-    return pieces
+    return [
+        np.vstack([[x_at[k], y_at[k]], points[first[k] : last[k]], [x_at[n + k], y_at[n + k]]])
+        for k in range(n)
+    ]
