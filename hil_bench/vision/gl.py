@@ -10,6 +10,11 @@ centres at integer NDC pixel coordinates; the terms ``proj[0, 2] = 1/W`` and
 ``proj[1, 2] = 1/H`` shift the image by half a pixel so that pixel (col, row) covers
 centred coordinates ``x = col + 0.5 - W/2``, ``y = H/2 - row - 0.5`` (measured in
 tests/vision/test_render.py).
+
+A ``window`` ``(col0, row0, width, height)`` px renders only that part of the image:
+the same projection, scaled and shifted so that the window's pixel (c, r) samples
+exactly where the whole image's pixel (col0 + c, row0 + r) does (the rendered pixels
+are the same; tests/vision/test_render.py).
 """
 
 from __future__ import annotations
@@ -31,16 +36,30 @@ def view_matrix_4x4(camera: CameraModel) -> FloatArray:
     return view
 
 
-def projection_matrix_4x4(camera: CameraModel, near_mm: float, far_mm: float) -> FloatArray:
-    """OpenGL projection (4, 4) row-major from the pinhole intrinsics; near/far in mm."""
+def projection_matrix_4x4(
+    camera: CameraModel,
+    near_mm: float,
+    far_mm: float,
+    window: tuple[int, int, int, int] | None = None,
+) -> FloatArray:
+    """OpenGL projection (4, 4) row-major from the pinhole intrinsics; near/far in mm;
+    ``window`` ``(col0, row0, width, height)`` px: only that part of the image."""
     if not 0 < near_mm < far_mm:
         raise ConfigError(f"need 0 < near_mm < far_mm, got {near_mm}, {far_mm}")
+    w_px, h_px = camera.width_px, camera.height_px
+    col0, row0, cw_px, ch_px = (0, 0, w_px, h_px) if window is None else window
+    if cw_px <= 0 or ch_px <= 0:
+        raise ConfigError(f"window {window}: needs a width and a height > 0")
     n, f = near_mm / 1000.0, far_mm / 1000.0
     proj = np.zeros((4, 4))
-    proj[0, 0] = 2.0 * camera.fx_px / camera.width_px
-    proj[1, 1] = 2.0 * camera.fy_px / camera.height_px
-    proj[0, 2] = 1.0 / camera.width_px
-    proj[1, 2] = 1.0 / camera.height_px
+    proj[0, 0] = 2.0 * camera.fx_px / cw_px
+    proj[1, 1] = 2.0 * camera.fy_px / ch_px
+    if window is None:  # the half-pixel shift
+        proj[0, 2] = 1.0 / w_px
+        proj[1, 2] = 1.0 / h_px
+    else:  # the same shift, and the window's centre moved to the image's
+        proj[0, 2] = 1.0 + (2.0 * col0 + 1.0 - w_px) / cw_px
+        proj[1, 2] = (h_px + 1.0 - 2.0 * row0 - ch_px) / ch_px
     proj[2, 2] = -(f + n) / (f - n)
     proj[2, 3] = -2.0 * f * n / (f - n)
     proj[3, 2] = -1.0
@@ -52,6 +71,11 @@ def view_matrix(camera: CameraModel) -> list[float]:
     return [float(v) for v in view_matrix_4x4(camera).T.ravel()]
 
 
-def projection_matrix(camera: CameraModel, near_mm: float, far_mm: float) -> list[float]:
+def projection_matrix(
+    camera: CameraModel,
+    near_mm: float,
+    far_mm: float,
+    window: tuple[int, int, int, int] | None = None,
+) -> list[float]:
     """The projection matrix as PyBullet's 16 floats (column-major)."""
-    return [float(v) for v in projection_matrix_4x4(camera, near_mm, far_mm).T.ravel()]
+    return [float(v) for v in projection_matrix_4x4(camera, near_mm, far_mm, window).T.ravel()]

@@ -7,12 +7,15 @@ import itertools
 from collections.abc import Iterator
 
 import numpy as np
+import pybullet
 import pytest
 from numpy.testing import assert_allclose
 
 from hil_bench.plant import Plant, PlantConfig
 from hil_bench.plant.targets import StaticTarget
 from hil_bench.vision.camera import CameraModel
+from hil_bench.vision.render import BACKGROUND_RGB, WINDOWED_MAX_SHARE, Renderer
+from hil_bench.vision.windows import area_px
 
 
 @pytest.fixture(scope="module")
@@ -80,3 +83,67 @@ def test_a_mirrored_rolled_or_tilted_camera_renders_what_it_projects(camera: Cam
         rendered, analytic = p.observe("rendered"), p.observe("analytic")
         assert_allclose(rendered.hand_px, analytic.hand_px, atol=1.0)
         assert_allclose(rendered.target_px, analytic.target_px, atol=1.0)
+
+
+_CAMERAS = {
+    "workcell": CameraModel.from_preset("workcell"),
+    "paper": CameraModel.from_preset("paper"),
+    "mirrored-rolled-30": dataclasses.replace(
+        CameraModel.from_preset("workcell"), mirrored=True
+    ).rolled(30.0),
+    "tilted": CameraModel.from_preset("workcell").orbited(20.0, -15.0),
+}
+
+
+@pytest.mark.parametrize("render_robot", [True, False], ids=["robot", "markers-only"])
+@pytest.mark.parametrize("name", list(_CAMERAS))
+def test_a_frame_rendered_in_windows_is_the_whole_frame_pixel_for_pixel(
+    name: str, render_robot: bool
+) -> None:
+    camera = _CAMERAS[name]
+    with Plant(PlantConfig(camera=camera, noise_sigma_px=0.0, render_robot=render_robot)) as plant:
+        world = plant._world
+        whole = Renderer(camera, world.client_id, windowed=False)
+        windowed = Renderer(camera, world.client_id)
+        rng = np.random.default_rng(11)
+        low = np.maximum(world.joints.lower, -3.0)
+        high = np.minimum(world.joints.upper, 3.0)
+        shares = []
+        for _ in range(12):
+            world.set_joint_positions(rng.uniform(low, high))
+            world.sync_marker()
+            frame = windowed.render()
+            np.testing.assert_array_equal(frame, whole.render())
+            assert windowed.last_windows is not None
+            shares.append(sum(area_px(w) for w in windowed.last_windows) / (582 * 512))
+        assert whole.last_windows is None
+        assert max(shares) <= WINDOWED_MAX_SHARE
+        assert np.median(shares) < (0.3 if render_robot else 0.02)  # it asked for less
+
+
+def test_the_background_is_the_renderers_clear_colour(plant: Plant) -> None:
+    whole = Renderer(plant.camera, plant._world.client_id, windowed=False)
+    frame = whole.render()
+    assert tuple(frame[0, 0]) == BACKGROUND_RGB
+    assert tuple(frame[-1, -1]) == BACKGROUND_RGB
+
+
+def test_a_shape_behind_the_camera_makes_the_whole_frame_render(plant: Plant) -> None:
+    world = plant._world
+    camera = plant.camera
+    behind_m = (camera.position_mm + 200.0 * camera.rotation[2] * -1.0) / 1000.0
+    shape = pybullet.createVisualShape(
+        pybullet.GEOM_SPHERE, radius=0.01, physicsClientId=world.client_id
+    )
+    body = pybullet.createMultiBody(
+        baseMass=0.0,
+        baseVisualShapeIndex=shape,
+        basePosition=list(behind_m),
+        physicsClientId=world.client_id,
+    )
+    try:
+        renderer = Renderer(camera, world.client_id)
+        renderer.render()
+        assert renderer.last_windows is None
+    finally:
+        pybullet.removeBody(body, physicsClientId=world.client_id)
