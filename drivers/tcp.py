@@ -43,3 +43,18 @@ def close_tcp(sock: socket.socket) -> None:
     with contextlib.suppress(OSError):
         sock.shutdown(socket.SHUT_RDWR)
     sock.close()
+
+
+def send_parts(sock: socket.socket, parts: list[bytes | memoryview]) -> None:
+    """Send ``parts`` one after another, whole, without joining them (``sendmsg``: a
+    frame's header and its pixels go from where they are, with the GIL released while
+    the kernel copies them). Raises OSError as ``sendall`` does (``TimeoutError`` after
+    the socket's timeout)."""
+    views = [memoryview(part).cast("B") for part in parts]
+    while views:
+        sent = sock.sendmsg(views)
+        while sent and views:
+            if sent >= len(views[0]):
+                sent -= len(views.pop(0))
+            else:
+                views[0], sent = views[0][sent:], 0

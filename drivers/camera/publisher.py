@@ -17,12 +17,12 @@ import socket
 import threading
 from collections.abc import Callable
 
-from drivers.tcp import close_tcp, listen_tcp
+from drivers.tcp import close_tcp, listen_tcp, send_parts
 from hil_bench.errors import ConfigError
 from hil_bench.types import FrameU8
 
 from ..socket.connection import is_loopback
-from .stream import RAW, encode_frame
+from .stream import RAW, encode_frame_parts
 
 __all__ = ["FrameStreamServer"]
 
@@ -111,9 +111,9 @@ class FrameStreamServer:
             client = self._client
             if client is None:
                 return False
-            data = encode_frame(self._seq, capture_s, frame, self.encoding)
+            header, payload = encode_frame_parts(self._seq, capture_s, frame, self.encoding)
             try:
-                client.sendall(data)
+                send_parts(client, [header, payload])  # (the pixels are not copied first)
             except OSError:
                 self.dropped += 1
                 self._drop_locked()

@@ -47,6 +47,7 @@ __all__ = [
     "decode_header",
     "decode_payload",
     "encode_frame",
+    "encode_frame_parts",
     "encode_header",
 ]
 
@@ -164,6 +165,15 @@ def decode_header(data: bytes, *, offset: int = 0) -> FrameHeader:
 
 def encode_frame(seq: int, capture_s: float, frame: FrameU8, encoding: int = RAW) -> bytes:
     """Header + payload of an (H, W, 3) uint8 RGB frame."""
+    header, payload = encode_frame_parts(seq, capture_s, frame, encoding)
+    return header + bytes(payload)
+
+
+def encode_frame_parts(
+    seq: int, capture_s: float, frame: FrameU8, encoding: int = RAW
+) -> tuple[bytes, memoryview]:
+    """The header and the payload of an (H, W, 3) uint8 RGB frame, apart: a raw payload
+    is a view of ``frame``'s own pixels (no copy; valid while ``frame`` is unchanged)."""
     if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
         raise ProtocolError(
             f"camera frame seq {seq}: expected (H, W, 3) uint8, got {frame.shape} {frame.dtype}"
@@ -172,14 +182,15 @@ def encode_frame(seq: int, capture_s: float, frame: FrameU8, encoding: int = RAW
     if encoding == PNG:
         import cv2  # (on first use: a raw stream, or an analytic run, never loads OpenCV)
 
-        ok, buffer = cv2.imencode(".png", np.ascontiguousarray(frame[:, :, ::-1]))
+        # (cvtColor, not a strided numpy copy: it runs without the GIL)
+        ok, buffer = cv2.imencode(".png", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
         if not ok:
             raise ProtocolError(f"camera frame seq {seq}: PNG encoding failed")
-        payload = buffer.tobytes()
+        payload = buffer.data.cast("B")
     else:
-        payload = np.ascontiguousarray(frame).tobytes()
+        payload = np.ascontiguousarray(frame).data.cast("B")
     header = FrameHeader(seq, float(capture_s), width, height, encoding, len(payload))
-    return encode_header(header) + payload
+    return encode_header(header), payload
 
 
 def decode_payload(header: FrameHeader, payload: bytes | memoryview) -> FrameU8:

@@ -23,12 +23,23 @@ frame rate gives way, not the servo cycle or the command handlers.
 
 A child that fails or exits is counted in :attr:`RenderProcess.errors` and later
 requests are dropped (counted too); nothing is raised into the caller's thread.
+
+The pixels do not go through the pipe: the child draws into a mapping both processes
+share (a file in ``/dev/shm``, unlinked once the child has mapped it, so nothing is
+left behind whichever side dies) and sends only the capture time. Pickling an
+894 kB frame through the pipe held the parent's GIL 3-4 ms a frame, in which the
+server's command handlers could not run (issue 17). ``on_frame`` therefore gets a
+read-only view of that mapping, valid only during the call: a consumer that keeps
+a frame copies it. The next frame is drawn only after ``on_frame`` returns.
 """
 
 from __future__ import annotations
 
 import contextlib
+import mmap
 import multiprocessing
+import os
+import tempfile
 import threading
 from collections import deque
 from collections.abc import Callable
@@ -44,7 +55,8 @@ from hil_bench.types import FrameU8
 
 __all__ = ["FrameCallback", "RenderProcess"]
 
-#: called with (capture time s, frame (H, W, 3) uint8) for every frame drawn
+#: called with (capture time s, frame (H, W, 3) uint8) for every frame drawn; the frame
+#: is a read-only view valid only during the call
 FrameCallback = Callable[[float, FrameU8], None]
 
 _START_TIMEOUT_S = 60.0  # imports and the URDF in a fresh interpreter
@@ -54,15 +66,34 @@ _START_TIMEOUT_S = 60.0  # imports and the URDF in a fresh interpreter
 RENDER_NICENESS = 10
 
 
-def _child(conn: Connection, config: PlantConfig) -> None:
-    """The child's loop: build the render-only plant, then draw each snapshot sent."""
-    import os
+def _frame_shape(config: PlantConfig) -> tuple[int, int, int]:
+    return config.camera.height_px, config.camera.width_px, 3
 
+
+def _shared_dir() -> str | None:
+    """Where the frame mapping's file goes: memory-backed where the system has it."""
+    return "/dev/shm" if os.path.isdir("/dev/shm") else None
+
+
+def _map(path: str, nbytes: int) -> mmap.mmap:
+    fd = os.open(path, os.O_RDWR)
+    try:
+        return mmap.mmap(fd, nbytes)
+    finally:
+        os.close(fd)
+
+
+def _child(conn: Connection, config: PlantConfig, frame_path: str) -> None:
+    """The child's loop: build the render-only plant, then draw each snapshot sent
+    into the shared frame and say its capture time."""
     from hil_bench.plant.plant import Plant
 
     with contextlib.suppress(OSError, AttributeError):  # (not on every platform)
         os.nice(RENDER_NICENESS)
 
+    shape = _frame_shape(config)
+    shared = _map(frame_path, int(np.prod(shape)))
+    frame_out = np.ndarray(shape, dtype=np.uint8, buffer=shared)
     plant = Plant(config)
     import cv2  # noqa: F401 (loaded before "ready": the first frame does not pay for it)
 
@@ -73,12 +104,14 @@ def _child(conn: Connection, config: PlantConfig) -> None:
             if snapshot is None:
                 return
             plant.show(snapshot)
-            frame = plant.render_frame()
-            conn.send((snapshot.time_s, np.ascontiguousarray(frame)))
+            np.copyto(frame_out, plant.render_frame())
+            conn.send(snapshot.time_s)
     except (EOFError, OSError, KeyboardInterrupt):
         return
     finally:
         plant.close()
+        del frame_out
+        shared.close()
 
 
 class RenderProcess:
@@ -106,12 +139,32 @@ class RenderProcess:
         self._on_frame = on_frame
         self._on_failure = on_failure
         context = multiprocessing.get_context("spawn")  # no fork of a threaded server
+        shape = _frame_shape(config)
+        fd, frame_path = tempfile.mkstemp(prefix="hil-bench-frame-", dir=_shared_dir())
+        try:
+            os.ftruncate(fd, int(np.prod(shape)))
+        finally:
+            os.close(fd)
+        try:
+            self._shared = _map(frame_path, int(np.prod(shape)))
+        except BaseException:
+            os.unlink(frame_path)
+            raise
+        self._frame = np.ndarray(shape, dtype=np.uint8, buffer=self._shared)
+        self._frame.flags.writeable = False
         self._conn, child_conn = context.Pipe(duplex=True)
         child_config = dataclasses.replace(config, gui=False)
         self._process = context.Process(
-            target=_child, args=(child_conn, child_config), name="hil-bench render", daemon=True
+            target=_child,
+            args=(child_conn, child_config, frame_path),
+            name="hil-bench render",
+            daemon=True,
         )
-        self._process.start()
+        try:
+            self._process.start()
+        except BaseException:
+            os.unlink(frame_path)
+            raise
         child_conn.close()
         try:
             if not self._conn.poll(_START_TIMEOUT_S):
@@ -131,6 +184,8 @@ class RenderProcess:
                 self._process.join(5.0)
             self._conn.close()
             raise
+        finally:  # the child has mapped it (or is gone): the name is no longer needed
+            os.unlink(frame_path)
         self._lock = threading.Lock()
         self._queue: deque[tuple[SceneSnapshot, bool]] = deque()
         self._busy = False
@@ -176,7 +231,7 @@ class RenderProcess:
     def _receive(self) -> None:
         while True:
             try:
-                time_s, frame = self._conn.recv()
+                time_s = self._conn.recv()
             except (EOFError, OSError, ValueError):
                 with self._lock:
                     failed = not self._closed
@@ -192,7 +247,7 @@ class RenderProcess:
             with self._lock:
                 self.rendered += 1
             try:
-                self._on_frame(time_s, frame)
+                self._on_frame(time_s, self._frame)
             except Exception:  # the frame's consumer failed: the renderer goes on
                 with self._lock:
                     self.errors += 1
@@ -219,7 +274,7 @@ class RenderProcess:
             self._process.kill()
             self._process.join(timeout_s)
         self._receiver.join(timeout_s)  # it sees the child's end close
-        self._conn.close()
+        self._conn.close()  # (the frame's mapping goes with the last view of it)
 
     def __enter__(self) -> RenderProcess:
         return self

@@ -48,24 +48,20 @@ def _union(a: Window, b: Window) -> Window:
 
 
 def merge_windows(windows: list[Window], call_cost_px: int = 2000) -> list[Window]:
-    """Merge, best pair first, every two windows whose union costs less than both
-    (``area(a) + area(b) + call_cost_px > area(a | b)``); the windows that remain."""
-    out = list(windows)
-    cost = [area_px(w) for w in out]
-    alive = set(range(len(out)))
-
-    def gain(i: int, j: int) -> int:
-        return cost[i] + cost[j] + call_cost_px - area_px(_union(out[i], out[j]))
-
-    gains = {(i, j): gain(i, j) for i in range(len(out)) for j in range(i + 1, len(out))}
-    while gains:
-        (i, j), best = max(gains.items(), key=lambda item: item[1])
-        if best <= 0:
-            break
-        out[i] = _union(out[i], out[j])
-        cost[i] = area_px(out[i])
-        alive.discard(j)
-        gains = {pair: g for pair, g in gains.items() if j not in pair}
-        for k in alive - {i}:
-            gains[(min(i, k), max(i, k))] = gain(i, k)
-    return [out[i] for i in sorted(alive)]
+    """Merge two windows wherever their union costs less than both (``area(a) + area(b) +
+    call_cost_px > area(a | b)``), until no two windows left would: each window in turn
+    absorbs every kept window it should, then is kept."""
+    kept: list[Window] = []
+    for window in windows:
+        merged = True
+        while merged:
+            merged = False
+            for k, other in enumerate(kept):
+                union = _union(window, other)
+                if area_px(window) + area_px(other) + call_cost_px > area_px(union):
+                    window = union
+                    del kept[k]
+                    merged = True
+                    break
+        kept.append(window)
+    return kept

@@ -27,7 +27,7 @@ class _Frames:
     def __call__(self, capture_s: float, frame: FrameU8) -> None:
         assert self.flowing.wait(WAIT_S)
         with self._cv:
-            self.got.append((capture_s, frame))
+            self.got.append((capture_s, frame.copy()))  # (a view valid during the call)
             self._cv.notify_all()
 
     def wait_for(self, n: int) -> None:
@@ -57,6 +57,29 @@ def test_the_child_draws_exactly_what_the_plant_would_at_the_snapshot() -> None:
         assert frame.shape == expected.shape
         assert_array_equal(frame, expected)  # the same scene, renderer and joints
         assert frame.std() > 0.0  # not a blank picture
+    finally:
+        plant.close()
+
+
+def test_the_frame_handed_over_is_read_only_and_its_file_is_gone() -> None:
+    import glob
+
+    config = _config()
+    plant = Plant(config)
+    seen: list[bool] = []
+    done = threading.Event()
+
+    def keep(capture_s: float, frame: FrameU8) -> None:
+        seen.append(frame.flags.writeable)
+        done.set()
+
+    try:
+        before = set(glob.glob("/dev/shm/hil-bench-frame-*"))
+        with RenderProcess(config, keep) as renderer:
+            assert set(glob.glob("/dev/shm/hil-bench-frame-*")) == before  # unlinked at start
+            renderer.submit(plant.snapshot(), keep=True)
+            assert done.wait(WAIT_S)
+        assert seen == [False]
     finally:
         plant.close()
 

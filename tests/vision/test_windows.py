@@ -62,3 +62,7 @@ def test_merged_windows_cover_every_window_and_cost_no_more(
         return sum(area_px(w) for w in ws) + call_cost_px * len(ws)
 
     assert cost(merged) <= cost(windows)
+    for i, a in enumerate(merged):  # no two left that would be cheaper as one
+        for b in merged[i + 1 :]:
+            union = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+            assert area_px(a) + area_px(b) + call_cost_px <= area_px(union)
