@@ -100,10 +100,10 @@ class FrameStreamSource:
         why = "the server closed it"
         try:
             while True:
-                data = self._sock.recv(1 << 20)
-                if not data:
+                count = self._sock.recv_into(splitter.read_buffer())  # (into the frame)
+                if not count:
                     break
-                for item in splitter.feed(data):
+                for item in splitter.commit(count):
                     with self._cond:
                         if isinstance(item, ProtocolError):
                             part = item.part if isinstance(item, FrameError) else "header"

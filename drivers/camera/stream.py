@@ -279,48 +279,92 @@ class FrameSplitter:
     magic (resynchronisation: one error per bad header or run of garbage); after
     a bad payload (the header was fine) it skips that payload.
     :attr:`pending_bytes` left at the end of a stream are a truncated frame.
+
+    A reader gives it bytes either way: :meth:`feed` with bytes it has, or
+    :meth:`read_buffer` then :meth:`commit`, which let a socket's ``recv_into``
+    write a frame's pixels straight into the frame's own array (no copy made with
+    the GIL held: the reader thread of a 50 Hz controller took 1-3 ms of it a frame
+    with ``recv`` and copies).
     """
 
     def __init__(self) -> None:
-        self._buffer = bytearray()
+        self._buffer = bytearray()  # the next header's bytes so far (never payload)
+        self._scratch = bytearray(HEADER_BYTES)
         self._offset = 0  # stream offset of the buffer's first byte
         self._lost = False  # searching for the next magic after a bad header
+        self._header: FrameHeader | None = None  # the frame whose payload is coming
+        self._payload = np.empty(0, dtype=np.uint8)  # (its bytes, filled so far)
+        self._filled = 0
 
     @property
     def pending_bytes(self) -> int:
         """Bytes held that do not yet make a whole frame."""
-        return len(self._buffer)
+        held = HEADER_BYTES + self._filled if self._header is not None else 0
+        return len(self._buffer) + held
+
+    def read_buffer(self) -> memoryview:
+        """Where the stream's next bytes go, as many as the splitter wants now: the rest
+        of the coming frame's payload, or of the next header. Pass how many were written
+        to :meth:`commit`."""
+        if self._header is not None:
+            return self._payload.data[self._filled :]
+        return memoryview(self._scratch)[: HEADER_BYTES - len(self._buffer)]
+
+    def commit(self, count: int) -> list[Frame | ProtocolError]:
+        """``count`` bytes were written to the last :meth:`read_buffer`; the frames
+        (and errors) they complete, in order."""
+        out: list[Frame | ProtocolError] = []
+        if self._header is not None:
+            self._filled += count
+            if self._filled == self._header.payload_bytes:
+                out.append(self._finish())
+            return out
+        self._buffer += self._scratch[:count]
+        if len(self._buffer) < HEADER_BYTES:
+            return out
+        try:
+            header = decode_header(bytes(self._buffer), offset=self._offset)
+        except ProtocolError as exc:
+            if not self._lost or self._buffer[:4] == MAGIC:  # not one error per garbage byte
+                out.append(exc)
+            self._lost = True
+            self._resync()
+            return out
+        self._lost = False
+        self._drop(HEADER_BYTES)
+        # (np.empty: a header claiming a huge payload reserves, but touches, nothing)
+        self._header, self._payload, self._filled = (
+            header, np.empty(header.payload_bytes, dtype=np.uint8), 0
+        )  # fmt: skip
+        return out
 
     def feed(self, data: bytes) -> list[Frame | ProtocolError]:
         """Add ``data``; the frames (and errors) it completes, in order."""
-        self._buffer += data
         out: list[Frame | ProtocolError] = []
-        buf = self._buffer
-        while len(buf) >= HEADER_BYTES:
-            try:
-                header = decode_header(bytes(buf[:HEADER_BYTES]), offset=self._offset)
-            except ProtocolError as exc:
-                if not self._lost or buf[:4] == MAGIC:  # not one error per garbage byte
-                    out.append(exc)
-                self._lost = True
-                self._resync()
-                continue
-            self._lost = False
-            end = HEADER_BYTES + header.payload_bytes
-            if len(buf) < end:
-                break
-            try:
-                if header.encoding == RAW:  # one copy, straight into the frame's array
-                    with memoryview(buf) as view:
-                        pixels = decode_payload(header, view[HEADER_BYTES:end])
-                else:  # (a bytes copy: a PNG that fails to decode raises with its payload
-                    # in the traceback, and a view of the buffer there would pin it)
-                    pixels = decode_payload(header, bytes(buf[HEADER_BYTES:end]))
-                out.append(Frame(header, pixels))
-            except ProtocolError as exc:
-                out.append(exc)
-            self._drop(end)
+        with memoryview(data) as rest:
+            at = 0
+            while at < len(rest):
+                target = self.read_buffer()
+                count = min(len(target), len(rest) - at)
+                target[:count] = rest[at : at + count]
+                at += count
+                out += self.commit(count)
         return out
+
+    def _finish(self) -> Frame | ProtocolError:
+        """The coming frame's payload is all here: the frame, or why it is refused."""
+        header, payload = self._header, self._payload
+        assert header is not None
+        self._header, self._payload, self._filled = None, np.empty(0, dtype=np.uint8), 0
+        self._offset += header.payload_bytes
+        if header.encoding == RAW:  # the bytes are the frame's own array: no copy
+            pixels: FrameU8 = payload.reshape(header.height_px, header.width_px, 3)
+            return Frame(header, pixels)
+        try:  # (a bytes copy: a PNG that fails to decode raises with its payload in the
+            # traceback, and a view of the buffer there would pin it)
+            return Frame(header, decode_payload(header, payload.tobytes()))
+        except ProtocolError as exc:
+            return exc
 
     def _drop(self, count: int) -> None:
         del self._buffer[:count]

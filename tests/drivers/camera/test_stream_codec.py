@@ -179,3 +179,29 @@ def test_the_splitter_refuses_garbage_and_resynchronises_on_the_next_frame(
     assert decoded[-1].header.seq == 1
     assert decoded[-1].header.capture_s == 0.25
     assert splitter.pending_bytes < HEADER_BYTES + frame.size
+
+
+@settings(max_examples=100)
+@given(frames, st.binary(max_size=40), st.lists(st.integers(1, 5000), min_size=1, max_size=20))
+def test_bytes_written_into_the_read_buffer_split_as_fed_bytes_do(
+    frame: np.ndarray, garbage: bytes, reads: list[int]
+) -> None:
+    """A socket's ``recv_into`` may write fewer bytes than the buffer holds: whatever the
+    sizes, the frames and errors are those of :meth:`FrameSplitter.feed`."""
+    stream = garbage + encode_frame(0, 0.5, frame) + encode_frame(1, 0.75, frame, PNG)
+    fed = FrameSplitter().feed(stream)
+    splitter = FrameSplitter()
+    out: list[Frame | ProtocolError] = []
+    at, k = 0, 0
+    while at < len(stream):
+        target = splitter.read_buffer()
+        count = min(len(target), reads[k % len(reads)], len(stream) - at)
+        target[:count] = stream[at : at + count]
+        at, k = at + count, k + 1
+        out += splitter.commit(count)
+    assert [type(item) for item in out] == [type(item) for item in fed]
+    got = [item for item in out if isinstance(item, Frame)]
+    assert [f.header.seq for f in got] == [0, 1]
+    for f in got:
+        assert np.array_equal(f.pixels, frame)
+    assert splitter.pending_bytes == 0
