@@ -49,7 +49,7 @@ from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
 from hil_bench.clock import MonotonicClock, WaitStats
 from hil_bench.runtime import FixedPeriodLoop, Tick, TimeMode
-from hil_bench.runtime.scheduling import SchedulingRequest, scheduled
+from hil_bench.scheduling import SchedulingRequest, scheduled
 from hil_bench.types import FloatArray, Vector3
 
 ARMS = ("ours", "fixed 1 ms", "naive", "spin")

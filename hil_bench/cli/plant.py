@@ -48,6 +48,7 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     from hil_bench.errors import ConfigError
     from hil_bench.scenarios import load_scenario
     from hil_bench.scenarios.plant import plant_core_from_scenario, service_config_from_scenario
+    from hil_bench.scheduling import SchedulingRequest, scheduled
 
     if args.record is not None:  # refused before anything listens
         from hil_bench.runner.recording import require_record_file, require_rerun
@@ -95,53 +96,60 @@ def _cmd_plant(args: argparse.Namespace) -> int:
         f"{scenario.plant.camera_label()}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
         f"{(watchdog_s or 3 * servo_period_s) * 1e3:.0f} ms"
     )
+    request = SchedulingRequest(fifo_priority=args.fifo_priority)
     try:
-        if args.transport == "socket":
-            from drivers.socket.auth import load_token
-            from drivers.socket.dialect import HOLD_S, VplusDialect
-            from drivers.socket.server import serve_socket
-
-            dialect = (
-                VplusDialect(
-                    seq_start=args.vplus_seq_start or 0,
-                    seed=args.vplus_seed or 0,
-                    hold_s=HOLD_S if args.vplus_hold_ms is None else args.vplus_hold_ms / 1e3,
+        with scheduled(request, {"fifo_priority": "--fifo-priority"}) as holding:
+            if request.fifo_priority is not None:
+                announce(
+                    f"hil-bench plant: servo and commands {holding['policy']} at priority "
+                    f"{holding['priority']}; the camera's frames normal"
                 )
-                if vplus
-                else None
-            )
+            if args.transport == "socket":
+                from drivers.socket.auth import load_token
+                from drivers.socket.dialect import HOLD_S, VplusDialect
+                from drivers.socket.server import serve_socket
 
-            serve_socket(
-                core,
-                host=args.host,
-                port=args.port,
-                allow_remote=args.allow_remote,
-                announce=announce,
-                stop=stop,
-                camera_port=args.camera_port,
-                camera_rate_hz=(
-                    args.camera_rate_hz
-                    if args.camera_rate_hz is not None
-                    else scenario.plant.camera_rate_hz
-                ),
-                camera_encoding=args.camera_encoding,
-                handshake_timeout_s=args.handshake_timeout_s,
-                idle_timeout_s=args.idle_timeout_s,
-                auth_token=load_token(args.auth_token_file),
-                dialect=dialect,
-            )
-        else:
-            from drivers.can.node import serve_can
+                dialect = (
+                    VplusDialect(
+                        seq_start=args.vplus_seq_start or 0,
+                        seed=args.vplus_seed or 0,
+                        hold_s=HOLD_S if args.vplus_hold_ms is None else args.vplus_hold_ms / 1e3,
+                    )
+                    if vplus
+                    else None
+                )
 
-            serve_can(
-                core,
-                interface=args.can_interface,
-                channel=args.can_channel,
-                bitrate=args.bitrate,
-                log_path=args.can_log,
-                announce=announce,
-                stop=stop,
-            )
+                serve_socket(
+                    core,
+                    host=args.host,
+                    port=args.port,
+                    allow_remote=args.allow_remote,
+                    announce=announce,
+                    stop=stop,
+                    camera_port=args.camera_port,
+                    camera_rate_hz=(
+                        args.camera_rate_hz
+                        if args.camera_rate_hz is not None
+                        else scenario.plant.camera_rate_hz
+                    ),
+                    camera_encoding=args.camera_encoding,
+                    handshake_timeout_s=args.handshake_timeout_s,
+                    idle_timeout_s=args.idle_timeout_s,
+                    auth_token=load_token(args.auth_token_file),
+                    dialect=dialect,
+                )
+            else:
+                from drivers.can.node import serve_can
+
+                serve_can(
+                    core,
+                    interface=args.can_interface,
+                    channel=args.can_channel,
+                    bitrate=args.bitrate,
+                    log_path=args.can_log,
+                    announce=announce,
+                    stop=stop,
+                )
     finally:
         try:
             core.close()
@@ -211,6 +219,15 @@ def add_plant(sub: Subcommands) -> None:
         choices=("raw", "png"),
         default="raw",
         help="socket: camera stream payload (default raw RGB)",
+    )
+    plant.add_argument(
+        "--fifo-priority",
+        type=int,
+        choices=range(1, 100),
+        metavar="1..99",
+        help="run the servo cycle and the command handlers SCHED_FIFO at this priority, as a "
+        "robot controller's real-time tasks run (Linux; root, CAP_SYS_NICE or an rtprio "
+        "limit); the camera's rendering and sending stay normal (default: normal scheduling)",
     )
     plant.add_argument(
         "--robot-dialect",

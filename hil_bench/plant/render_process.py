@@ -19,7 +19,9 @@ Two kinds of request:
   carries the newest state rather than falling behind.
 
 The child runs at a lower priority (``nice`` +10): when the CPUs are short, the
-frame rate gives way, not the servo cycle or the command handlers.
+frame rate gives way, not the servo cycle or the command handlers. Under a server
+that runs ``SCHED_FIFO`` (``hil-bench plant --fifo-priority``) the child and the
+receiver thread go back to normal scheduling first.
 
 A child that fails or exits is counted in :attr:`RenderProcess.errors` and later
 requests are dropped (counted too); nothing is raised into the caller's thread.
@@ -51,6 +53,7 @@ import numpy as np
 from hil_bench.errors import ConfigError
 from hil_bench.plant.config import PlantConfig
 from hil_bench.plant.plant import SceneSnapshot
+from hil_bench.scheduling import share_the_cpu
 from hil_bench.types import FrameU8
 
 __all__ = ["FrameCallback", "RenderProcess"]
@@ -88,6 +91,7 @@ def _child(conn: Connection, config: PlantConfig, frame_path: str) -> None:
     into the shared frame and say its capture time."""
     from hil_bench.plant.plant import Plant
 
+    share_the_cpu()  # (a FIFO server's child inherits its policy: the picture gives way)
     with contextlib.suppress(OSError, AttributeError):  # (not on every platform)
         os.nice(RENDER_NICENESS)
 
@@ -229,6 +233,7 @@ class RenderProcess:
         self._closed = True
 
     def _receive(self) -> None:
+        share_the_cpu()  # (sending frames gives way to the command path too)
         while True:
             try:
                 time_s = self._conn.recv()

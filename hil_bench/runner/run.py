@@ -52,9 +52,9 @@ from hil_bench.runtime.loop import (
     Tick,
     TickOutcome,
 )
-from hil_bench.runtime.scheduling import SchedulingRequest, scheduled
 from hil_bench.runtime.timing import TimeMode
 from hil_bench.scenarios.schema import Scenario
+from hil_bench.scheduling import SchedulingRequest, scheduled
 from hil_bench.telemetry import (
     RUN_LOG_FILENAME,
     RunLogWriter,

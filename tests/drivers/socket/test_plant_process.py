@@ -129,3 +129,41 @@ def test_a_non_loopback_address_is_refused_without_allow_remote() -> None:
     while (line := process.lines.get(timeout=STARTUP_TIMEOUT_S)) is not None:
         output.append(line)
     assert any("allow-remote" in line for line in output)
+
+
+def _fifo_permitted() -> bool:
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    try:
+        return subprocess.run([sys.executable, "-c", probe], check=False).returncode == 0
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux") or not _fifo_permitted(),
+    reason="SCHED_FIFO needs Linux and root, CAP_SYS_NICE or an rtprio limit",
+)
+def test_a_fifo_plant_runs_its_command_path_fifo_and_its_camera_normal() -> None:
+    import os
+
+    process = PlantProcess("--fifo-priority", "10", "--camera-port", "0")
+    try:
+        process.wait_for("servo and commands SCHED_FIFO at priority 10")
+        process.wait_for(r"camera stream HBCF/1 listening")
+        pid = process.proc.pid
+        assert os.sched_getscheduler(pid) == os.SCHED_FIFO  # (threads started inherit it)
+        assert os.sched_getparam(pid).sched_priority == 10
+        children = [
+            int(entry)
+            for entry in os.listdir("/proc")
+            if entry.isdigit()
+            and Path(f"/proc/{entry}/stat").exists()
+            and int(Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[1]) == pid
+            and b"spawn_main" in Path(f"/proc/{entry}/cmdline").read_bytes()
+        ]
+        assert children, "no render child"
+        for child in children:
+            assert os.sched_getscheduler(child) == os.SCHED_OTHER
+            assert os.getpriority(os.PRIO_PROCESS, child) >= 10  # nice +10 over the server
+    finally:
+        assert process.stop() == 0

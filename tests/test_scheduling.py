@@ -10,8 +10,8 @@ import pytest
 
 from hil_bench.errors import ConfigError
 from hil_bench.runner import run_scenario
-from hil_bench.runtime.scheduling import SchedulingRequest, scheduled
 from hil_bench.scenarios import load_scenario
+from hil_bench.scheduling import SchedulingRequest, scheduled
 
 linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux scheduling calls")
 
@@ -46,6 +46,22 @@ def test_fifo_not_permitted_is_refused_in_one_line_saying_what_to_change(
     assert message.startswith("run.realtime.fifo_priority = 10: SCHED_FIFO is not permitted")
     assert "CAP_SYS_NICE" in message
     assert "\n" not in message
+
+
+@linux
+def test_a_refusal_names_the_option_as_the_command_line_gave_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def refuse(pid: int, policy: int, param: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    refused = pytest.raises(ConfigError, match=r"^--fifo-priority = 10: SCHED_FIFO is not permit")
+    with (
+        refused,
+        scheduled(SchedulingRequest(fifo_priority=10), {"fifo_priority": "--fifo-priority"}),
+    ):
+        pass
 
 
 @linux

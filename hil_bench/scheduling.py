@@ -28,11 +28,16 @@ from typing import Any
 
 from hil_bench.errors import ConfigError
 
-__all__ = ["SchedulingRequest", "scheduled"]
+__all__ = ["SCENARIO_NAMES", "SchedulingRequest", "scheduled", "share_the_cpu"]
 
 _PR_SET_TIMERSLACK = 29
 _PR_GET_TIMERSLACK = 30
-_WHERE = "run.realtime"
+#: how a scenario names each option (a command line names them its own way)
+SCENARIO_NAMES = {
+    "fifo_priority": "run.realtime.fifo_priority",
+    "cpus": "run.realtime.cpus",
+    "timerslack_ns": "run.realtime.timerslack_ns",
+}
 
 
 @dataclass(frozen=True)
@@ -71,13 +76,19 @@ def _policy_name(policy: int) -> str:
 
 
 @contextlib.contextmanager
-def scheduled(request: SchedulingRequest) -> Iterator[dict[str, Any]]:
-    """Apply ``request`` to the calling thread for the block; yields what holds in it
-    (policy, priority, CPUs, timer slack) for ``meta.json``; undoes it after."""
+def scheduled(
+    request: SchedulingRequest, names: dict[str, str] | None = None
+) -> Iterator[dict[str, Any]]:
+    """Apply ``request`` to the calling thread for the block (threads it starts there
+    inherit it); yields what holds in it (policy, priority, CPUs, timer slack) for
+    ``meta.json``; undoes it after. ``names``: how a refusal names each option (by
+    default the scenario's, :data:`SCENARIO_NAMES`)."""
+    named = SCENARIO_NAMES if names is None else names
     undo: list[Any] = []
     try:
         if not request.empty and not sys.platform.startswith("linux"):
-            raise ConfigError(f"{_WHERE}: real-time scheduling options need Linux")
+            asked = [n for f, n in named.items() if getattr(request, f) is not None]
+            raise ConfigError(f"{', '.join(asked)}: real-time scheduling options need Linux")
         if request.timerslack_ns is not None:
             before = _timerslack_ns()
             try:
@@ -86,7 +97,7 @@ def scheduled(request: SchedulingRequest) -> Iterator[dict[str, Any]]:
                     raise OSError(0, f"the kernel kept {_timerslack_ns()} ns")
             except OSError as exc:
                 raise ConfigError(
-                    f"{_WHERE}.timerslack_ns = {request.timerslack_ns}: not permitted here "
+                    f"{named['timerslack_ns']} = {request.timerslack_ns}: not permitted here "
                     f"({exc.strerror})"
                 ) from None
             undo.append(lambda: _set_timerslack_ns(before or 50_000))
@@ -98,7 +109,8 @@ def scheduled(request: SchedulingRequest) -> Iterator[dict[str, Any]]:
                 os.sched_setaffinity(0, set(request.cpus))
             except OSError as exc:
                 raise ConfigError(
-                    f"{_WHERE}.cpus = {list(request.cpus)}: not permitted here ({exc.strerror}); "
+                    f"{named['cpus']} = {list(request.cpus)}: not permitted here "
+                    f"({exc.strerror}); "
                     f"this process may use CPUs {sorted(before_cpus)}"
                 ) from None
             undo.append(lambda: os.sched_setaffinity(0, before_cpus))
@@ -108,7 +120,7 @@ def scheduled(request: SchedulingRequest) -> Iterator[dict[str, Any]]:
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(request.fifo_priority))
             except OSError as exc:
                 raise ConfigError(
-                    f"{_WHERE}.fifo_priority = {request.fifo_priority}: SCHED_FIFO is not "
+                    f"{named['fifo_priority']} = {request.fifo_priority}: SCHED_FIFO is not "
                     f"permitted here ({exc.strerror}): run as root, with CAP_SYS_NICE, or with "
                     "an rtprio limit in /etc/security/limits.conf (docs/loop.md)"
                 ) from None
@@ -130,3 +142,14 @@ def _holding() -> dict[str, Any]:
         "cpus": sorted(os.sched_getaffinity(0)),
         "timerslack_ns": _timerslack_ns(),
     }
+
+
+def share_the_cpu() -> None:
+    """Put the calling thread back to normal scheduling (``SCHED_OTHER``) if it inherited
+    a real-time policy: work that gives way to the command path (drawing and sending
+    frames) calls it, so a FIFO server's picture never outranks its commands."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError):
+        if os.sched_getscheduler(0) != os.SCHED_OTHER:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
