@@ -5,7 +5,9 @@ Builds ``paper-static``'s plant (the ``workcell`` camera, 582 x 512 px), a
 process (the source's reader thread receives and decodes), and for ``--n``
 frames per encoding measures on the monotonic clock:
 
-* ``render`` -- ``plant.render_frame()`` (PyBullet TinyRenderer);
+* ``whole`` -- the same frame rendered whole (``Renderer(windowed=False)``: the peer);
+* ``render`` -- ``plant.render_frame()`` (PyBullet TinyRenderer, the windows that hold
+  shapes);
 * ``encode`` -- ``encode_frame`` (header + raw bytes, or cv2.imencode PNG);
 * ``deliver`` -- ``publish`` called (encode + send) -> the frame handed out by
   ``read_at`` (send + receive + decode, the reader thread's wake-up);
@@ -47,6 +49,7 @@ from drivers.camera.stream import ENCODINGS, encode_frame
 from hil_bench.plant import Plant
 from hil_bench.scenarios import load_scenario
 from hil_bench.scenarios.plant import plant_config_from_scenario
+from hil_bench.vision.render import Renderer
 
 
 def _ms(values: list[float]) -> str:
@@ -62,11 +65,16 @@ def bench(encoding: str, n: int, plant: Plant) -> tuple[dict[str, list[float]], 
     source = FrameStreamSource(*server.address)
     if not admitted.wait(5.0):
         raise SystemExit("the camera client was not admitted")
-    times: dict[str, list[float]] = {"render": [], "encode": [], "deliver": [], "total": []}
+    times: dict[str, list[float]] = {
+        "whole": [], "render": [], "encode": [], "deliver": [], "total": []
+    }  # fmt: skip
+    whole = Renderer(plant.camera, plant._world.client_id, windowed=False)  # the peer
     size = 0
     try:
         for k in range(n):
             plant.apply_velocity(np.array([20.0, -10.0, 0.0]), 0.02)
+            tw = time.perf_counter()
+            whole.render()
             t0 = time.perf_counter()
             frame = plant.render_frame()
             t1 = time.perf_counter()
@@ -77,6 +85,7 @@ def bench(encoding: str, n: int, plant: Plant) -> tuple[dict[str, list[float]], 
             t3 = time.perf_counter()
             if got is None:
                 raise SystemExit(f"frame {k} did not arrive: {source.last_error}")
+            times["whole"].append(t0 - tw)
             times["render"].append(t1 - t0)
             times["encode"].append(t2 - t1)
             times["deliver"].append(t3 - t2)
@@ -98,8 +107,11 @@ def _plant_server(*extra: str) -> tuple[subprocess.Popen[str], int, int | None]:
     return proc, int(matches[0].group(1)), camera
 
 
-def _realtime_arm(duration_s: float, rate_hz: float | None, encoding: str) -> dict[str, float]:
-    """One real-time run; what it measured."""
+def _realtime_arm(
+    duration_s: float, rate_hz: float | None, encoding: str, fifo: int | None = None
+) -> dict[str, float]:
+    """One real-time run (``fifo``: the plant's command path and the controller's loop
+    SCHED_FIFO at that priority); what it measured."""
     import tempfile
     from pathlib import Path
 
@@ -109,6 +121,8 @@ def _realtime_arm(duration_s: float, rate_hz: float | None, encoding: str) -> di
     extra = () if rate_hz is None else (
         "--camera-port", "0", "--camera-rate-hz", str(rate_hz), "--camera-encoding", encoding
     )  # fmt: skip
+    if fifo is not None:
+        extra = (*extra, "--fifo-priority", str(fifo))
     proc, port, camera = _plant_server("--scenario", "paper-static", *extra)
     try:
         uri = f"socket://127.0.0.1:{port}" + ("" if camera is None else f"?camera=stream:{camera}")
@@ -118,7 +132,7 @@ def _realtime_arm(duration_s: float, rate_hz: float | None, encoding: str) -> di
             f'run.mode="{mode}"',
             f"run.duration_s={duration_s}",
             f'run.driver="{uri}"',
-        ]
+        ] + ([] if fifo is None else [f"run.realtime.fifo_priority={fifo}"])
         scenario, path = load_scenario("paper-static", overrides)
         with tempfile.TemporaryDirectory() as tmp:
             result = run_scenario(scenario, Path(tmp) / "run", base_dir=path.parent, figures=False)
@@ -140,11 +154,16 @@ def _realtime_arm(duration_s: float, rate_hz: float | None, encoding: str) -> di
     }
 
 
-def realtime(duration_s: float, rates_hz: list[float], encodings: list[str]) -> None:
+def realtime(
+    duration_s: float, rates_hz: list[float], encodings: list[str], fifo: int | None = None
+) -> None:
     """The real-time comparison (see the module docstring)."""
     load_before = os.getloadavg()
-    print(f"real time, paper-static at 50 Hz, {duration_s:g} s a run; plant subprocess")
-    base = _realtime_arm(duration_s, None, "raw")
+    scheduling = "normal scheduling" if fifo is None else f"SCHED_FIFO {fifo} (plant and loop)"
+    print(
+        f"real time, paper-static at 50 Hz, {duration_s:g} s a run; plant subprocess; {scheduling}"
+    )
+    base = _realtime_arm(duration_s, None, "raw", fifo)
     header = (
         "arm                      overruns  period p99 us  ack p99 us  frames Hz  age p50/p99 ms"
     )
@@ -159,7 +178,7 @@ def realtime(duration_s: float, rates_hz: list[float], encodings: list[str]) -> 
     row("no stream (baseline)", base)
     for encoding in encodings:
         for rate_hz in rates_hz:
-            m = _realtime_arm(duration_s, rate_hz, encoding)
+            m = _realtime_arm(duration_s, rate_hz, encoding, fifo)
             row(f"stream {rate_hz:g} Hz {encoding}", m)
             checks = {
                 "zero overruns": m["overruns"] == 0,
@@ -182,9 +201,17 @@ def main() -> None:
     parser.add_argument("--realtime", action="store_true", help="the real-time comparison")
     parser.add_argument("--duration-s", type=float, default=60.0, help="--realtime: per run")
     parser.add_argument("--rates", default="25,60", help="--realtime: stream rates, Hz")
+    parser.add_argument(
+        "--fifo",
+        type=int,
+        metavar="PRIORITY",
+        help="--realtime: run the plant's command path (--fifo-priority) and the controller's "
+        "loop (run.realtime.fifo_priority) SCHED_FIFO at this priority, in every arm",
+    )
     args = parser.parse_args()
     if args.realtime:
-        realtime(args.duration_s, [float(r) for r in args.rates.split(",")], args.encodings)
+        rates = [float(r) for r in args.rates.split(",")]
+        realtime(args.duration_s, rates, args.encodings, args.fifo)
         return
     scenario, path = load_scenario("paper-static", ["run.mode=rendered"])
     plant = Plant(plant_config_from_scenario(scenario, path.parent))
