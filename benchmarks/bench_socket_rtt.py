@@ -25,6 +25,9 @@ After them, ``raw``: a minimal blocking client (a plain socket, ``readline``, no
 driver) on its own session with the same server, the same VEL lines at the same
 random gaps: what the plant server costs without our client (not interleaved).
 
+``--fifo PRIORITY`` runs the plant server (``--fifo-priority``), the echo server and
+this client SCHED_FIFO at that priority: both arms scheduled as a real-time cell's.
+
 Targets (issue 16): ack p99 <= 1 ms, and <= 2.5 x the echo floor's p99.
 
 Not a test: the figures depend on the machine and its load.
@@ -49,6 +52,7 @@ from _servers import socket_plant_address, start, stop
 from drivers.socket import SocketDriver
 from drivers.socket.messages import State, StateRequest
 from drivers.types import Command
+from hil_bench.scheduling import SchedulingRequest, scheduled
 
 
 def stats_us(values_s: list[float]) -> str:
@@ -64,10 +68,10 @@ BLOCK = 50  # commands per arm before switching to the other
 
 
 @contextmanager
-def echo_server() -> Iterator[tuple[str, int]]:
+def echo_server(*extra: str) -> Iterator[tuple[str, int]]:
     """``echo_server.py`` on a free port; yields its ``(host, port)``."""
     script = Path(__file__).resolve().parent / "echo_server.py"
-    proc, match = start([sys.executable, str(script)], r"listening on (\S+):(\d+)")
+    proc, match = start([sys.executable, str(script), *extra], r"listening on (\S+):(\d+)")
     try:
         yield match.group(1), int(match.group(2))
     finally:
@@ -162,17 +166,30 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=2000, help="commands per servo rate")
     parser.add_argument("--rates", default="62.5,1000", help="servo rates, Hz, comma-separated")
+    parser.add_argument(
+        "--fifo", type=int, metavar="PRIORITY", help="server, floor and client SCHED_FIFO"
+    )
     args = parser.parse_args()
+    fifo = () if args.fifo is None else ("--fifo-priority", str(args.fifo))
+    echo_fifo = () if args.fifo is None else ("--fifo", str(args.fifo))
     print(
         f"socket RTT on {platform.node()} ({platform.processor() or platform.machine()}), "
         f"Python {platform.python_version()}, loopback TCP with TCP_NODELAY"
     )
     print("client: SocketDriver in real time; server: hil-bench plant subprocess")
     print("floor: a raw blocking client to echo_server.py (bare threaded echo, TCP_NODELAY)")
+    print(
+        "scheduling: "
+        + ("normal" if args.fifo is None else f"SCHED_FIFO {args.fifo}: server, floor, client")
+    )
     load_before = os.getloadavg()
     for rate_hz in (float(r) for r in args.rates.split(",")):
-        plant = socket_plant_address("--servo-rate-hz", str(rate_hz), "--watchdog-ms", "1000")
-        with plant as (host, port), echo_server() as echo:
+        plant = socket_plant_address(
+            "--servo-rate-hz", str(rate_hz), "--watchdog-ms", "1000", *fifo
+        )
+        # this client too (its driver's threads, started in the block, inherit it)
+        client = scheduled(SchedulingRequest(fifo_priority=args.fifo), {"fifo_priority": "--fifo"})
+        with plant as (host, port), echo_server(*echo_fifo) as echo, client:
             result = measure(host, port, echo, args.n, 1.0 / rate_hz)
             result["raw"] = measure_raw(host, port, args.n, 1.0 / rate_hz)
         print(f"\nservo {rate_hz:g} Hz ({1e3 / rate_hz:.1f} ms cycle):")

@@ -6,12 +6,16 @@ server's ACK, with no decoding, no checks, no plant and no servo thread. It prin
 ``listening on HOST:PORT`` and serves until killed. ``bench_socket_rtt.py`` starts it
 beside the plant server and measures both in the same run.
 
-    python benchmarks/echo_server.py [--port 0]
+    python benchmarks/echo_server.py [--port 0] [--fifo PRIORITY]
+
+``--fifo``: run it SCHED_FIFO at that priority (its connection threads inherit it), as
+``bench_socket_rtt.py --fifo`` runs the plant server, so the floor is scheduled alike.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import socket
 import threading
 
@@ -35,7 +39,10 @@ def _serve(conn: socket.socket) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--port", type=int, default=0)
+    parser.add_argument("--fifo", type=int, metavar="PRIORITY")
     args = parser.parse_args()
+    if args.fifo is not None:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.fifo))
     listener = socket.create_server(("127.0.0.1", args.port))
     host, port = listener.getsockname()[:2]
     print(f"listening on {host}:{port}", flush=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import socket
+import time
 
 from hil_bench.errors import ConfigError, LinkError
 
@@ -48,13 +49,24 @@ def close_tcp(sock: socket.socket) -> None:
 def send_parts(sock: socket.socket, parts: list[bytes | memoryview]) -> None:
     """Send ``parts`` one after another, whole, without joining them (``sendmsg``: a
     frame's header and its pixels go from where they are, with the GIL released while
-    the kernel copies them). Raises OSError as ``sendall`` does (``TimeoutError`` after
-    the socket's timeout)."""
-    views = [memoryview(part).cast("B") for part in parts]
-    while views:
-        sent = sock.sendmsg(views)
-        while sent and views:
-            if sent >= len(views[0]):
-                sent -= len(views.pop(0))
-            else:
-                views[0], sent = views[0][sent:], 0
+    the kernel copies them). As ``sendall``, the socket's timeout bounds the whole send,
+    not each call: ``TimeoutError`` once it has passed (other failures: OSError)."""
+    views = [view for view in (memoryview(part).cast("B") for part in parts) if len(view)]
+    timeout_s = sock.gettimeout()
+    deadline_s = None if timeout_s is None else time.monotonic() + timeout_s
+    try:
+        while views:
+            if deadline_s is not None:
+                left_s = deadline_s - time.monotonic()
+                if left_s <= 0.0:
+                    raise TimeoutError(f"send not done within {timeout_s} s")
+                sock.settimeout(left_s)
+            sent = sock.sendmsg(views)
+            while sent and views:
+                if sent >= len(views[0]):
+                    sent -= len(views.pop(0))
+                else:
+                    views[0], sent = views[0][sent:], 0
+    finally:
+        if deadline_s is not None:
+            sock.settimeout(timeout_s)

@@ -28,7 +28,13 @@ from typing import Any
 
 from hil_bench.errors import ConfigError
 
-__all__ = ["SCENARIO_NAMES", "SchedulingRequest", "scheduled", "share_the_cpu"]
+__all__ = [
+    "SCENARIO_NAMES",
+    "SchedulingRequest",
+    "normally_scheduled",
+    "scheduled",
+    "share_the_cpu",
+]
 
 _PR_SET_TIMERSLACK = 29
 _PR_GET_TIMERSLACK = 30
@@ -153,3 +159,23 @@ def share_the_cpu() -> None:
     with contextlib.suppress(OSError):
         if os.sched_getscheduler(0) != os.SCHED_OTHER:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+@contextlib.contextmanager
+def normally_scheduled() -> Iterator[None]:
+    """Run the block at normal scheduling, then put the calling thread's policy back:
+    a process started in it (a render child) starts normal, every thread of it
+    included, rather than inheriting a real-time policy until it could drop it."""
+    if not sys.platform.startswith("linux"):
+        yield
+        return
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    if policy == os.SCHED_OTHER:
+        yield
+        return
+    share_the_cpu()
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, policy, param)

@@ -114,6 +114,8 @@ class FrameStreamSource:
                         self._cond.notify_all()
         except OSError as exc:
             why = f"{exc}"
+        except Exception as exc:  # (a frame too big to hold, say): the stream ends, said why
+            why = f"{type(exc).__name__}: {exc}"
         with self._cond:
             if splitter.pending_bytes:
                 self._refuse(

@@ -50,6 +50,10 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     from hil_bench.scenarios.plant import plant_core_from_scenario, service_config_from_scenario
     from hil_bench.scheduling import SchedulingRequest, scheduled
 
+    request = SchedulingRequest(fifo_priority=args.fifo_priority)
+    names = {"fifo_priority": "--fifo-priority"}
+    with scheduled(request, names):  # refused here, before a recording or a socket is made
+        pass
     if args.record is not None:  # refused before anything listens
         from hil_bench.runner.recording import require_record_file, require_rerun
 
@@ -96,9 +100,8 @@ def _cmd_plant(args: argparse.Namespace) -> int:
         f"{scenario.plant.camera_label()}), servo {servo_period_s * 1e3:.1f} ms, watchdog "
         f"{(watchdog_s or 3 * servo_period_s) * 1e3:.0f} ms"
     )
-    request = SchedulingRequest(fifo_priority=args.fifo_priority)
     try:
-        with scheduled(request, {"fifo_priority": "--fifo-priority"}) as holding:
+        with scheduled(request, names) as holding:
             if request.fifo_priority is not None:
                 announce(
                     f"hil-bench plant: servo and commands {holding['policy']} at priority "

@@ -27,8 +27,9 @@ A child that fails or exits is counted in :attr:`RenderProcess.errors` and later
 requests are dropped (counted too); nothing is raised into the caller's thread.
 
 The pixels do not go through the pipe: the child draws into a mapping both processes
-share (a file in ``/dev/shm``, unlinked once the child has mapped it, so nothing is
-left behind whichever side dies) and sends only the capture time. Pickling an
+share (a file in ``/dev/shm``, its memory reserved when it is made and its name
+unlinked as soon as the child has mapped it, before the child builds its plant, so
+nothing is left behind whichever side dies after that) and sends only the capture time. Pickling an
 894 kB frame through the pipe held the parent's GIL 3-4 ms a frame, in which the
 server's command handlers could not run (issue 17). ``on_frame`` therefore gets a
 read-only view of that mapping, valid only during the call: a consumer that keeps
@@ -53,7 +54,7 @@ import numpy as np
 from hil_bench.errors import ConfigError
 from hil_bench.plant.config import PlantConfig
 from hil_bench.plant.plant import SceneSnapshot
-from hil_bench.scheduling import share_the_cpu
+from hil_bench.scheduling import normally_scheduled, share_the_cpu
 from hil_bench.types import FrameU8
 
 __all__ = ["FrameCallback", "RenderProcess"]
@@ -70,18 +71,42 @@ RENDER_NICENESS = 10
 
 
 def _frame_shape(config: PlantConfig) -> tuple[int, int, int]:
+    """The camera's (H, W, 3) frame shape."""
     return config.camera.height_px, config.camera.width_px, 3
 
 
-def _shared_dir() -> str | None:
-    """Where the frame mapping's file goes: memory-backed where the system has it."""
-    return "/dev/shm" if os.path.isdir("/dev/shm") else None
+def _frame_file(nbytes: int) -> str:
+    """A new file of ``nbytes`` with its memory reserved now (so a full ``/dev/shm`` is a
+    ConfigError here, not a SIGBUS in the child's first frame): in ``/dev/shm`` where
+    there is one and room, else in the temporary directory."""
+    failures: list[str] = []
+    for directory in dict.fromkeys(["/dev/shm" if os.path.isdir("/dev/shm") else None, None]):
+        try:
+            fd, path = tempfile.mkstemp(prefix="hil-bench-frame-", dir=directory)
+        except OSError as exc:
+            failures.append(f"{directory or tempfile.gettempdir()}: {exc.strerror}")
+            continue
+        try:
+            reserve = getattr(os, "posix_fallocate", None)
+            if reserve is not None:
+                reserve(fd, 0, nbytes)
+            else:  # (no posix_fallocate: the file is sparse)
+                os.ftruncate(fd, nbytes)
+        except OSError as exc:
+            os.close(fd)
+            os.unlink(path)
+            failures.append(f"{path}: {exc.strerror}")
+            continue
+        os.close(fd)
+        return path
+    raise ConfigError(f"no room for the camera's frame ({nbytes} bytes): {'; '.join(failures)}")
 
 
-def _map(path: str, nbytes: int) -> mmap.mmap:
-    fd = os.open(path, os.O_RDWR)
+def _map(path: str, nbytes: int, *, writable: bool = True) -> mmap.mmap:
+    """``path``'s first ``nbytes`` mapped (shared with every process that maps it)."""
+    fd = os.open(path, os.O_RDWR if writable else os.O_RDONLY)
     try:
-        return mmap.mmap(fd, nbytes)
+        return mmap.mmap(fd, nbytes, access=mmap.ACCESS_WRITE if writable else mmap.ACCESS_READ)
     finally:
         os.close(fd)
 
@@ -91,13 +116,13 @@ def _child(conn: Connection, config: PlantConfig, frame_path: str) -> None:
     into the shared frame and say its capture time."""
     from hil_bench.plant.plant import Plant
 
-    share_the_cpu()  # (a FIFO server's child inherits its policy: the picture gives way)
     with contextlib.suppress(OSError, AttributeError):  # (not on every platform)
         os.nice(RENDER_NICENESS)
 
     shape = _frame_shape(config)
     shared = _map(frame_path, int(np.prod(shape)))
     frame_out = np.ndarray(shape, dtype=np.uint8, buffer=shared)
+    conn.send(("mapped", None))  # (the parent unlinks the file's name now)
     plant = Plant(config)
     import cv2  # noqa: F401 (loaded before "ready": the first frame does not pay for it)
 
@@ -144,52 +169,37 @@ class RenderProcess:
         self._on_failure = on_failure
         context = multiprocessing.get_context("spawn")  # no fork of a threaded server
         shape = _frame_shape(config)
-        fd, frame_path = tempfile.mkstemp(prefix="hil-bench-frame-", dir=_shared_dir())
+        frame_path = _frame_file(int(np.prod(shape)))
+        unlinked = False
         try:
-            os.ftruncate(fd, int(np.prod(shape)))
-        finally:
-            os.close(fd)
-        try:
-            self._shared = _map(frame_path, int(np.prod(shape)))
-        except BaseException:
-            os.unlink(frame_path)
-            raise
-        self._frame = np.ndarray(shape, dtype=np.uint8, buffer=self._shared)
-        self._frame.flags.writeable = False
-        self._conn, child_conn = context.Pipe(duplex=True)
-        child_config = dataclasses.replace(config, gui=False)
-        self._process = context.Process(
-            target=_child,
-            args=(child_conn, child_config, frame_path),
-            name="hil-bench render",
-            daemon=True,
-        )
-        try:
-            self._process.start()
-        except BaseException:
-            os.unlink(frame_path)
-            raise
-        child_conn.close()
-        try:
-            if not self._conn.poll(_START_TIMEOUT_S):
-                raise ConfigError(f"the render process did not start in {_START_TIMEOUT_S:.0f} s")
+            self._shared = _map(frame_path, int(np.prod(shape)), writable=False)
+            #: the frame handed to ``on_frame`` (read-only: the mapping is)
+            self._frame: FrameU8 = np.ndarray(shape, dtype=np.uint8, buffer=self._shared)
+            self._conn, child_conn = context.Pipe(duplex=True)
+            self._process = context.Process(
+                target=_child,
+                args=(child_conn, dataclasses.replace(config, gui=False), frame_path),
+                name="hil-bench render",
+                daemon=True,
+            )
+            with normally_scheduled():  # (under a FIFO server: the child starts normal)
+                self._process.start()
+            child_conn.close()
             try:
-                self._conn.recv()
-            except (EOFError, OSError):
-                self._process.join(5.0)
-                raise ConfigError(
-                    "the render process exited while starting (exit code "
-                    f"{self._process.exitcode}; a script that starts a camera server "
-                    'needs an if __name__ == "__main__": guard)'
-                ) from None
-        except BaseException:
-            if self._process.is_alive():
-                self._process.kill()
-                self._process.join(5.0)
-            self._conn.close()
-            raise
-        finally:  # the child has mapped it (or is gone): the name is no longer needed
-            os.unlink(frame_path)
+                self._expect("mapped")
+                os.unlink(frame_path)  # both have it mapped: the name is no longer needed
+                unlinked = True
+                self._expect("ready")
+            except BaseException:
+                if self._process.is_alive():
+                    self._process.kill()
+                    self._process.join(5.0)
+                self._conn.close()
+                raise
+        finally:
+            if not unlinked:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(frame_path)
         self._lock = threading.Lock()
         self._queue: deque[tuple[SceneSnapshot, bool]] = deque()
         self._busy = False
@@ -202,6 +212,22 @@ class RenderProcess:
             target=self._receive, name="hil-bench render receiver", daemon=True
         )
         self._receiver.start()
+
+    def _expect(self, what: str) -> None:
+        """Wait for the child's start-up message ``what``; ConfigError if it does not come."""
+        if not self._conn.poll(_START_TIMEOUT_S):
+            raise ConfigError(f"the render process did not start in {_START_TIMEOUT_S:.0f} s")
+        try:
+            said = self._conn.recv()
+        except (EOFError, OSError):
+            self._process.join(5.0)
+            raise ConfigError(
+                "the render process exited while starting (exit code "
+                f"{self._process.exitcode}; a script that starts a camera server "
+                'needs an if __name__ == "__main__": guard)'
+            ) from None
+        if said != (what, None):
+            raise ConfigError(f"the render process said {said!r} while starting, not {what!r}")
 
     def submit(self, snapshot: SceneSnapshot, *, keep: bool = False) -> None:
         """Ask for the frame of ``snapshot`` (returns at once; see the module docstring)."""

@@ -11,7 +11,8 @@ centres at integer NDC pixel coordinates; the terms ``proj[0, 2] = 1/W`` and
 centred coordinates ``x = col + 0.5 - W/2``, ``y = H/2 - row - 0.5`` (measured in
 tests/vision/test_render.py).
 
-A ``window`` ``(col0, row0, width, height)`` px renders only that part of the image:
+A ``window`` ``(col0, row0, col1, row1)`` px (half-open, a
+:data:`~hil_bench.vision.windows.Window`) renders only that part of the image:
 the same projection, scaled and shifted so that the window's pixel (c, r) samples
 exactly where the whole image's pixel (col0 + c, row0 + r) does (the rendered pixels
 are the same; tests/vision/test_render.py).
@@ -24,6 +25,7 @@ import numpy as np
 from hil_bench.errors import ConfigError
 from hil_bench.types import FloatArray
 from hil_bench.vision.camera import CameraModel
+from hil_bench.vision.windows import Window
 
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0])
 
@@ -40,14 +42,15 @@ def projection_matrix_4x4(
     camera: CameraModel,
     near_mm: float,
     far_mm: float,
-    window: tuple[int, int, int, int] | None = None,
+    window: Window | None = None,
 ) -> FloatArray:
     """OpenGL projection (4, 4) row-major from the pinhole intrinsics; near/far in mm;
-    ``window`` ``(col0, row0, width, height)`` px: only that part of the image."""
+    ``window`` ``(col0, row0, col1, row1)`` px, half-open: only that part of the image."""
     if not 0 < near_mm < far_mm:
         raise ConfigError(f"need 0 < near_mm < far_mm, got {near_mm}, {far_mm}")
     w_px, h_px = camera.width_px, camera.height_px
-    col0, row0, cw_px, ch_px = (0, 0, w_px, h_px) if window is None else window
+    col0, row0, col1, row1 = (0, 0, w_px, h_px) if window is None else window
+    cw_px, ch_px = col1 - col0, row1 - row0
     if cw_px <= 0 or ch_px <= 0:
         raise ConfigError(f"window {window}: needs a width and a height > 0")
     n, f = near_mm / 1000.0, far_mm / 1000.0
@@ -75,7 +78,7 @@ def projection_matrix(
     camera: CameraModel,
     near_mm: float,
     far_mm: float,
-    window: tuple[int, int, int, int] | None = None,
+    window: Window | None = None,
 ) -> list[float]:
     """The projection matrix as PyBullet's 16 floats (column-major)."""
     return [float(v) for v in projection_matrix_4x4(camera, near_mm, far_mm, window).T.ravel()]

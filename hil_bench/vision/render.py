@@ -8,9 +8,10 @@ here). A frame is background except where a shape lands, so the renderer asks on
 for the windows that hold the shapes (:mod:`.scene`, :mod:`.windows`) and fills the
 rest with the background colour. Each window's projection samples exactly the
 whole image's pixels there, so the frame is the same, pixel for pixel
-(tests/vision/test_render.py); paper-static's frames take ~4-5 ms instead of
-~11-14 ms. Where a shape cannot be bounded (a mesh: the KUKA) or the windows would
-cover most of the image, the whole frame is rendered as before.
+(tests/vision/test_render.py); paper-static's frames took 3.7 ms instead of 12.6 ms
+in one interleaved run here (docs/camera.md). Where a shape cannot be bounded (a
+mesh: the KUKA) or the windows would cover most of the image, the whole frame is
+rendered as before.
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ class Renderer:
         camera = self._drawn_camera
         width, height = camera.width_px, camera.height_px
         xy_px = camera.project_mm(corners_mm.reshape(-1, 3))  # (NaN at or behind the camera)
-        if np.isnan(xy_px).any():
+        if not np.isfinite(xy_px).all():  # (inf: a corner a hair in front of it)
             return None
         cols = (xy_px[:, 0] + (width / 2.0 - 0.5)).reshape(-1, 8)
         rows = ((height / 2.0 - 0.5) - xy_px[:, 1]).reshape(-1, 8)
@@ -101,11 +102,11 @@ class Renderer:
         camera = self.camera
         frame: npt.NDArray[np.uint8] = self._background.copy()
         for col0, row0, col1, row1 in windows:
-            w_px, h_px = col1 - col0, row1 - row0
             projection = gl.projection_matrix(
-                camera, self.near_mm, self.far_mm, (col0, row0, w_px, h_px)
+                camera, self.near_mm, self.far_mm, (col0, row0, col1, row1)
             )
-            frame[row0:row1, col0:col1] = self._draw(w_px, h_px, projection)[:, :, :3]
+            drawn = self._draw(col1 - col0, row1 - row0, projection)
+            frame[row0:row1, col0:col1] = drawn[:, :, :3]
         return frame
 
     def _draw(

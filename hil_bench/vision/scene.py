@@ -11,7 +11,9 @@ hold those (``docs/camera.md``, "How a frame is rendered").
 
 A shape this module cannot bound (a mesh, a plane, anything else) makes it return
 None: the renderer then draws the whole frame. A shape with alpha 0 is not drawn
-(``hide_robot``) and is left out.
+(``hide_robot``) and is left out. Bodies loaded from URDF or made with
+``createMultiBody`` are bounded; an MJCF ``fromto`` capsule, built around its two
+points rather than its visual frame, is not (the bench loads none).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from hil_bench.types import FloatArray
 
 __all__ = ["visual_corners_mm"]
 
+_HULL_MARGIN_M = 0.001  # Bullet draws a cylinder or capsule as a convex hull with this margin
 _SIGNS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
 
 
@@ -34,7 +37,8 @@ def _half_extents_m(geometry: int, dimensions: tuple[float, ...]) -> FloatArray 
         return np.full(3, float(dimensions[0]))
     if geometry in (p.GEOM_CYLINDER, p.GEOM_CAPSULE):  # length and radius
         length, radius = float(dimensions[0]), float(dimensions[1])
-        return np.full(3, length / 2.0 + radius)  # a cube around it, whichever its axis
+        # a cube around it, whichever its axis, and TinyRenderer's 1 mm hull margin
+        return np.full(3, length / 2.0 + radius + _HULL_MARGIN_M)
     return None
 
 
@@ -110,8 +114,8 @@ def visual_corners_mm(client_id: int) -> FloatArray | None:
             link, geometry, dimensions, position, orientation, rgba = (
                 shape[1], shape[2], shape[3], shape[5], shape[6], shape[7]
             )  # fmt: skip
-            if rgba[3] <= 0.0:
-                continue  # not drawn
+            if rgba[3] == 0.0:  # not drawn (TinyRenderer skips exactly alpha 0; hiding is
+                continue  # per link: changeVisualShape recolours every shape of the link)
             box = _local_box_m(geometry, dimensions, position, orientation)
             if box is None:
                 return None

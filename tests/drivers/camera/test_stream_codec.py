@@ -205,3 +205,32 @@ def test_bytes_written_into_the_read_buffer_split_as_fed_bytes_do(
     for f in got:
         assert np.array_equal(f.pixels, frame)
     assert splitter.pending_bytes == 0
+
+
+def test_the_splitter_says_what_it_holds_mid_header_and_mid_payload() -> None:
+    frame = np.full((2, 3, 3), 7, np.uint8)
+    data = encode_frame(5, 0.5, frame)
+    splitter = FrameSplitter()
+    assert splitter.feed(data[:10]) == []
+    assert splitter.pending_bytes == 10
+    assert splitter.feed(data[10 : HEADER_BYTES + 4]) == []
+    assert splitter.pending_bytes == HEADER_BYTES + 4
+    (out,) = splitter.feed(data[HEADER_BYTES + 4 :] + b"\x00garbage")
+    assert isinstance(out, Frame)
+    assert out.header.seq == 5
+    assert np.array_equal(out.pixels, frame)
+    assert splitter.pending_bytes == len(b"\x00garbage")
+
+
+def test_garbage_before_a_frame_is_one_error_then_the_frame() -> None:
+    frame = np.full((2, 3, 3), 9, np.uint8)
+    bad_version = bytearray(encode_frame(1, 0.25, frame))
+    bad_version[4] = 7  # a good magic, a bad header: an error of its own
+    out = FrameSplitter().feed(b"\x01" * 60 + bytes(bad_version) + encode_frame(2, 0.5, frame))
+    kinds = [type(item).__name__ for item in out]
+    assert kinds == ["FrameError", "FrameError", "Frame"]
+    assert "bad magic" in str(out[0])
+    assert "version 7" in str(out[1])
+    last = out[-1]
+    assert isinstance(last, Frame)
+    assert last.header.seq == 2

@@ -162,8 +162,9 @@ def test_a_fifo_plant_runs_its_command_path_fifo_and_its_camera_normal() -> None
             and b"spawn_main" in Path(f"/proc/{entry}/cmdline").read_bytes()
         ]
         assert children, "no render child"
-        for child in children:
-            assert os.sched_getscheduler(child) == os.SCHED_OTHER
+        for child in children:  # every thread of it, those its imports started included
+            for tid in os.listdir(f"/proc/{child}/task"):
+                assert os.sched_getscheduler(int(tid)) == os.SCHED_OTHER, tid
             assert os.getpriority(os.PRIO_PROCESS, child) >= 10  # nice +10 over the server
     finally:
         assert process.stop() == 0
