@@ -14,8 +14,9 @@ tests/vision/test_render.py).
 A ``window`` ``(col0, row0, col1, row1)`` px (half-open, a
 :data:`~hil_bench.vision.windows.Window`) renders only that part of the image:
 the same projection, scaled and shifted so that the window's pixel (c, r) samples
-exactly where the whole image's pixel (col0 + c, row0 + r) does (the rendered pixels
-are the same; tests/vision/test_render.py).
+where the whole image's pixel (col0 + c, row0 + r) does (the same in exact
+arithmetic; TinyRenderer's float32 may round a tie the other way,
+tests/vision/test_render.py).
 """
 
 from __future__ import annotations

@@ -6,9 +6,12 @@ its exact URDF colour; that makes colour segmentation exact and costs nothing.
 TinyRenderer's time grows with the pixels asked for, drawn or not (~35 ns a pixel
 here). A frame is background except where a shape lands, so the renderer asks only
 for the windows that hold the shapes (:mod:`.scene`, :mod:`.windows`) and fills the
-rest with the background colour. Each window's projection samples exactly the
-whole image's pixels there, so the frame is the same, pixel for pixel
-(tests/vision/test_render.py); paper-static's frames took 3.7 ms instead of 12.6 ms
+rest with the background colour. Each window's projection samples the whole
+image's pixel centres there, so the frame is the whole one but at ties: a pixel
+whose centre lies on a triangle's edge, or where two surfaces meet at one depth, may
+come out the other way under the window's float32 rounding (1-2 pixels in about
+half of paper-static's frames, the detected centres within 0.04 px;
+tests/vision/test_render.py). Paper-static's frames took 3.7 ms instead of 12.6 ms
 in one interleaved run here (docs/camera.md). Where a shape cannot be bounded (a
 mesh: the KUKA) or the windows would cover most of the image, the whole frame is
 rendered as before.

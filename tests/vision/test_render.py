@@ -11,9 +11,13 @@ import pybullet
 import pytest
 from numpy.testing import assert_allclose
 
+from hil_bench.errors import FeatureNotFoundError
 from hil_bench.plant import Plant, PlantConfig
 from hil_bench.plant.targets import StaticTarget
+from hil_bench.scenarios import load_scenario
+from hil_bench.scenarios.plant import plant_config_from_scenario
 from hil_bench.vision.camera import CameraModel
+from hil_bench.vision.detect import HAND_MARKER, TARGET, detect_feature_px
 from hil_bench.vision.render import BACKGROUND_RGB, WINDOWED_MAX_SHARE, Renderer
 from hil_bench.vision.windows import area_px
 
@@ -95,13 +99,35 @@ _CAMERAS = {
 }
 
 
+def _assert_the_same_but_at_ties(windowed: np.ndarray, whole: np.ndarray) -> None:
+    """At most a few pixels differ, each on an edge of the whole frame (a 3 x 3
+    neighbourhood of more than one colour), and both markers are found at the same
+    place within 0.05 px."""
+    differ = np.argwhere((windowed != whole).any(axis=2))
+    assert len(differ) <= 6, len(differ)
+    for row, col in differ:
+        around = whole[max(row - 1, 0) : row + 2, max(col - 1, 0) : col + 2].reshape(-1, 3)
+        assert len(np.unique(around, axis=0)) > 1, (row, col)  # not inside a flat area
+    for feature, occluder in ((HAND_MARKER, None), (TARGET, HAND_MARKER)):
+        try:
+            expected = detect_feature_px(whole, feature, occluder)
+        except FeatureNotFoundError:
+            with pytest.raises(FeatureNotFoundError):
+                detect_feature_px(windowed, feature, occluder)
+            continue
+        assert_allclose(detect_feature_px(windowed, feature, occluder), expected, atol=0.05)
+
+
 @pytest.mark.parametrize("render_robot", [True, False], ids=["robot", "markers-only"])
 @pytest.mark.parametrize("name", list(_CAMERAS))
-def test_a_frame_rendered_in_windows_is_the_whole_frame_pixel_for_pixel(
+def test_a_frame_rendered_in_windows_is_the_whole_frame_but_at_ties(
     name: str, render_robot: bool
 ) -> None:
     camera = _CAMERAS[name]
-    with Plant(PlantConfig(camera=camera, noise_sigma_px=0.0, render_robot=render_robot)) as plant:
+    target = StaticTarget((60.0, -40.0))
+    with Plant(
+        PlantConfig(camera=camera, noise_sigma_px=0.0, render_robot=render_robot, target=target)
+    ) as plant:
         world = plant._world
         whole = Renderer(camera, world.client_id, windowed=False)
         windowed = Renderer(camera, world.client_id)
@@ -109,16 +135,28 @@ def test_a_frame_rendered_in_windows_is_the_whole_frame_pixel_for_pixel(
         low = np.maximum(world.joints.lower, -3.0)
         high = np.minimum(world.joints.upper, 3.0)
         shares = []
-        for _ in range(12):
+        for k in range(12):
             world.set_joint_positions(rng.uniform(low, high))
             world.sync_marker()
-            frame = windowed.render()
-            np.testing.assert_array_equal(frame, whole.render())
-            assert windowed.last_windows is not None
+            _assert_the_same_but_at_ties(windowed.render(), whole.render())
+            assert windowed.last_windows is not None, k
             shares.append(sum(area_px(w) for w in windowed.last_windows) / (582 * 512))
         assert whole.last_windows is None
         assert max(shares) <= WINDOWED_MAX_SHARE
         assert np.median(shares) < (0.3 if render_robot else 0.02)  # it asked for less
+
+
+def test_a_tie_between_the_quill_and_the_target_differs_by_a_pixel_or_two_at_most() -> None:
+    """paper-static's rendered run, sample 273: the quill's foot over the target tile,
+    where the windowed frame differed from the whole one in 2 pixels (float32 ties)."""
+    scenario, path = load_scenario("paper-static", ["run.mode=rendered"])
+    with Plant(plant_config_from_scenario(scenario, path.parent)) as plant:
+        world = plant._world
+        world.set_joint_positions([-0.7711988125109128, -0.710568508319522, 0.105, 0.0])
+        world.sync_marker()
+        whole = Renderer(plant.camera, world.client_id, windowed=False).render()
+        windowed = Renderer(plant.camera, world.client_id).render()
+        _assert_the_same_but_at_ties(windowed, whole)
 
 
 def test_the_background_is_the_renderers_clear_colour(plant: Plant) -> None:
