@@ -11,8 +11,8 @@ image's pixel centres there, so the frame is the whole one but at ties: a pixel
 whose centre lies on a triangle's edge, or where two surfaces meet at one depth, may
 come out the other way under the window's float32 rounding (1-2 pixels in about
 half of paper-static's frames, the detected centres within 0.04 px;
-tests/vision/test_render.py). Paper-static's frames took 3.7 ms instead of 12.6 ms
-in one interleaved run here (docs/camera.md). Where a shape cannot be bounded (a
+tests/vision/test_render.py). Paper-static's frame took 8.9 ms instead of 22.6 ms in
+one run here (benchmarks/bench_camera_stream.py; docs/camera.md). Where a shape cannot be bounded (a
 mesh: the KUKA) or the windows would cover most of the image, the whole frame is
 rendered as before.
 """
