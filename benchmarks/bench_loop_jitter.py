@@ -18,7 +18,11 @@ see ``docs/loop.md``), overruns, and the CPU it used (process CPU time over wall
 
 ``--load N`` runs everything twice, quiet and then with N processes busy-looping
 beside it (the stated background job), and prints both side by side. ``--fifo``,
-``--timerslack-ns`` and ``--cpus`` run the loops under those settings (``scheduled``).
+``--timerslack-ns`` and ``--cpus`` run the loops under those settings (``scheduled``),
+all but the spin floor, which always runs at normal scheduling: a FIFO thread that
+spins whole periods uses up Linux's real-time share (95 % of each second) and is
+stopped for the rest, and the loops run after it in the same process then find the
+share spent and wake late.
 
     .venv/bin/python benchmarks/bench_loop_jitter.py            # 50, 500, 1000 Hz, 20 s each
     .venv/bin/python benchmarks/bench_loop_jitter.py --load 1 --duration-s 30
@@ -49,7 +53,7 @@ from drivers.loopback import LoopbackDriver
 from drivers.types import Command, Observation
 from hil_bench.clock import MonotonicClock, WaitStats
 from hil_bench.runtime import FixedPeriodLoop, Tick, TimeMode
-from hil_bench.scheduling import SchedulingRequest, scheduled
+from hil_bench.scheduling import SchedulingRequest, normally_scheduled, scheduled
 from hil_bench.types import FloatArray, Vector3
 
 ARMS = ("ours", "fixed 1 ms", "naive", "spin")
@@ -143,6 +147,9 @@ def run_rate(
         for arm in order:
             if arm == "naive":
                 arms[arm].add(_timed(lambda: run_naive_block(each_s, h, work_s)))
+            elif arm == "spin":  # the floor spins whole periods: never as FIFO (see below)
+                with normally_scheduled():
+                    arms[arm].add(_timed(lambda: run_loop_block(each_s, h, work_s, clocks["spin"])))
             else:
                 clock = clocks[arm]
                 arms[arm].add(_timed(lambda c=clock: run_loop_block(each_s, h, work_s, c)))  # type: ignore[misc]

@@ -17,6 +17,7 @@ monotonic axis in seconds whose origin means nothing.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -71,6 +72,17 @@ class WaitStats:
         return asdict(self)
 
 
+def _realtime_thread() -> bool:
+    """Whether the calling thread runs ``SCHED_FIFO`` or ``SCHED_RR`` (Linux; else False)."""
+    get = getattr(os, "sched_getscheduler", None)
+    if get is None:
+        return False
+    try:
+        return bool(get(0) in (os.SCHED_FIFO, os.SCHED_RR))
+    except OSError:
+        return False
+
+
 class MonotonicClock:
     """The real clock: :func:`time.perf_counter`, with sleep-then-spin waits.
 
@@ -104,6 +116,12 @@ class MonotonicClock:
               what it learned is kept.
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
+        realtime: whether the waiting thread runs a real-time policy (injected for
+            tests; by default it asks the OS at each wait). A real-time thread never
+            spins more than ``REALTIME_SPIN_SHARE`` of a wait: Linux stops a real-time
+            thread that takes over 95 % of a second (``kernel.sched_rt_runtime_us``)
+            for the rest of it, 40-50 ms, which a margin learned up to the period (a
+            slow minute) would bring on at every rate.
     """
 
     INITIAL_SPIN_S = 1e-3
@@ -117,6 +135,7 @@ class MonotonicClock:
     MIN_SPIN_S = 50e-6
     MAX_SPIN_S = 0.1
     SLEEPLESS_RESET_S = 10.0
+    REALTIME_SPIN_SHARE = 0.9
     _ROOM_BEFORE_SLEEP_S = 200e-6  # time to spare to recompute before a sleep
     _ROOM_IN_SPIN_S = 100e-6  # ... or while spinning (a partial sort of 1024: ~10-20 us)
 
@@ -126,6 +145,7 @@ class MonotonicClock:
         *,
         now: Callable[[], float] = time.perf_counter,
         sleep: Callable[[float], None] = time.sleep,
+        realtime: Callable[[], bool] | None = None,
     ) -> None:
         if spin_s is not None and not (math.isfinite(spin_s) and spin_s >= 0.0):
             raise ConfigError(f"spin_s = {spin_s!r}: must be finite and >= 0")
@@ -133,6 +153,7 @@ class MonotonicClock:
         self.spin_s = self.INITIAL_SPIN_S if spin_s is None else spin_s
         self._now = now
         self._sleep = sleep
+        self._realtime = _realtime_thread if realtime is None else realtime
         self._overshoots_s = np.empty(self.WINDOW)  # the last WINDOW sleeps' (a ring)
         self._samples = 0  # sleeps in the window since it was last forgotten
         self._sleeps = self._waits = self._late = 0
@@ -169,6 +190,8 @@ class MonotonicClock:
         margin_s = self.spin_s
         if self.adaptive and self._samples < self.WARMUP_SLEEPS:
             margin_s = max(margin_s, min(self.INITIAL_SPIN_S, 0.25 * (deadline_s - t)))
+        if self._realtime():  # (not throttled by Linux: it sleeps a tenth at least)
+            margin_s = min(margin_s, self.REALTIME_SPIN_SHARE * (deadline_s - t))
         remaining_s = deadline_s - t - margin_s
         if remaining_s > 0.0:
             self._sleep(remaining_s)

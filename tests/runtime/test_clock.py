@@ -271,3 +271,19 @@ def test_fake_clock_step_per_read() -> None:
 def test_bad_clock_arguments_are_config_errors(make: object) -> None:
     with pytest.raises(ConfigError):
         make()  # type: ignore[operator]
+
+
+def test_a_realtime_thread_sleeps_a_tenth_of_a_wait_whatever_its_margin() -> None:
+    """A margin longer than the wait would spin all of it; Linux stops a FIFO thread
+    that spins 95 % of a second, so a real-time wait sleeps first, a tenth at least."""
+    line = _Timeline()
+    clock = MonotonicClock(spin_s=5e-3, now=line.now, sleep=line.sleep, realtime=lambda: True)
+    clock.wait_until_s(2e-3)
+    assert len(line.sleeps) == 1
+    assert line.sleeps[0] == pytest.approx(0.1 * 2e-3, rel=0.05)
+    normal = _Timeline()
+    spinner = MonotonicClock(
+        spin_s=5e-3, now=normal.now, sleep=normal.sleep, realtime=lambda: False
+    )
+    spinner.wait_until_s(2e-3)
+    assert normal.sleeps == []  # a normal thread spins it all, as asked
