@@ -11,7 +11,7 @@ import pytest
 from hil_bench.errors import ConfigError
 from hil_bench.runner import run_scenario
 from hil_bench.scenarios import load_scenario
-from hil_bench.scheduling import SchedulingRequest, scheduled
+from hil_bench.scheduling import SchedulingRequest, normally_scheduled, scheduled, share_the_cpu
 
 linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux scheduling calls")
 
@@ -119,3 +119,57 @@ def test_cpus_of_which_some_are_not_allowed_are_refused_not_narrowed() -> None:
 def test_a_timer_slack_beyond_a_second_is_refused_at_load() -> None:
     with pytest.raises(ConfigError, match=r"timerslack_ns"):
         load_scenario("paper-static", ["run.realtime.timerslack_ns=5000000000"])
+
+
+class _FakePolicy:
+    """The calling thread's policy, as ``os.sched_getscheduler``/``sched_setscheduler`` see it."""
+
+    def __init__(self, policy: int, priority: int) -> None:
+        self.policy, self.priority = policy, priority
+        self.calls: list[tuple[int, int]] = []
+
+    def get(self, pid: int) -> int:
+        return self.policy
+
+    def param(self, pid: int) -> os.sched_param:
+        return os.sched_param(self.priority)
+
+    def set(self, pid: int, policy: int, param: os.sched_param) -> None:
+        self.calls.append((policy, param.sched_priority))
+        self.policy, self.priority = policy, param.sched_priority
+
+
+def _fake(monkeypatch: pytest.MonkeyPatch, policy: int, priority: int) -> _FakePolicy:
+    fake = _FakePolicy(policy, priority)
+    monkeypatch.setattr(os, "sched_getscheduler", fake.get)
+    monkeypatch.setattr(os, "sched_getparam", fake.param)
+    monkeypatch.setattr(os, "sched_setscheduler", fake.set)
+    return fake
+
+
+@linux
+def test_a_block_run_normally_from_a_fifo_thread_gets_its_fifo_back_after(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    fake = _fake(monkeypatch, os.SCHED_FIFO, 40)
+    with normally_scheduled():
+        assert (fake.policy, fake.priority) == (os.SCHED_OTHER, 0)  # a process started here
+    assert (fake.policy, fake.priority) == (os.SCHED_FIFO, 40)
+
+
+@linux
+def test_a_normal_thread_is_left_as_it_is(monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = _fake(monkeypatch, os.SCHED_OTHER, 0)
+    with normally_scheduled():
+        pass
+    share_the_cpu()
+    assert fake.calls == []
+
+
+@linux
+def test_a_thread_that_inherited_fifo_shares_the_cpu_for_good(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    fake = _fake(monkeypatch, os.SCHED_FIFO, 40)
+    share_the_cpu()
+    assert fake.calls == [(os.SCHED_OTHER, 0)]
