@@ -23,7 +23,7 @@ once per stream rate and encoding (``--rates``, default 25 and 60 Hz), and print
 each: overruns, the loop's p99 |period error|, VEL -> ACK p99 (the send stage), the
 frames used and their rate, the frame age at use p50 / p99, and the load average.
 Targets (issue 17): zero overruns; period error p99 no worse than the baseline's
-(to within ``PERIOD_RESOLUTION_US``: a loop that spins to its deadline reads 0-1 us
+(to within ``PERIOD_RESOLUTION_US``: a loop that spins to its deadline reads 0-2 us
 late, and 1 us against 0 us is not worse);
 VEL -> ACK p99 within 1.2 x the baseline's; frame age p99 <= one frame period + 5 ms.
 
@@ -53,8 +53,9 @@ from hil_bench.scenarios import load_scenario
 from hil_bench.scenarios.plant import plant_config_from_scenario
 from hil_bench.vision.render import Renderer
 
-#: how far apart two period-error p99s must be to differ, us (the spin's own scatter)
-PERIOD_RESOLUTION_US = 10.0
+#: how far apart two period-error p99s must be to differ, us (a spin to the deadline
+#: reads 0.1-1.7 us late at p99 under FIFO: bench_loop_jitter.py)
+PERIOD_RESOLUTION_US = 2.0
 
 
 def _ms(values: list[float]) -> str:
@@ -187,7 +188,7 @@ def realtime(
             row(f"stream {rate_hz:g} Hz {encoding}", m)
             checks = {
                 "zero overruns": m["overruns"] == 0,
-                "period p99 <= baseline": m["period_p99_us"]
+                f"period p99 <= baseline + {PERIOD_RESOLUTION_US:g} us": m["period_p99_us"]
                 <= base["period_p99_us"] + PERIOD_RESOLUTION_US,
                 "ack p99 <= 1.2 x baseline": m["ack_p99_us"] <= 1.2 * base["ack_p99_us"],
                 "age p99 <= frame period + 5 ms": m["age_p99_ms"] <= 1e3 / rate_hz + 5.0,

@@ -197,7 +197,8 @@ def main(argv: list[str] | None = None) -> int:
                 process.wait()
     print(f"loop jitter, {args.duration_s:g} s per arm and rate in {args.block_s:g} s blocks, "
           f"work {args.work_us:g} us/tick; Python {sys.version.split()[0]}")  # fmt: skip
-    print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; scheduling {holding}")
+    print(f"machine: {platform.platform()}, {os.cpu_count()} CPUs; scheduling {holding}"
+          + ("; the spin floor at normal scheduling" if args.fifo is not None else ""))  # fmt: skip
     met = True
     for phase, by_rate in results.items():
         print(f"\n{phase}: load average {loads[phase][0]:.2f} before, {loads[phase][1]:.2f} after")

@@ -56,6 +56,8 @@ class WaitStats:
         overshoot_p50_s, overshoot_p99_s, overshoot_max_s: how late the last
             ``WINDOW`` sleeps woke against what they asked for, s (None without sleeps).
         spin_s: the time spent busy-waiting in all, s (its CPU cost).
+        capped_waits: waits of a real-time thread whose spin was cut to
+            ``REALTIME_SPIN_SHARE`` of the wait (the margin above longer than that).
     """
 
     waits: int
@@ -66,6 +68,7 @@ class WaitStats:
     overshoot_p99_s: float | None
     overshoot_max_s: float | None
     spin_s: float
+    capped_waits: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """For meta.json."""
@@ -73,14 +76,16 @@ class WaitStats:
 
 
 def _realtime_thread() -> bool:
-    """Whether the calling thread runs ``SCHED_FIFO`` or ``SCHED_RR`` (Linux; else False)."""
+    """Whether the calling thread runs ``SCHED_FIFO`` or ``SCHED_RR`` (Linux; else False;
+    the ``SCHED_RESET_ON_FORK`` flag the kernel may OR into the policy is ignored)."""
     get = getattr(os, "sched_getscheduler", None)
     if get is None:
         return False
     try:
-        return bool(get(0) in (os.SCHED_FIFO, os.SCHED_RR))
+        policy = get(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
     except OSError:
         return False
+    return bool(policy in (os.SCHED_FIFO, os.SCHED_RR))
 
 
 class MonotonicClock:
@@ -117,11 +122,15 @@ class MonotonicClock:
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
         realtime: whether the waiting thread runs a real-time policy (injected for
-            tests; by default it asks the OS at each wait). A real-time thread never
-            spins more than ``REALTIME_SPIN_SHARE`` of a wait: Linux stops a real-time
-            thread that takes over 95 % of a second (``kernel.sched_rt_runtime_us``)
-            for the rest of it, 40-50 ms, which a margin learned up to the period (a
-            slow minute) would bring on at every rate.
+            tests; by default it asks the OS at each wait). A real-time thread spins at
+            most ``REALTIME_SPIN_SHARE`` of a wait (waits under
+            ``REALTIME_SPIN_ALL_S`` excepted: a sleep that short would only wake
+            late). Linux lets the real-time tasks of a CPU take 95 % of each second
+            (``kernel.sched_rt_runtime_us``) and then holds them for the rest, 40-50
+            ms; a margin learned up to the period (a slow minute) made a loop spin
+            whole periods and hit that. With the cap a loop whose tick takes under
+            half its period stays under the budget on its own (it is the CPU's, shared
+            with its other real-time tasks).
     """
 
     INITIAL_SPIN_S = 1e-3
@@ -136,6 +145,7 @@ class MonotonicClock:
     MAX_SPIN_S = 0.1
     SLEEPLESS_RESET_S = 10.0
     REALTIME_SPIN_SHARE = 0.9
+    REALTIME_SPIN_ALL_S = 200e-6
     _ROOM_BEFORE_SLEEP_S = 200e-6  # time to spare to recompute before a sleep
     _ROOM_IN_SPIN_S = 100e-6  # ... or while spinning (a partial sort of 1024: ~10-20 us)
 
@@ -161,6 +171,7 @@ class MonotonicClock:
         self._slept_at_s: float | None = None  # when a wait last slept (or first waited)
         self._returned_at_s = math.inf  # when a wait last returned
         self._spun_s = 0.0
+        self._capped = 0  # real-time waits whose spin the cap shortened
 
     def now_s(self) -> float:
         """:func:`time.perf_counter`, s."""
@@ -190,8 +201,12 @@ class MonotonicClock:
         margin_s = self.spin_s
         if self.adaptive and self._samples < self.WARMUP_SLEEPS:
             margin_s = max(margin_s, min(self.INITIAL_SPIN_S, 0.25 * (deadline_s - t)))
-        if self._realtime():  # (not throttled by Linux: it sleeps a tenth at least)
-            margin_s = min(margin_s, self.REALTIME_SPIN_SHARE * (deadline_s - t))
+        left_s = deadline_s - t
+        if left_s > self.REALTIME_SPIN_ALL_S and self._realtime():  # (see the docstring)
+            capped_s = self.REALTIME_SPIN_SHARE * left_s
+            if margin_s > capped_s:
+                margin_s = capped_s
+                self._capped += 1
         remaining_s = deadline_s - t - margin_s
         if remaining_s > 0.0:
             self._sleep(remaining_s)
@@ -239,6 +254,7 @@ class MonotonicClock:
             overshoot_p99_s=_quantile(ordered, 0.99) if ordered else None,
             overshoot_max_s=ordered[-1] if ordered else None,
             spin_s=self._spun_s,
+            capped_waits=self._capped,
         )
 
 

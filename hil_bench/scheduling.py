@@ -150,32 +150,39 @@ def _holding() -> dict[str, Any]:
     }
 
 
+def _realtime_policy() -> tuple[int, os.sched_param] | None:
+    """The calling thread's policy and parameters if they are ``SCHED_FIFO`` or
+    ``SCHED_RR`` (the ``SCHED_RESET_ON_FORK`` flag ignored); None otherwise."""
+    policy = os.sched_getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+    if policy not in (os.SCHED_FIFO, os.SCHED_RR):
+        return None
+    return policy, os.sched_getparam(0)
+
+
 def share_the_cpu() -> None:
     """Put the calling thread back to normal scheduling (``SCHED_OTHER``) if it inherited
     a real-time policy: work that gives way to the command path (drawing and sending
-    frames) calls it, so a FIFO server's picture never outranks its commands."""
+    frames) calls it, so a FIFO server's picture never outranks its commands. A thread
+    at ``SCHED_BATCH`` or ``SCHED_IDLE`` is left as it is."""
     if not sys.platform.startswith("linux"):
         return
     with contextlib.suppress(OSError):
-        if os.sched_getscheduler(0) != os.SCHED_OTHER:
+        if _realtime_policy() is not None:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 @contextlib.contextmanager
 def normally_scheduled() -> Iterator[None]:
-    """Run the block at normal scheduling, then put the calling thread's policy back:
-    a process started in it (a render child) starts normal, every thread of it
-    included, rather than inheriting a real-time policy until it could drop it."""
-    if not sys.platform.startswith("linux"):
-        yield
-        return
-    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
-    if policy == os.SCHED_OTHER:
+    """Run the block at normal scheduling, then put the calling thread's real-time policy
+    back: a process started in it (a render child) starts normal, every thread of it
+    included, rather than inheriting a real-time policy until it could drop it. A
+    policy that cannot be put back is an OSError (the block's caller set it)."""
+    held = _realtime_policy() if sys.platform.startswith("linux") else None
+    if held is None:
         yield
         return
     share_the_cpu()
     try:
         yield
     finally:
-        with contextlib.suppress(OSError):
-            os.sched_setscheduler(0, policy, param)
+        os.sched_setscheduler(0, *held)

@@ -9,8 +9,8 @@ for the windows that hold the shapes (:mod:`.scene`, :mod:`.windows`) and fills 
 rest with the background colour. Each window's projection samples the whole
 image's pixel centres there, so the frame is the whole one but at ties: a pixel
 whose centre lies on a triangle's edge, or where two surfaces meet at one depth, may
-come out the other way under the window's float32 rounding (1-2 pixels in about
-half of paper-static's frames, the detected centres within 0.04 px;
+come out the other way under the window's float32 rounding (up to 8 pixels in about
+half of paper-static's frames, the detected centres within 0.033 px;
 tests/vision/test_render.py). Paper-static's frame took 8.9 ms instead of 22.6 ms in
 one run here (benchmarks/bench_camera_stream.py; docs/camera.md). Where a shape cannot be bounded (a
 mesh: the KUKA) or the windows would cover most of the image, the whole frame is

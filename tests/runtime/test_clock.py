@@ -13,6 +13,13 @@ from hil_bench.clock import Clock, FakeClock, MonotonicClock
 from hil_bench.errors import ConfigError
 
 
+@pytest.fixture(autouse=True)
+def _a_normal_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    """These clocks wait as a normal thread's, however pytest itself is scheduled (the
+    real-time cap has tests of its own, with ``realtime=`` given)."""
+    monkeypatch.setattr("hil_bench.clock._realtime_thread", lambda: False)
+
+
 class _Timeline:
     """A fake time source: each reading costs ``read_cost_s``; sleeping moves time on."""
 
@@ -287,3 +294,31 @@ def test_a_realtime_thread_sleeps_a_tenth_of_a_wait_whatever_its_margin() -> Non
     )
     spinner.wait_until_s(2e-3)
     assert normal.sleeps == []  # a normal thread spins it all, as asked
+
+
+def test_a_realtime_wait_shorter_than_the_spin_all_bound_is_spun_whole() -> None:
+    line = _Timeline()
+    clock = MonotonicClock(spin_s=5e-3, now=line.now, sleep=line.sleep, realtime=lambda: True)
+    clock.wait_until_s(150e-6)  # a 15 us sleep would only wake late
+    assert line.sleeps == []
+    assert clock.wait_stats().capped_waits == 0
+
+
+def test_a_learned_margin_longer_than_the_wait_is_capped_and_counted() -> None:
+    """A slow minute taught the clock a margin above the period: a real-time loop still
+    sleeps a tenth of each wait, and the stats say how many waits were cut."""
+    slow = itertools.chain([10e-6] * 16, [3e-3] * 30)  # 30 sleeps woke 3 ms late
+    line = _Timeline(oversleeps_s=itertools.chain(slow, itertools.repeat(10e-6)))
+    clock = MonotonicClock(now=line.now, sleep=line.sleep, realtime=lambda: True)
+    period_s = 2e-3
+    for k in range(1, 200):
+        clock.wait_until_s(k * period_s)
+    before = clock.wait_stats()
+    assert before.margin_s > period_s  # learned from the 3 ms overshoots
+    for j in range(200, 699):
+        clock.wait_until_s(j * period_s)
+    after = clock.wait_stats()
+    assert after.waits - before.waits == 499
+    assert after.sleeps - before.sleeps == 499  # every wait slept: never a whole period spun
+    assert after.capped_waits - before.capped_waits == 499
+    assert after.late_wakes == before.late_wakes  # and none of them woke late
