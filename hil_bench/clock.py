@@ -17,7 +17,6 @@ monotonic axis in seconds whose origin means nothing.
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -26,6 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from hil_bench.errors import ConfigError
+from hil_bench.scheduling import is_realtime_thread
 
 __all__ = ["Clock", "FakeClock", "MonotonicClock", "WaitStats", "next_slot"]
 
@@ -75,19 +75,6 @@ class WaitStats:
         return asdict(self)
 
 
-def _realtime_thread() -> bool:
-    """Whether the calling thread runs ``SCHED_FIFO`` or ``SCHED_RR`` (Linux; else False;
-    the ``SCHED_RESET_ON_FORK`` flag the kernel may OR into the policy is ignored)."""
-    get = getattr(os, "sched_getscheduler", None)
-    if get is None:
-        return False
-    try:
-        policy = get(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
-    except OSError:
-        return False
-    return bool(policy in (os.SCHED_FIFO, os.SCHED_RR))
-
-
 class MonotonicClock:
     """The real clock: :func:`time.perf_counter`, with sleep-then-spin waits.
 
@@ -122,8 +109,8 @@ class MonotonicClock:
         now: the time source (injected for tests), s.
         sleep: the sleep function (injected for tests), s.
         realtime: whether the waiting thread runs a real-time policy (injected for
-            tests; by default it asks the OS at each wait). A real-time thread spins at
-            most ``REALTIME_SPIN_SHARE`` of a wait (waits under
+            tests; by default it asks the OS, at a wait the cap would cut). A
+            real-time thread spins at most ``REALTIME_SPIN_SHARE`` of a wait (waits under
             ``REALTIME_SPIN_ALL_S`` excepted: a sleep that short would only wake
             late). Linux lets the real-time tasks of a CPU take 95 % of each second
             (``kernel.sched_rt_runtime_us``) and then holds them for the rest, 40-50
@@ -163,7 +150,7 @@ class MonotonicClock:
         self.spin_s = self.INITIAL_SPIN_S if spin_s is None else spin_s
         self._now = now
         self._sleep = sleep
-        self._realtime = _realtime_thread if realtime is None else realtime
+        self._realtime = is_realtime_thread if realtime is None else realtime
         self._overshoots_s = np.empty(self.WINDOW)  # the last WINDOW sleeps' (a ring)
         self._samples = 0  # sleeps in the window since it was last forgotten
         self._sleeps = self._waits = self._late = 0
@@ -202,11 +189,11 @@ class MonotonicClock:
         if self.adaptive and self._samples < self.WARMUP_SLEEPS:
             margin_s = max(margin_s, min(self.INITIAL_SPIN_S, 0.25 * (deadline_s - t)))
         left_s = deadline_s - t
-        if left_s > self.REALTIME_SPIN_ALL_S and self._realtime():  # (see the docstring)
-            capped_s = self.REALTIME_SPIN_SHARE * left_s
-            if margin_s > capped_s:
-                margin_s = capped_s
-                self._capped += 1
+        capped_s = self.REALTIME_SPIN_SHARE * left_s
+        # (the OS is asked only for a wait the cap would cut; see the docstring)
+        if margin_s > capped_s and left_s > self.REALTIME_SPIN_ALL_S and self._realtime():
+            margin_s = capped_s
+            self._capped += 1
         remaining_s = deadline_s - t - margin_s
         if remaining_s > 0.0:
             self._sleep(remaining_s)

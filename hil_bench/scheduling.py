@@ -31,6 +31,7 @@ from hil_bench.errors import ConfigError
 __all__ = [
     "SCENARIO_NAMES",
     "SchedulingRequest",
+    "is_realtime_thread",
     "normally_scheduled",
     "scheduled",
     "share_the_cpu",
@@ -152,11 +153,23 @@ def _holding() -> dict[str, Any]:
 
 def _realtime_policy() -> tuple[int, os.sched_param] | None:
     """The calling thread's policy and parameters if they are ``SCHED_FIFO`` or
-    ``SCHED_RR`` (the ``SCHED_RESET_ON_FORK`` flag ignored); None otherwise."""
-    policy = os.sched_getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
-    if policy not in (os.SCHED_FIFO, os.SCHED_RR):
+    ``SCHED_RR`` (the ``SCHED_RESET_ON_FORK`` flag ignored); None otherwise, and where
+    the OS has no such policies."""
+    get = getattr(os, "sched_getscheduler", None)
+    if get is None:
         return None
-    return policy, os.sched_getparam(0)
+    try:
+        policy = get(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+        if policy not in (os.SCHED_FIFO, os.SCHED_RR):
+            return None
+        return policy, os.sched_getparam(0)
+    except OSError:
+        return None
+
+
+def is_realtime_thread() -> bool:
+    """Whether the calling thread runs ``SCHED_FIFO`` or ``SCHED_RR``."""
+    return _realtime_policy() is not None
 
 
 def share_the_cpu() -> None:
@@ -167,7 +180,7 @@ def share_the_cpu() -> None:
     if not sys.platform.startswith("linux"):
         return
     with contextlib.suppress(OSError):
-        if _realtime_policy() is not None:
+        if is_realtime_thread():
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
@@ -177,7 +190,7 @@ def normally_scheduled() -> Iterator[None]:
     back: a process started in it (a render child) starts normal, every thread of it
     included, rather than inheriting a real-time policy until it could drop it. A
     policy that cannot be put back is an OSError (the block's caller set it)."""
-    held = _realtime_policy() if sys.platform.startswith("linux") else None
+    held = _realtime_policy()
     if held is None:
         yield
         return

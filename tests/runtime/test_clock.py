@@ -17,7 +17,7 @@ from hil_bench.errors import ConfigError
 def _a_normal_thread(monkeypatch: pytest.MonkeyPatch) -> None:
     """These clocks wait as a normal thread's, however pytest itself is scheduled (the
     real-time cap has tests of its own, with ``realtime=`` given)."""
-    monkeypatch.setattr("hil_bench.clock._realtime_thread", lambda: False)
+    monkeypatch.setattr("hil_bench.clock.is_realtime_thread", lambda: False)
 
 
 class _Timeline:
