@@ -16,6 +16,15 @@ from hil_bench.scheduling import SchedulingRequest, normally_scheduled, schedule
 linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux scheduling calls")
 
 
+def _refuse_fifo(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``sched_setscheduler`` as an unprivileged process sees it."""
+
+    def refuse(pid: int, policy: int, param: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+
+
 @linux
 def test_timer_slack_and_cpus_hold_in_the_block_and_are_undone_after() -> None:
     cpus_before = os.sched_getaffinity(0)
@@ -33,10 +42,7 @@ def test_timer_slack_and_cpus_hold_in_the_block_and_are_undone_after() -> None:
 def test_fifo_not_permitted_is_refused_in_one_line_saying_what_to_change(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    def refuse(pid: int, policy: int, param: object) -> None:
-        raise PermissionError(1, "Operation not permitted")
-
-    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    _refuse_fifo(monkeypatch)
     with (
         pytest.raises(ConfigError) as caught,
         scheduled(SchedulingRequest(fifo_priority=10)),
@@ -52,10 +58,7 @@ def test_fifo_not_permitted_is_refused_in_one_line_saying_what_to_change(
 def test_a_refusal_names_the_option_as_the_command_line_gave_it(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    def refuse(pid: int, policy: int, param: object) -> None:
-        raise PermissionError(1, "Operation not permitted")
-
-    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    _refuse_fifo(monkeypatch)
     refused = pytest.raises(ConfigError, match=r"^--fifo-priority = 10: SCHED_FIFO is not permit")
     with (
         refused,
@@ -89,10 +92,7 @@ def test_cpus_this_process_cannot_use_are_refused_naming_the_ones_it_can() -> No
 def test_a_real_time_run_refused_its_scheduling_makes_no_run_folder(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    def refuse(pid: int, policy: int, param: object) -> None:
-        raise PermissionError(1, "Operation not permitted")
-
-    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    _refuse_fifo(monkeypatch)
     scenario, path = load_scenario(
         "paper-static", ["run.time_mode=realtime", "run.realtime.fifo_priority=10"]
     )
